@@ -1,0 +1,26 @@
+# The peridynamics library. Knows nothing of HTTP or SQLite.
+
+# Embed the case schema so the library validates against the very file in proto/.
+set(schema_json ${PERIDYN_PROTO_DIR}/schemas/case.schema.json)
+set(schema_cpp ${CMAKE_CURRENT_BINARY_DIR}/case_schema_embedded.cpp)
+add_custom_command(
+  OUTPUT ${schema_cpp}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${schema_json} -DOUTPUT=${schema_cpp}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_schema.cmake
+  DEPENDS ${schema_json} ${CMAKE_CURRENT_SOURCE_DIR}/embed_schema.cmake
+  COMMENT "Embedding proto/schemas/case.schema.json")
+
+add_library(peridyn_core
+  src/case_loader.cpp
+  src/json_schema.cpp
+  src/geometry.cpp
+  src/body.cpp
+  src/bond_family.cpp
+  src/pmb_force.cpp
+  src/simulation.cpp
+  src/output.cpp
+  ${schema_cpp})
+add_library(peridyn::core ALIAS peridyn_core)
+target_include_directories(peridyn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(peridyn_core PUBLIC nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)

@@ -1,0 +1,186 @@
+// The parsed, validated form of a case file (proto/schemas/case.schema.json).
+// Everything is SI. A Case is produced only by load_case(), which runs the
+// schema check and the semantic checks; code downstream may trust it.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace peridyn {
+
+using Vec3 = std::array<double, 3>;
+
+enum class Component : int { x = 0, y = 1, z = 2 };
+
+struct CriticalStretch {
+    enum class Rule { strength, energy, direct } rule = Rule::strength;
+    double value = 0;  // sigma_max (Pa), G0 (J/m^2) or s0, by rule
+};
+
+struct Material {
+    double E = 0;        // Pa
+    double density = 0;  // kg/m^3
+    CriticalStretch critical_stretch;
+};
+
+struct Geometry {
+    enum class Shape { box, cylinder, scb } shape = Shape::box;
+    Vec3 min{}, max{};               // box
+    Vec3 base{};                     // cylinder
+    Component axis = Component::z;   // cylinder
+    double radius = 0, length = 0;   // cylinder; scb uses radius
+    double thickness = 0;            // scb
+    double notch_length = 0;         // scb, 0 = no notch
+    double notch_width = 0;          // scb, 0 = pre-crack, > 0 = slot
+};
+
+struct Precrack {
+    Vec3 corner{}, edge_a{}, edge_b{};
+};
+
+struct Discretization {
+    double spacing = 0;
+    double horizon = 0;  // absolute, resolved from horizon_factor when not given
+    bool layered = false;
+    int layers = 0;
+    double layer_spacing = 0;  // positions/bonding pitch in z when layered
+    bool partial_volume = true;
+    bool surface_correction = false;
+};
+
+struct Region {
+    enum class Type { all, box, cylinder, sphere, near_line } type = Type::all;
+    Vec3 a{}, b{};  // box: min/max; cylinder: base/axis; sphere: center; near_line: point/direction
+    double radius = 0;
+};
+
+struct InitialVelocity {
+    bool present = false;
+    bool linear = false;
+    Vec3 value{};
+    Vec3 origin{};
+    std::array<Vec3, 3> gradient{};
+    std::string region = "all";
+};
+
+struct Constraint {
+    std::string region;
+    Component component = Component::x;
+};
+
+struct Drive {
+    enum class Mode { velocity, hold, free } mode = Mode::free;
+    std::string region;
+    Component component = Component::x;
+    double velocity = 0;  // m/s, physical (before rate_scale)
+};
+
+struct EndCondition {
+    enum class Type { displacement, steps, force_drop } type = Type::steps;
+    std::string region;          // displacement
+    Component component{};       // displacement
+    double value = 0;            // displacement target (m)
+    std::int64_t steps = 0;      // steps
+    std::string observable;      // force_drop
+    double fraction = 0;         // force_drop
+};
+
+struct Stage {
+    std::string name;
+    std::vector<Drive> drives;
+    EndCondition end;
+    std::int64_t max_steps = 10'000'000;
+};
+
+struct Solver {
+    enum class Type { explicit_dynamics, adr } type = Type::explicit_dynamics;
+    std::optional<double> dt;  // explicit: s
+    double safety_factor = 0.8;
+    bool fail_when_unstable = true;
+    double rate_scale = 1;
+    double damping = 0;         // 1/s
+    double increment = 0;       // adr: m per load increment
+    double tolerance = 1e-4;    // adr
+    std::int64_t max_iterations = 200'000;  // adr, per increment
+};
+
+struct Observable {
+    std::string name;
+    std::string force_region;
+    Component force_component{};
+    std::string displacement_region;
+    Component displacement_component{};
+};
+
+struct Outputs {
+    std::vector<Observable> observables;
+    std::int64_t curve_every = 100;
+    std::int64_t snapshot_every = 0;
+    bool volume_weighted_damage = false;
+};
+
+struct Case {
+    std::string name;
+    std::string description;
+    Material material;
+    Geometry geometry;
+    std::vector<Precrack> precracks;
+    Discretization discretization;
+    std::map<std::string, Region> regions;  // always holds "all"
+    InitialVelocity initial_velocity;
+    std::vector<Constraint> constraints;
+    std::vector<Stage> stages;
+    Solver solver;
+    Outputs outputs;
+    nlohmann::json source;  // the document as given
+};
+
+// One problem with a case document: where (a JSON Pointer) and what.
+struct CaseError {
+    std::string path;     // e.g. "/material/E"
+    std::string message;  // e.g. "must be > 0, got -1"
+    std::string to_string() const { return (path.empty() ? std::string("/") : path) + ": " + message; }
+};
+
+struct CaseLimits {
+    std::int64_t max_particles = 5'000'000;
+    std::int64_t max_bonds = 400'000'000;
+};
+
+// What a valid case discretizes to, computed without building bonds.
+struct CaseSize {
+    std::int64_t particles = 0;
+    std::int64_t bonds = 0;           // each bond counted once (estimated from the lattice)
+    std::int64_t memory_bytes = 0;    // estimated solver footprint
+    double stable_dt = 0;             // s, smallest per-particle bound (interior estimate)
+    double dt = 0;                    // the step the solver will use
+};
+
+struct CaseLoadResult {
+    std::optional<Case> value;
+    std::vector<CaseError> errors;  // empty when value is set
+    CaseSize size;                  // filled when the case is valid
+    bool ok() const { return value.has_value(); }
+};
+
+// Parses and validates. Schema errors are reported all at once; semantic
+// checks (regions exist and select particles, horizon >= spacing, size
+// limits, stability) run only on a schema-valid document, and run before
+// any allocation proportional to the problem size.
+CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limits = {});
+
+// Reads a file; a file that is not JSON becomes one error at path "".
+CaseLoadResult load_case_file(const std::string& path, const CaseLimits& limits = {});
+
+// The case schema, as embedded at build time from proto/schemas/case.schema.json.
+const nlohmann::json& case_schema();
+
+const char* to_string(Component c);
+
+}  // namespace peridyn

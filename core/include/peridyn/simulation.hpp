@@ -1,0 +1,74 @@
+// Running a case: build the body, then march its stages.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "peridyn/case.hpp"
+#include "peridyn/run_observer.hpp"
+
+namespace peridyn {
+
+struct RunOptions {
+    int threads = 0;                  // 0: OpenMP default
+    double progress_interval_s = 0.25;
+};
+
+struct ObservableSummary {
+    std::string name;
+    double max_force_N = 0;            // the force of largest magnitude (signed)
+    double displacement_at_max_m = 0;
+    double final_force_N = 0;
+    double final_displacement_m = 0;
+};
+
+struct RunSummary {
+    enum class Status { succeeded, cancelled, failed } status = Status::succeeded;
+    std::string error;  // when failed
+    std::int64_t particles = 0;
+    std::int64_t bonds = 0;
+    std::int64_t broken_bonds = 0;
+    std::int64_t steps = 0;
+    double dt = 0;
+    double stable_dt = 0;
+    double wall_s = 0;
+    double bond_evaluations_per_s = 0;
+    std::int64_t bytes_per_bond = 0;
+    std::string thickness_treatment;  // e.g. "layers: 3 over 0.02 m, layer_spacing 0.00125 m"
+    std::vector<ObservableSummary> observables;
+    std::vector<std::int64_t> iterations_per_increment;  // adr
+    nlohmann::json to_json() const;
+};
+
+// The particle state at the end (or at a snapshot), for writers.
+struct ParticleState {
+    std::vector<double> x, y, z;     // reference positions, m
+    std::vector<double> ux, uy, uz;  // displacements, m
+    std::vector<double> damage;
+    std::vector<double> volume;      // m^3
+};
+
+class Simulation {
+public:
+    explicit Simulation(const Case& c, RunOptions options = {});
+    ~Simulation();
+    Simulation(const Simulation&) = delete;
+    Simulation& operator=(const Simulation&) = delete;
+
+    RunSummary run(RunObserver& observer);
+
+    std::int64_t particle_count() const;
+    std::int64_t bond_count() const;
+    ParticleState state() const;
+    const std::vector<CurvePoint>& curve() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace peridyn

@@ -1,0 +1,16 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Where tests find the data files they are pinned by.
+set(PERIDYN_TEST_DEFINES
+    PERIDYN_PROTO_DIR="${PERIDYN_PROTO_DIR}"
+    PERIDYN_WEB_DIR="${PERIDYN_WEB_DIR}"
+    PERIDYN_CLI="$<TARGET_FILE:peridyn>")
+
+add_subdirectory(core)
+if(PERIDYN_BUILD_SERVER AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt)
+  add_subdirectory(server)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/CMakeLists.txt)
+  add_subdirectory(e2e)
+endif()

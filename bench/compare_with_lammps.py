@@ -1,0 +1,571 @@
+#!/usr/bin/env python3
+"""Side-by-side PMB benchmark: LAMMPS pair peri/pmb and peridyn on the same block.
+
+For each size, one simple-cubic block (spacing h, horizon 3.0001 h, the study's
+foam) is written once as a LAMMPS input and once as a peridyn case, run on 1
+and 2 cores in each code, and timed from each code's own loop timer. Peak
+memory comes from GNU time (max RSS, summed over MPI ranks). The machine's
+memory bandwidth (bench/stream_bandwidth) gives the bound a bandwidth-limited
+bond kernel could reach with peridyn's reported bytes per bond.
+
+Every figure printed is measured in this run; nothing is carried over.
+Run through bench/run.sh, which installs LAMMPS and builds what is needed.
+"""
+
+import argparse
+import itertools
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+# The study's material and discretization (shared/spec/model.md).
+E_PA = 227e6
+DENSITY_KG_PER_M3 = 200.0
+SIGMA_MAX_PA = 5.36e6
+SPACING_M = 1.25e-3
+# Three spacings, with a margin so lattice sites at exactly 3h belong to the
+# family in both codes whatever their rounding; both codes get this same delta.
+HORIZON_FACTOR = 3.0001
+DT_S = 1.5e-7  # the study's time step
+# Initial velocity v_x = STRAIN_RATE * (x - centre): a uniform stretch rate far
+# too small to break a bond in the steps run (max stretch ~ rate * time ~ 1e-3 << s0).
+STRAIN_RATE_PER_S = 1.0
+# LAMMPS neighbour skin (its si default is 1 mm, 0.8 h); a small skin keeps
+# its contact pass short, and nothing moves far enough to trigger a rebuild.
+LAMMPS_SKIN_FACTOR = 0.25
+
+EDGE_COUNTS = {"quick": [22, 46, 67], "full": [22, 46, 100]}  # particles = edge^3
+TARGET_KERNEL_S = {"quick": 2.0, "full": 5.0}
+MIN_STEPS, MAX_STEPS = 3, 20000
+CORE_COUNTS = [1, 2]
+
+
+def log(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def lattice_bond_count(edge, horizon_factor=HORIZON_FACTOR):
+    """Exact bond count (each bond once) of an edge^3 simple-cubic block."""
+    reach = int(math.floor(horizon_factor))
+    directed = 0
+    for d in itertools.product(range(-reach, reach + 1), repeat=3):
+        if d == (0, 0, 0) or sum(k * k for k in d) > horizon_factor**2:
+            continue
+        directed += math.prod(max(0, edge - abs(k)) for k in d)
+    return directed // 2
+
+
+class Problem:
+    def __init__(self, edge):
+        self.edge = edge
+        self.particles = edge**3
+        self.bonds = lattice_bond_count(edge)
+        self.h = SPACING_M
+        self.delta = HORIZON_FACTOR * SPACING_M
+        self.length = edge * SPACING_M
+        self.micromodulus = 12.0 * E_PA / (math.pi * self.delta**4)  # = 18K/(pi delta^4), nu = 1/4
+        self.s0 = SIGMA_MAX_PA / E_PA
+        self.volume = SPACING_M**3
+
+    @property
+    def label(self):
+        return f"{self.edge}^3"
+
+    def lammps_input(self, steps):
+        h, L = self.h, self.length
+        v_half = STRAIN_RATE_PER_S * L / 2
+        return f"""# {self.label} simple-cubic PMB block, written by bench/compare_with_lammps.py
+units           si
+boundary        s s s
+atom_style      peri
+atom_modify     map array
+# Sites at cell centres (i + 1/2) h, i = 0..{self.edge - 1}, as peridyn's box geometry places them.
+lattice         sc {h!r} origin 0.5 0.5 0.5
+region          block block 0 {self.edge} 0 {self.edge} 0 {self.edge}
+create_box      1 block
+create_atoms    1 region block
+pair_style      peri/pmb
+# c delta s00 alpha: c = 12 E / (pi delta^4), s00 = sigma_max / E, alpha = 0 (s0 constant)
+pair_coeff      * * {self.micromodulus!r} {self.delta!r} {self.s0!r} 0.0
+set             group all density {DENSITY_KG_PER_M3!r}
+set             group all volume {self.volume!r}
+velocity        all ramp vx {-v_half!r} {v_half!r} x 0.0 {L!r} sum no units box
+neighbor        {LAMMPS_SKIN_FACTOR * h!r} bin
+fix             integrate all nve
+compute         damage all damage/atom
+compute         damage_sum all reduce sum c_damage
+thermo_style    custom step pe ke c_damage_sum
+thermo          {steps}
+timestep        {DT_S!r}
+run             {steps}
+"""
+
+    def peridyn_case(self, steps):
+        L = self.length
+        centre = [L / 2] * 3
+        return {
+            "schema_version": 1,
+            "name": f"bench-block-{self.edge}",
+            "description": (
+                f"Benchmark block, {self.label} simple-cubic sites, spacing {self.h} m, horizon "
+                f"{HORIZON_FACTOR} spacings, the study's foam; free, with a small initial stretch "
+                "rate so no bond breaks. Same problem as the LAMMPS input beside it."
+            ),
+            "material": {
+                "model": "pmb",
+                "E": E_PA,
+                "density": DENSITY_KG_PER_M3,
+                "critical_stretch": {"rule": "strength", "sigma_max": SIGMA_MAX_PA},
+            },
+            "geometry": {"shape": "box", "min": [0.0, 0.0, 0.0], "max": [L, L, L]},
+            "discretization": {
+                "spacing": self.h,
+                "horizon_factor": HORIZON_FACTOR,
+                "thickness": {"mode": "lattice"},
+                "volume_correction": "partial",
+                "surface_correction": "none",
+            },
+            "initial_velocity": {
+                "type": "linear",
+                "origin": centre,
+                "value": [0.0, 0.0, 0.0],
+                "gradient": [[STRAIN_RATE_PER_S, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+            },
+            "stages": [{"name": "free", "end": {"type": "steps", "steps": steps}, "max_steps": steps + 1}],
+            "solver": {"type": "explicit", "dt": DT_S, "on_unstable": "error"},
+            "outputs": {
+                "observables": [
+                    {
+                        "name": "block_x",
+                        "force": {"region": "all", "component": "x"},
+                        "displacement": {"region": "all", "component": "x"},
+                    }
+                ],
+                "curve_every": steps,
+                "snapshot_every": 0,
+            },
+        }
+
+
+# ---------------------------------------------------------------- measuring
+
+
+def mem_available_mib():
+    with open("/proc/meminfo") as f:
+        for line in f:
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) / 1024
+    return float("inf")
+
+
+def read_peak_kib(paths):
+    total = 0
+    for p in paths:
+        with open(p) as f:
+            # GNU time writes "Command exited with non-zero status" first when it did.
+            total += int(f.read().strip().splitlines()[-1])
+    return total
+
+
+def run_logged(cmd, env, cwd, log_path):
+    with open(log_path, "w") as out:
+        t0 = time.monotonic()
+        rc = subprocess.call(cmd, env=env, cwd=cwd, stdout=out, stderr=subprocess.STDOUT)
+        return rc, time.monotonic() - t0
+
+
+def tail(path, lines=15):
+    try:
+        with open(path) as f:
+            return "".join(f.readlines()[-lines:])
+    except OSError:
+        return ""
+
+
+class Lammps:
+    name = "LAMMPS"
+
+    def __init__(self, lmp, mpirun):
+        self.lmp, self.mpirun = lmp, mpirun
+        out = subprocess.run([lmp, "-h"], capture_output=True, text=True).stdout
+        m = re.search(r"LAMMPS \(([^)]*)\)", out) or re.search(r"Molecular Massively Parallel Simulator - (.*)", out)
+        self.version = m.group(1).strip() if m else "unknown"
+        m = re.search(r"sizeof\(tagint\):\s*(\d+)-bit", out)
+        self.tagint_bytes = int(m.group(1)) // 8 if m else 4
+
+    def run(self, problem, ranks, steps, workdir):
+        os.makedirs(workdir, exist_ok=True)
+        with open(os.path.join(workdir, "in.block"), "w") as f:
+            f.write(problem.lammps_input(steps))
+        for old in os.listdir(workdir):
+            if old.startswith("peak_kib."):
+                os.remove(os.path.join(workdir, old))
+        env = dict(os.environ, OMP_NUM_THREADS="1")
+        # Each rank runs under its own GNU time, so the peak is summed over ranks.
+        wrapper = 'exec /usr/bin/time -f %M -o "$0.$OMPI_COMM_WORLD_RANK" "$@"'
+        cmd = [self.mpirun, "--allow-run-as-root", "--oversubscribe", "-np", str(ranks),
+               "bash", "-c", wrapper, "peak_kib",
+               self.lmp, "-nocite", "-in", "in.block", "-log", "log.lammps", "-screen", "none"]
+        rc, wall = run_logged(cmd, env, workdir, os.path.join(workdir, "mpirun.out"))
+        logfile = os.path.join(workdir, "log.lammps")
+        if rc != 0:
+            raise RuntimeError(f"LAMMPS exited {rc}; see {workdir}\n{tail(logfile)}{tail(os.path.join(workdir, 'mpirun.out'))}")
+        text = open(logfile).read()
+        m = re.search(r"Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", text)
+        if not m:
+            raise RuntimeError(f"no 'Loop time' line in {logfile}")
+        loop_s, procs, nsteps, atoms = float(m.group(1)), int(m.group(2)), int(m.group(3)), int(m.group(4))
+        directed = int(re.search(r"total # of bonds = (\d+)", text).group(1))
+        section = {}
+        for name in ("Pair", "Neigh", "Comm", "Modify", "Output"):
+            ms = re.search(rf"^{name}\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|", text, re.M)
+            if ms:
+                section[name] = float(ms.group(2))  # average over ranks
+        half_neighbours = round(float(re.search(r"^Neighs:\s*(\S+) ave", text, re.M).group(1)) * procs)
+        builds = int(re.search(r"Neighbor list builds = (\d+)", text).group(1))
+        mem = re.search(r"Per MPI rank memory allocation \(min/avg/max\) = \S+ \| (\S+) \|", text)
+        # Last thermo row: step pe ke damage_sum.
+        rows = re.findall(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s+(\S+)\s*$", text, re.M)
+        damage_sum = float(rows[-1][3]) if rows else float("nan")
+        peak_kib = read_peak_kib(os.path.join(workdir, f"peak_kib.{r}") for r in range(ranks))
+        bonds = directed // 2
+        # The bytes its two bond passes must stream per bond (counted once): every
+        # bond is stored and visited from both ends as a partner tag + reference
+        # length (tagint + double), and the contact pass reads one int per
+        # half-list neighbour. Gathers of x, x0 and the tag->index map come on top.
+        streamed = 2 * directed * (self.tagint_bytes + 8) / 2 + 4 * half_neighbours
+        return {
+            "code": self.name, "cores": procs, "particles": atoms, "bonds": bonds, "steps": nsteps,
+            "loop_s": loop_s, "wall_s": wall, "pair_s": section.get("Pair"), "neigh_s": section.get("Neigh"),
+            "neighbor_builds": builds, "half_list_neighbours": half_neighbours,
+            "bytes_per_bond": streamed / bonds, "bytes_per_bond_basis": "layout estimate",
+            "peak_mib": peak_kib / 1024, "lammps_rank_mib": float(mem.group(1)) if mem else None,
+            "broken_or_damage": damage_sum,
+        }
+
+
+class Peridyn:
+    name = "peridyn"
+
+    def __init__(self, exe):
+        self.exe = exe
+
+    def validate(self, case_path):
+        out = subprocess.run([self.exe, "validate", case_path, "--json"], capture_output=True, text=True)
+        if out.returncode != 0:
+            raise RuntimeError(f"peridyn validate failed ({out.returncode}): {out.stdout}{out.stderr}")
+        return json.loads(out.stdout)
+
+    def run(self, problem, threads, steps, workdir):
+        os.makedirs(workdir, exist_ok=True)
+        case_path = os.path.join(workdir, "case.json")
+        with open(case_path, "w") as f:
+            json.dump(problem.peridyn_case(steps), f, indent=1)
+        out_dir = os.path.join(workdir, "out")
+        shutil.rmtree(out_dir, ignore_errors=True)
+        env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+        peak_file = os.path.join(workdir, "peak_kib")
+        cmd = ["/usr/bin/time", "-f", "%M", "-o", peak_file,
+               self.exe, "run", case_path, "--out", out_dir, "--threads", str(threads)]
+        rc, wall = run_logged(cmd, env, workdir, os.path.join(workdir, "run.out"))
+        if rc != 0:
+            raise RuntimeError(f"peridyn run exited {rc}; see {workdir}\n{tail(os.path.join(workdir, 'run.out'))}")
+        summary = json.load(open(os.path.join(out_dir, "summary.json")))
+        kernel_s = float(summary["kernel_s"])
+        bonds = int(summary["bonds"])
+        nsteps = int(summary["steps"])
+        return {
+            "code": self.name, "cores": threads, "particles": int(summary["particles"]), "bonds": bonds,
+            "steps": nsteps, "loop_s": kernel_s, "wall_s": wall,
+            "neighbor_search_s": summary.get("neighbor_search_s"),
+            "reported_bond_evaluations_per_s": summary.get("bond_evaluations_per_s"),
+            "bytes_per_bond": summary.get("bytes_per_bond"), "bytes_per_bond_basis": "reported",
+            "contact": summary.get("contact"),
+            "peak_mib": read_peak_kib([peak_file]) / 1024,
+            "broken_or_damage": summary.get("broken_bonds"),
+            "summary": summary,
+        }
+
+
+def rates(r):
+    r["particle_steps_per_s"] = r["particles"] * r["steps"] / r["loop_s"]
+    r["bond_evals_per_s"] = r["bonds"] * r["steps"] / r["loop_s"]
+    return r
+
+
+def stream_bandwidth(exe, array_mib):
+    out = subprocess.run([exe, "--mib", str(array_mib), "--repeats", "10", "--threads", "1,2"],
+                         capture_output=True, text=True, check=True).stdout
+    by_threads = {}
+    for line in out.splitlines():
+        d = json.loads(line)
+        d["best_GB_per_s"] = max(d["triad_GB_per_s"], d["read_GB_per_s"])
+        by_threads[d["threads"]] = d
+    return by_threads
+
+
+# ---------------------------------------------------------------- reporting
+
+
+def fmt_si(x):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    for unit, scale in (("G", 1e9), ("M", 1e6), ("k", 1e3)):
+        if abs(x) >= scale:
+            return f"{x / scale:.3g}{unit}"
+    return f"{x:.3g}"
+
+
+def fmt(x, spec):
+    return "-" if x is None else format(x, spec)
+
+
+def size_table(problem, results, bandwidth):
+    lines = []
+    header = (f"{'cores':>5} {'code':<8} {'steps':>6} {'loop s':>7} {'particle-steps/s':>16} "
+              f"{'bond-evals/s':>12} {'B/bond':>7} {'peak MiB':>9} {'of BW bound':>11}")
+    lines.append(header)
+    for cores in CORE_COUNTS:
+        row = {}
+        for code in ("LAMMPS", "peridyn"):
+            r = results.get((problem.edge, code, cores))
+            row[code] = r
+            if r is None or "error" in r:
+                why = (r or {}).get("error", "not run").splitlines()[0][:70]
+                lines.append(f"{cores:>5} {code:<8} {why}")
+                continue
+            frac = ""
+            if code == "peridyn" and r.get("bytes_per_bond") and bandwidth:
+                bound = bandwidth[cores]["best_GB_per_s"] * 1e9 / r["bytes_per_bond"]
+                r["bandwidth_bound_bond_evals_per_s"] = bound
+                r["fraction_of_bandwidth_bound"] = r["bond_evals_per_s"] / bound
+                frac = f"{100 * r['fraction_of_bandwidth_bound']:.0f}%"
+            lines.append(
+                f"{cores:>5} {code:<8} {r['steps']:>6} {r['loop_s']:>7.2f} {fmt_si(r['particle_steps_per_s']):>16} "
+                f"{fmt_si(r['bond_evals_per_s']):>12} {fmt(r.get('bytes_per_bond'), '.1f'):>7} "
+                f"{r['peak_mib']:>9.0f} {frac:>11}")
+        a, b = row["LAMMPS"], row["peridyn"]
+        if a and b and "error" not in a and "error" not in b:
+            ratio = b["bond_evals_per_s"] / a["bond_evals_per_s"]
+            results[(problem.edge, "ratio", cores)] = ratio
+            lines.append(f"{cores:>5} {'ratio':<8} {'':>6} {'':>7} {ratio:>15.2f}x {ratio:>11.2f}x "
+                         f"{'':>7} {b['peak_mib'] / a['peak_mib']:>8.2f}x   (peridyn / LAMMPS)")
+    return lines
+
+
+def breakdown_lines(problem, results):
+    lines = []
+    for cores in CORE_COUNTS:
+        a = results.get((problem.edge, "LAMMPS", cores))
+        if a and "error" not in a:
+            lines.append(
+                f"  LAMMPS  {cores} rank(s): loop {a['loop_s']:.2f} s = Pair {fmt(a['pair_s'], '.2f')} s "
+                f"(bond + contact passes) + Neigh {fmt(a['neigh_s'], '.2f')} s ({a['neighbor_builds']} list builds) "
+                f"+ rest; half-list pairs {a['half_list_neighbours']:,}; damage sum at end {a['broken_or_damage']:g}; "
+                f"run wall {a['wall_s']:.1f} s")
+        b = results.get((problem.edge, "peridyn", cores))
+        if b and "error" not in b:
+            rep = b.get("reported_bond_evaluations_per_s")
+            lines.append(
+                f"  peridyn {cores} thread(s): kernel {b['loop_s']:.2f} s; neighbour search "
+                f"{fmt(b.get('neighbor_search_s'), '.2f')} s (before the loop); broken bonds at end "
+                f"{b['broken_or_damage']}; its own bond-evals/s {fmt_si(rep)}; run wall {b['wall_s']:.1f} s")
+    return lines
+
+
+def per_step_paragraph(results, lammps):
+    contact = None
+    for (edge, code, cores), r in results.items():
+        if code == "peridyn" and isinstance(r, dict) and "error" not in r and r.get("contact") is not None:
+            contact = r["contact"]
+    if contact is None:
+        peri_contact = ("summary.json carries no 'contact' field; the core's kernel "
+                        "(core/src/pmb_force.hpp) documents bond forces only, so peridyn runs no contact pass")
+    else:
+        peri_contact = f"summary.json reports contact = {json.dumps(contact)}"
+    return [
+        "What each code computes per step:",
+        f"  LAMMPS {lammps.version}, pair peri/pmb (MPI ranks, OMP_NUM_THREADS=1): a short-range contact pass over a",
+        "    half neighbour list of every pair within delta + skin (a repulsion only when a pair comes closer than",
+        "    min(0.9 r0, 1.35 h); none does here, but every pair is checked), then the bond pass over each particle's",
+        "    partner list, which holds every bond from both ends: each bond is evaluated twice (tag -> index map",
+        "    look-up, stretch, force on the near end only); neighbour lists are rebuilt when an atom moves half the skin",
+        f"    (skin {LAMMPS_SKIN_FACTOR} h), plus fix nve (velocity Verlet). Its bond-evals/s here count each bond ONCE",
+        "    (bonds * steps / loop time), although it does the work twice.",
+        "  peridyn: each bond once per step from a contiguous bond list, force applied to both ends; velocity Verlet;",
+        f"    bonds built once before the loop (neighbour_search_s, not in the kernel time); {peri_contact}.",
+        "  Time: LAMMPS's 'Loop time' and peridyn's kernel_s both cover the whole time-stepping loop only.",
+        "  B/bond: peridyn's reported bytes moved per bond evaluation; LAMMPS's is a lower bound from its data layout:",
+        "    2 x (tagint + double) per bond for the partner tag and r0 seen from both ends, plus 4 B per half-list pair.",
+        "  Peak MiB: GNU time max RSS; for LAMMPS the sum over its ranks (each rank's own peak).",
+    ]
+
+
+def run_scb(peridyn, case_path, workdir, threads):
+    lines = ["", f"Time to solution: mode-I SCB ({os.path.relpath(case_path)}), peridyn, {threads} thread(s)"]
+    if not os.path.exists(case_path):
+        return lines + [f"  {case_path} does not exist yet: not run."]
+    os.makedirs(workdir, exist_ok=True)
+    try:
+        size = peridyn.validate(case_path)
+    except Exception as e:  # noqa: BLE001 - reported, not hidden
+        return lines + [f"  validate failed: {e}"]
+    out_dir = os.path.join(workdir, "out")
+    shutil.rmtree(out_dir, ignore_errors=True)
+    peak_file = os.path.join(workdir, "peak_kib")
+    cmd = ["/usr/bin/time", "-f", "%M", "-o", peak_file, peridyn.exe, "run", case_path, "--out", out_dir,
+           "--threads", str(threads)]
+    log(f"SCB: {size.get('particles')} particles, {size.get('bonds')} bonds; running (this can take long)...")
+    rc, wall = run_logged(cmd, dict(os.environ, OMP_NUM_THREADS=str(threads)), workdir,
+                          os.path.join(workdir, "run.out"))
+    if rc != 0:
+        return lines + [f"  peridyn run exited {rc}; see {workdir}", tail(os.path.join(workdir, "run.out"))]
+    s = json.load(open(os.path.join(out_dir, "summary.json")))
+    timing = {k: v for k, v in s.items() if k.endswith("_s") and isinstance(v, (int, float))}
+    lines.append(f"  {s.get('particles'):,} particles, {s.get('bonds'):,} bonds, {s.get('steps'):,} steps, "
+                 f"{s.get('broken_bonds', '-')} bonds broken; thickness: {s.get('thickness_treatment', '-')}")
+    lines.append(f"  time to solution {wall:.1f} s (process wall), peak {read_peak_kib([peak_file]) / 1024:.0f} MiB")
+    parts = {k: timing[k] for k in ("kernel_s", "neighbor_search_s") if k in timing}
+    rest = timing.get("wall_s", wall) - sum(parts.values())
+    parts["rest (setup, curves, output)"] = rest
+    total = sum(parts.values()) or 1
+    lines.append("  " + ", ".join(f"{k} {v:.1f} s ({100 * v / total:.0f}%)" for k, v in parts.items()))
+    dominant = max(parts, key=parts.get)
+    lines.append(f"  dominated by: {dominant}")
+    other = {k: v for k, v in timing.items() if k not in ("kernel_s", "neighbor_search_s", "wall_s")}
+    if other:
+        lines.append("  other timers: " + ", ".join(f"{k} {v:.2f}" for k, v in other.items()))
+    for ob in s.get("observables", []):
+        mx, fin = ob.get("max_force_N"), ob.get("final_force_N")
+        past = (fin is not None and mx is not None and abs(fin) < abs(mx))
+        lines.append(f"  {ob.get('name')}: peak {mx:.4g} N at {1e3 * ob.get('displacement_at_max_m', 0):.4g} mm; "
+                     f"final {fin:.4g} N at {1e3 * ob.get('final_displacement_m', 0):.4g} mm "
+                     f"({'past the peak' if past else 'NOT past the peak'})")
+    return lines
+
+
+# ---------------------------------------------------------------- main
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="sizes 1e4, 1e5, 3e5 and shorter runs (under 5 minutes)")
+    ap.add_argument("--scb", action="store_true", help="also time the mode-I SCB case with peridyn")
+    ap.add_argument("--peridyn", help="peridyn CLI (absent: LAMMPS side only, peridyn reported pending)")
+    ap.add_argument("--stream", required=True, help="stream_bandwidth executable")
+    ap.add_argument("--lmp", default=shutil.which("lmp") or "lmp")
+    ap.add_argument("--mpirun", default=shutil.which("mpirun") or "mpirun")
+    ap.add_argument("--work", required=True, help="directory for inputs, logs and results.json")
+    ap.add_argument("--scb-case", default=os.path.join(os.path.dirname(__file__), "..", "proto", "cases", "scb-mode1.json"))
+    ap.add_argument("--edges", help="comma-separated block edges (particles = edge^3), overrides the mode's sizes")
+    ap.add_argument("--target-kernel-s", type=float, help="loop time aimed at per run")
+    args = ap.parse_args()
+
+    mode = "quick" if args.quick else "full"
+    edges = [int(e) for e in args.edges.split(",")] if args.edges else EDGE_COUNTS[mode]
+    target_s = args.target_kernel_s or TARGET_KERNEL_S[mode]
+    os.makedirs(args.work, exist_ok=True)
+    started = time.monotonic()
+
+    lammps = Lammps(args.lmp, args.mpirun)
+    peridyn = Peridyn(args.peridyn) if args.peridyn and os.access(args.peridyn, os.X_OK) else None
+
+    log("measuring memory bandwidth ...")
+    bandwidth = stream_bandwidth(args.stream, 512)
+    bw_lines = ["Memory bandwidth (bench/stream_bandwidth, 3 arrays of 512 MiB, best of 10; STREAM byte counts):"]
+    for t, d in sorted(bandwidth.items()):
+        bw_lines.append(f"  {t} thread(s): triad {d['triad_GB_per_s']:.1f} GB/s, read-only sum {d['read_GB_per_s']:.1f} GB/s"
+                        f" -> bound uses {d['best_GB_per_s']:.1f} GB/s")
+
+    # Steps are chosen from the rate each code showed on the previous size so
+    # each run's loop lasts about target_s; the first guesses only size the smallest run.
+    rate_guess = {("LAMMPS", 1): 2e7, ("LAMMPS", 2): 4e7, ("peridyn", 1): 1e8, ("peridyn", 2): 2e8}
+    results = {}
+    peak_per_particle = {}
+    problems = [Problem(e) for e in edges]
+    for p in problems:
+        log(f"== {p.label}: {p.particles:,} particles, {p.bonds:,} bonds (lattice count) ==")
+        codes = [lammps] + ([peridyn] if peridyn else [])
+        for code in codes:
+            for cores in CORE_COUNTS:
+                key = (p.edge, code.name, cores)
+                need = peak_per_particle.get((code.name, cores), 0) * p.particles * 1.3
+                if need > 0.85 * mem_available_mib():
+                    results[key] = {"error": f"skipped: needs about {need:.0f} MiB, {mem_available_mib():.0f} MiB available"}
+                    log(f"  {code.name} x{cores}: {results[key]['error']}")
+                    continue
+                for attempt in range(2):
+                    steps = int(min(MAX_STEPS, max(MIN_STEPS, round(target_s * rate_guess[(code.name, cores)] / p.bonds))))
+                    log(f"  {code.name} on {cores} core(s): {steps} steps ...")
+                    try:
+                        r = rates(code.run(p, cores, steps, os.path.join(args.work, f"{p.edge}", f"{code.name}-{cores}")))
+                    except Exception as e:  # noqa: BLE001 - recorded and printed in the table
+                        results[key] = {"error": str(e)}
+                        log(f"    failed: {e}")
+                        break
+                    rate_guess[(code.name, cores)] = r["bond_evals_per_s"]
+                    results[key] = r
+                    peak_per_particle[(code.name, cores)] = r["peak_mib"] / p.particles
+                    log(f"    loop {r['loop_s']:.2f} s, {fmt_si(r['bond_evals_per_s'])} bond-evals/s, peak {r['peak_mib']:.0f} MiB")
+                    # A first guess far off makes a run too short to time; redo it once, cheaply.
+                    if r["loop_s"] >= target_s / 4 or steps >= MAX_STEPS or p.particles > 200_000:
+                        break
+        if peridyn and (p.edge, "peridyn", 1) in results and "error" not in results[(p.edge, "peridyn", 1)]:
+            results[(p.edge, "peridyn_validate")] = peridyn.validate(os.path.join(args.work, f"{p.edge}", "peridyn-1", "case.json"))
+
+    report = [f"peridyn vs LAMMPS, PMB bond kernel — bench/run.sh{' --quick' if args.quick else ''}{' --scb' if args.scb else ''}",
+              f"Problem: free simple-cubic block, spacing h = {SPACING_M * 1e3:g} mm, horizon delta = {HORIZON_FACTOR} h, "
+              f"E = {E_PA / 1e6:g} MPa, rho = {DENSITY_KG_PER_M3:g} kg/m^3, s0 = sigma_max/E = {SIGMA_MAX_PA / E_PA:.5f}, "
+              f"partial volumes (LAMMPS's linear rule), dt = {DT_S:g} s,",
+              f"  initial v_x = {STRAIN_RATE_PER_S:g}/s * (x - centre) in both codes (no bond may break).", ""]
+    report += bw_lines + [""]
+    for p in problems:
+        counts = [f"lattice {p.bonds:,}"]
+        for code, cores in (("LAMMPS", 1), ("peridyn", 1)):
+            r = results.get((p.edge, code, cores))
+            if r and "error" not in r:
+                counts.append(f"{code} {r['bonds']:,}")
+        v = results.get((p.edge, "peridyn_validate"))
+        if v:
+            counts.append(f"peridyn validate {int(v['bonds']):,}")
+        distinct = {c.split()[-1] for c in counts}
+        agree = "all agree" if len(distinct) == 1 else "MISMATCH"
+        report.append(f"Size {p.label}: {p.particles:,} particles; bonds (each counted once): {', '.join(counts)} — {agree}; "
+                      f"{2 * p.bonds / p.particles:.1f} partners per particle")
+        report += size_table(p, results, bandwidth)
+        report += breakdown_lines(p, results)
+        report.append("")
+    report += per_step_paragraph(results, lammps)
+    if not peridyn:
+        report += ["", f"peridyn: CLI not found ({args.peridyn}); its side is pending."]
+    if args.scb:
+        if peridyn:
+            report += run_scb(peridyn, os.path.abspath(args.scb_case), os.path.join(args.work, "scb"), 2)
+        else:
+            report += ["", "SCB time to solution: pending (no peridyn CLI)."]
+
+    largest = problems[-1].edge
+    r1, r2 = results.get((largest, "ratio", 1)), results.get((largest, "ratio", 2))
+    report += ["", f"Harness wall time {time.monotonic() - started:.0f} s. Ratios: peridyn / LAMMPS bond evaluations per second, "
+               f"largest size ({problems[-1].label}), measured in this run."]
+    last = f"ratio_1core={'n/a' if r1 is None else f'{r1:.2f}'} ratio_2core={'n/a' if r2 is None else f'{r2:.2f}'}"
+    report.append(last)
+
+    text = "\n".join(report)
+    with open(os.path.join(args.work, "report.txt"), "w") as f:
+        f.write(text + "\n")
+    with open(os.path.join(args.work, "results.json"), "w") as f:
+        json.dump({"mode": mode, "bandwidth": bandwidth,
+                   "runs": [dict(v, key=list(k)) for k, v in results.items() if isinstance(v, dict)]},
+                  f, indent=1, default=str)
+    print(text, flush=True)
+    return 0 if r1 is not None and r2 is not None else 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# The PMB bond kernel side by side with LAMMPS's peri/pmb, on this machine, in one run.
+#   bench/run.sh            blocks of 1e4, 1e5 and 1e6 particles, 1 and 2 cores each
+#   bench/run.sh --quick    1e4, 1e5 and 3e5 particles, shorter loops (under 5 minutes)
+#   bench/run.sh --scb      also time the mode-I SCB case (proto/cases/scb-mode1.json)
+# Installs LAMMPS, Open MPI and GNU time if missing, builds peridyn if its CLI is
+# missing, then runs bench/compare_with_lammps.py. Its last line reads
+#   ratio_1core=X ratio_2core=Y
+# (peridyn over LAMMPS, bond evaluations per second, largest size).
+# Environment: PERIDYN_BUILD_DIR (default build/), BENCH_WORK_DIR (default
+# $PERIDYN_BUILD_DIR/bench-work/<mode>) for inputs, logs, report.txt and results.json.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$here"
+
+py_args=()
+mode=full
+for arg in "$@"; do
+  case "$arg" in
+    --quick) py_args+=(--quick); mode=quick ;;
+    --scb) py_args+=(--scb) ;;
+    -h|--help) sed -n '2,11p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "run.sh: unknown option '$arg' (expected --quick, --scb)" >&2; exit 64 ;;
+  esac
+done
+
+build_dir="${PERIDYN_BUILD_DIR:-$here/build}"
+work_dir="${BENCH_WORK_DIR:-$build_dir/bench-work/$mode}"
+
+# The peer and the measuring tools, from Debian's packages.
+packages=(lammps openmpi-bin time python3)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "installing: ${missing[*]}" >&2
+  sudo_cmd=""; [[ $(id -u) -ne 0 ]] && sudo_cmd="sudo"
+  $sudo_cmd apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+peridyn="$build_dir/tools/cli/peridyn"
+if [[ ! -x "$peridyn" ]]; then
+  echo "building peridyn in $build_dir ..." >&2
+  if ! PERIDYN_BUILD_DIR="$build_dir" tools/bootstrap.sh build >&2; then
+    echo "run.sh: the peridyn build failed; measuring the LAMMPS side only" >&2
+  fi
+fi
+
+stream="$build_dir/bench/stream_bandwidth"
+if [[ ! -x "$stream" ]]; then
+  cmake --build "$build_dir" --target stream_bandwidth >&2 2>/dev/null || true
+fi
+if [[ ! -x "$stream" ]]; then
+  # The project's build is not configured (or not buildable yet): the probe
+  # needs nothing of it, so build it on its own with the same flags.
+  mkdir -p "$work_dir"
+  stream="$work_dir/stream_bandwidth"
+  g++ -std=c++20 -O3 -march=native -fopenmp -Wall -Wextra bench/stream_bandwidth.cpp -o "$stream"
+fi
+
+exec python3 bench/compare_with_lammps.py "${py_args[@]}" --peridyn "$peridyn" --stream "$stream" --work "$work_dir"

@@ -18,6 +18,8 @@ add_library(peridyn_core
   src/bond_family.cpp
   src/pmb_force.cpp
   src/simulation.cpp
+  src/adr.cpp
+  src/surface_correction.cpp
   src/output.cpp
   ${schema_cpp})
 add_library(peridyn::core ALIAS peridyn_core)

@@ -183,4 +183,8 @@ const nlohmann::json& case_schema();
 
 const char* to_string(Component c);
 
+// The case's derived PMB constants: s0 by its rule, c = 12 E / (pi delta^4).
+double critical_stretch(const Case& c);
+double micromodulus(const Case& c);
+
 }  // namespace peridyn

@@ -35,8 +35,12 @@ struct RunSummary {
     std::int64_t steps = 0;
     double dt = 0;
     double stable_dt = 0;
-    double wall_s = 0;
-    double bond_evaluations_per_s = 0;
+    double wall_s = 0;             // set-up + neighbour search + stepping
+    double kernel_s = 0;           // time stepping (or relaxation) only
+    double neighbor_search_s = 0;
+    double bond_evaluations_per_s = 0;  // bonds (each counted once) x force evaluations / kernel_s
+    int threads = 1;
+    std::string integrator;
     std::int64_t bytes_per_bond = 0;
     std::string thickness_treatment;  // e.g. "layers: 3 over 0.02 m, layer_spacing 0.00125 m"
     std::vector<ObservableSummary> observables;
@@ -52,6 +56,11 @@ struct ParticleState {
     std::vector<double> volume;      // m^3
 };
 
+struct Energies {
+    double kinetic_J = 0;
+    double strain_J = 0;  // sum over intact bonds of (c s^2 |xi| / 2) V_i V_j w
+};
+
 class Simulation {
 public:
     explicit Simulation(const Case& c, RunOptions options = {});
@@ -65,6 +74,11 @@ public:
     std::int64_t bond_count() const;
     ParticleState state() const;
     const std::vector<CurvePoint>& curve() const;
+    Energies energies() const;
+    double dt() const;
+    double stable_dt() const;
+    // Particle indices of a named region (in the solver's order).
+    const std::vector<std::int32_t>& region(const std::string& name) const;
 
 private:
     struct Impl;

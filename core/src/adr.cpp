@@ -1,0 +1,240 @@
+// Adaptive dynamic relaxation (Kilic & Madenci 2010, Theor. Appl. Fract. Mech. 53):
+// the static solution of each load increment as the steady state of a
+// fictitiously damped, fictitiously massive system with unit time step.
+//   lambda_ii >= 1/4 dt^2 sum_j |K_ij|         (Gerschgorin bound of the bond stiffness)
+//   v^{n+1/2} = ((2 - c^n dt) v^{n-1/2} + 2 dt F^n / lambda) / (2 + c^n dt)
+//   u^{n+1}   = u^n + dt v^{n+1/2}
+//   c^n = 2 sqrt(u^T K1 u / u^T u),  K1_ii = -(F_i^n - F_i^{n-1}) / (lambda_ii dt v_i^{n-1/2})
+// Drives advance by a fixed displacement each increment (all drives of a stage
+// keep their relative rates), then the free degrees of freedom relax until the
+// residual force norm is below tolerance x the reaction force norm and no bond
+// broke in the last iterations.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "simulation_impl.hpp"
+
+namespace peridyn::detail {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::vector<double> fictitious_density(const SimulationState& s) {
+    const std::int64_t n = s.body.size();
+    const double c = s.force.micromodulus();
+    std::vector<double> lambda(3 * n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i) {
+        for (std::int64_t b = s.bonds.row_start[i]; b < s.bonds.row_start[i + 1]; ++b) {
+            const std::int32_t j = s.bonds.neighbour[b];
+            const double L = s.bonds.length0[b];
+            const double k = c / L * s.bonds.weight[b];
+            double e[3], l1 = 0;
+            for (int m = 0; m < 3; ++m) {
+                e[m] = std::fabs(s.body.reference[3 * j + m] - s.body.reference[3 * i + m]) / L;
+                l1 += e[m];
+            }
+            // Row m of the bond's 3x3 block k n n^T appears twice in row (i, m): at i and at j.
+            for (int m = 0; m < 3; ++m) {
+                lambda[3 * i + m] += 2 * k * e[m] * l1 * s.body.volume[j];
+                lambda[3 * j + m] += 2 * k * e[m] * l1 * s.body.volume[i];
+            }
+        }
+    }
+    // In force-density units (divide the equation by nothing: F is a force density here).
+    for (auto& l : lambda) l = std::max(0.25 * l, 1e-300);
+    return lambda;
+}
+
+}  // namespace
+
+void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
+    const auto& stages = s.cs.stages;
+    const std::int64_t ndof = static_cast<std::int64_t>(s.displacement.size());
+    const auto lambda = fictitious_density(s);
+    std::vector<double> previous_force(ndof, 0.0);
+    const double tol = s.cs.solver.tolerance;
+    // A floor so an unloaded increment counts as relaxed: a force that would move a
+    // particle by 1e-9 spacings against one bond of stiffness c V^2 / delta.
+    const double h = s.cs.discretization.spacing;
+    const auto start = Clock::now();
+    auto last_report = start;
+    std::int64_t increment = 0;
+
+    for (int si = 0; si < int(stages.size()); ++si) {
+        const Stage& st = stages[si];
+        s.begin_stage(st);
+        // Per-increment displacement of each prescribed DOF: increment x v / max|v|.
+        double vmax = 0;
+        for (std::int64_t d = 0; d < ndof; ++d)
+            if (s.prescribed[d]) vmax = std::max(vmax, std::fabs(s.prescribed_velocity[d]));
+        std::vector<double> delta(ndof, 0.0);
+        for (std::int64_t d = 0; d < ndof; ++d)
+            if (s.prescribed[d] && vmax > 0) delta[d] = s.cs.solver.increment * s.prescribed_velocity[d] / vmax;
+        std::fill(s.velocity.begin(), s.velocity.end(), 0.0);
+
+        double start_disp = 0;
+        if (st.end.type == EndCondition::Type::displacement)
+            start_disp = s.mean_displacement(st.end.region, st.end.component);
+        if (st.end.type == EndCondition::Type::displacement && vmax == 0 && start_disp != st.end.value) {
+            summary.status = RunSummary::Status::failed;
+            summary.error = "stage '" + st.name + "' waits for a displacement but drives nothing at a velocity";
+            return;
+        }
+        double peak = 0;
+        std::int64_t stage_increments = 0;
+        bool done = false;
+        while (!done) {
+            if (stage_increments >= st.max_steps) {
+                summary.status = RunSummary::Status::failed;
+                summary.error = "stage '" + st.name + "' reached max_steps (" + std::to_string(st.max_steps) +
+                                " increments) before its end condition";
+                return;
+            }
+            ++stage_increments;
+            ++increment;
+            for (std::int64_t d = 0; d < ndof; ++d) {
+                if (!s.prescribed[d]) continue;
+                s.displacement[d] += delta[d];
+                s.position[d] = s.body.reference[d] + s.displacement[d];
+            }
+            s.compute_forces();
+
+            std::int64_t iterations = 0, quiet = 0;
+            bool first = true;
+            bool converged = false;
+            while (iterations < s.cs.solver.max_iterations) {
+                const std::int64_t broken_before = s.broken_bonds;
+                // Damping from the local Rayleigh quotient of the diagonal stiffness.
+                double num = 0, den = 0;
+                if (!first) {
+                    for (std::int64_t d = 0; d < ndof; ++d) {
+                        if (s.prescribed[d] || s.velocity[d] == 0.0) continue;
+                        const double k1 = -(s.force_density[d] - previous_force[d]) / (lambda[d] * s.velocity[d]);
+                        num += s.displacement[d] * k1 * s.displacement[d];
+                        den += s.displacement[d] * s.displacement[d];
+                    }
+                }
+                double cn = (den > 0 && num > 0) ? 2.0 * std::sqrt(num / den) : 0.0;
+                cn = std::min(cn, 1.99);
+                for (std::int64_t d = 0; d < ndof; ++d) {
+                    if (s.prescribed[d]) continue;
+                    const double F = s.force_density[d];
+                    if (first) s.velocity[d] = 0.5 * F / lambda[d];
+                    else s.velocity[d] = ((2.0 - cn) * s.velocity[d] + 2.0 * F / lambda[d]) / (2.0 + cn);
+                    s.displacement[d] += s.velocity[d];
+                    s.position[d] = s.body.reference[d] + s.displacement[d];
+                }
+                first = false;
+                previous_force = s.force_density;
+                s.compute_forces();
+                ++iterations;
+                ++s.step;
+
+                // Residual on free DOFs against the reaction on prescribed DOFs, both in N.
+                double residual = 0, reaction = 0;
+                for (std::int64_t d = 0; d < ndof; ++d) {
+                    const double f = s.force_density[d] * s.body.volume[d / 3];
+                    (s.prescribed[d] ? reaction : residual) += f * f;
+                }
+                residual = std::sqrt(residual);
+                reaction = std::sqrt(reaction);
+                const double floor = 1e-9 * s.cs.material.E * h * h;
+                quiet = s.broken_bonds == broken_before ? quiet + 1 : 0;
+                if (residual <= tol * std::max(reaction, floor) && quiet >= 10) {
+                    converged = true;
+                    break;
+                }
+                if ((iterations & 63) == 0) {
+                    const auto now = Clock::now();
+                    if (std::chrono::duration<double>(now - last_report).count() >= s.options.progress_interval_s) {
+                        last_report = now;
+                        Progress p;
+                        p.step = s.step;
+                        p.stage_index = si;
+                        p.stage_name = st.name;
+                        p.stage_count = int(stages.size());
+                        p.elapsed_s = std::chrono::duration<double>(now - start).count();
+                        p.broken_bonds = s.broken_bonds;
+                        p.load_increment = increment;
+                        p.iterations_in_increment = iterations;
+                        if (!s.curve.empty()) {
+                            p.force_N = s.curve.back().force_N.at(0);
+                            p.displacement_m = s.curve.back().displacement_m.at(0);
+                        }
+                        p.fraction = si / double(stages.size());
+                        observer.on_progress(p);
+                        if (observer.cancel_requested()) {
+                            summary.status = RunSummary::Status::cancelled;
+                            return;
+                        }
+                    }
+                }
+            }
+            summary.iterations_per_increment.push_back(iterations);
+            if (!converged)
+                observer.on_message("increment " + std::to_string(increment) + " of stage '" + st.name +
+                                    "' did not relax within " + std::to_string(iterations) + " iterations");
+
+            double stage_fraction = 0;
+            switch (st.end.type) {
+                case EndCondition::Type::steps:
+                    stage_fraction = double(stage_increments) / double(st.end.steps);
+                    done = stage_increments >= st.end.steps;
+                    break;
+                case EndCondition::Type::displacement: {
+                    const double u = s.mean_displacement(st.end.region, st.end.component);
+                    const double span = st.end.value - start_disp;
+                    stage_fraction = span != 0 ? std::clamp((u - start_disp) / span, 0.0, 1.0) : 1.0;
+                    done = span == 0 || (u - st.end.value) * (start_disp - st.end.value) <= 0 ||
+                           std::fabs(u - st.end.value) < 1e-9 * std::fabs(span);
+                    break;
+                }
+                case EndCondition::Type::force_drop:
+                    stage_fraction = double(stage_increments) / double(st.max_steps);
+                    break;
+            }
+            auto p = s.curve_point(si);
+            if (st.end.type == EndCondition::Type::force_drop) {
+                std::size_t o = 0;
+                for (std::size_t k = 0; k < s.cs.outputs.observables.size(); ++k)
+                    if (s.cs.outputs.observables[k].name == st.end.observable) o = k;
+                const double f = std::fabs(p.force_N[o]);
+                peak = std::max(peak, f);
+                if (peak > 0 && f < st.end.fraction * peak) done = true;
+            }
+            for (double f : p.force_N)
+                if (!std::isfinite(f)) {
+                    summary.status = RunSummary::Status::failed;
+                    summary.error = "the relaxation diverged in increment " + std::to_string(increment);
+                    return;
+                }
+            s.curve.push_back(p);
+            observer.on_curve_point(p);
+            if (s.cs.outputs.snapshot_every > 0 && increment % s.cs.outputs.snapshot_every == 0)
+                observer.on_snapshot(s.snapshot(si));
+
+            Progress pr;
+            pr.step = s.step;
+            pr.stage_index = si;
+            pr.stage_name = st.name;
+            pr.stage_count = int(stages.size());
+            pr.fraction = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
+            pr.elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
+            pr.eta_s = pr.fraction > 1e-6 ? pr.elapsed_s * (1 - pr.fraction) / pr.fraction : -1;
+            pr.force_N = p.force_N.at(0);
+            pr.displacement_m = p.displacement_m.at(0);
+            pr.broken_bonds = s.broken_bonds;
+            pr.load_increment = increment;
+            pr.iterations_in_increment = iterations;
+            observer.on_progress(pr);
+            if (observer.cancel_requested()) {
+                summary.status = RunSummary::Status::cancelled;
+                return;
+            }
+        }
+    }
+}
+
+}  // namespace peridyn::detail

@@ -1,0 +1,228 @@
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <omp.h>
+
+#include "body.hpp"
+
+namespace peridyn::detail {
+
+std::vector<Precrack> effective_precracks(const Case& c) {
+    std::vector<Precrack> cracks = c.precracks;
+    const auto& g = c.geometry;
+    if (g.shape == Geometry::Shape::scb && g.notch_length > 0 && g.notch_width == 0) {
+        // The plane x = 0 from below the flat edge up to the notch tip, through the thickness
+        // (the layered lattice may extend past t in z, so the plane is taken generously wide).
+        const double big = 10 * (g.radius + g.thickness);
+        cracks.push_back({{0.0, -g.radius, -big}, {0.0, g.radius + g.notch_length, 0.0}, {0.0, 0.0, 2 * big}});
+    }
+    return cracks;
+}
+
+bool segment_crosses(const Precrack& k, const double* p, const double* q) {
+    const double* A = k.edge_a.data();
+    const double* B = k.edge_b.data();
+    const double n[3] = {A[1] * B[2] - A[2] * B[1], A[2] * B[0] - A[0] * B[2], A[0] * B[1] - A[1] * B[0]};
+    double dp = 0, dq = 0;
+    for (int c = 0; c < 3; ++c) {
+        dp += (p[c] - k.corner[c]) * n[c];
+        dq += (q[c] - k.corner[c]) * n[c];
+    }
+    if (!(dp * dq < 0)) return false;  // both ends on one side (or on the plane)
+    const double t = dp / (dp - dq);
+    double r[3];
+    for (int c = 0; c < 3; ++c) r[c] = p[c] + t * (q[c] - p[c]) - k.corner[c];
+    const double n2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+    // r = alpha A + beta B  =>  alpha = ((r x B) . n) / |n|^2, beta = ((A x r) . n) / |n|^2
+    const double rxB[3] = {r[1] * B[2] - r[2] * B[1], r[2] * B[0] - r[0] * B[2], r[0] * B[1] - r[1] * B[0]};
+    const double Axr[3] = {A[1] * r[2] - A[2] * r[1], A[2] * r[0] - A[0] * r[2], A[0] * r[1] - A[1] * r[0]};
+    const double alpha = (rxB[0] * n[0] + rxB[1] * n[1] + rxB[2] * n[2]) / n2;
+    const double beta = (Axr[0] * n[0] + Axr[1] * n[1] + Axr[2] * n[2]) / n2;
+    return alpha >= 0 && alpha <= 1 && beta >= 0 && beta <= 1;
+}
+
+namespace {
+
+// Particles binned into cubic cells of edge >= delta (counting sort).
+struct CellList {
+    double lo[3];
+    double inv_cell;
+    std::int64_t dims[3];
+    std::vector<std::int64_t> start;  // per cell, size cells+1
+    std::vector<std::int32_t> items;  // particle indices, grouped by cell, ascending within a cell
+
+    std::int64_t cell_of(const double* p, std::int64_t out[3]) const {
+        for (int c = 0; c < 3; ++c) {
+            out[c] = std::clamp<std::int64_t>(static_cast<std::int64_t>((p[c] - lo[c]) * inv_cell), 0, dims[c] - 1);
+        }
+        return (out[2] * dims[1] + out[1]) * dims[0] + out[0];
+    }
+};
+
+CellList make_cells(const Body& body, double delta) {
+    CellList cl;
+    const std::int64_t n = body.size();
+    double hi[3];
+    for (int c = 0; c < 3; ++c) cl.lo[c] = hi[c] = n ? body.reference[c] : 0;
+    for (std::int64_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) {
+            cl.lo[c] = std::min(cl.lo[c], body.reference[3 * i + c]);
+            hi[c] = std::max(hi[c], body.reference[3 * i + c]);
+        }
+    cl.inv_cell = 1.0 / delta;
+    for (int c = 0; c < 3; ++c) cl.dims[c] = std::max<std::int64_t>(1, static_cast<std::int64_t>((hi[c] - cl.lo[c]) * cl.inv_cell) + 1);
+    const std::int64_t ncells = cl.dims[0] * cl.dims[1] * cl.dims[2];
+    std::vector<std::int64_t> cell(n);
+    cl.start.assign(ncells + 1, 0);
+    for (std::int64_t i = 0; i < n; ++i) {
+        std::int64_t ijk[3];
+        cell[i] = cl.cell_of(&body.reference[3 * i], ijk);
+        ++cl.start[cell[i] + 1];
+    }
+    for (std::int64_t k = 0; k < ncells; ++k) cl.start[k + 1] += cl.start[k];
+    cl.items.resize(n);
+    std::vector<std::int64_t> fill(cl.start.begin(), cl.start.end() - 1);
+    for (std::int64_t i = 0; i < n; ++i) cl.items[fill[cell[i]]++] = static_cast<std::int32_t>(i);
+    return cl;
+}
+
+// Calls f(j, r) for every j > i within the horizon whose bond crosses no pre-crack, in ascending j.
+template <class F>
+void for_each_partner(const Body& body, const CellList& cl, const std::vector<Precrack>& cracks, double delta2,
+                      std::int64_t i, std::vector<std::pair<std::int32_t, double>>& scratch, F&& f,
+                      bool upper_only = true) {
+    const double* p = &body.reference[3 * i];
+    std::int64_t ijk[3];
+    cl.cell_of(p, ijk);
+    scratch.clear();
+    for (std::int64_t dz = -1; dz <= 1; ++dz) {
+        const std::int64_t cz = ijk[2] + dz;
+        if (cz < 0 || cz >= cl.dims[2]) continue;
+        for (std::int64_t dy = -1; dy <= 1; ++dy) {
+            const std::int64_t cy = ijk[1] + dy;
+            if (cy < 0 || cy >= cl.dims[1]) continue;
+            for (std::int64_t dx = -1; dx <= 1; ++dx) {
+                const std::int64_t cx = ijk[0] + dx;
+                if (cx < 0 || cx >= cl.dims[0]) continue;
+                const std::int64_t cell = (cz * cl.dims[1] + cy) * cl.dims[0] + cx;
+                for (std::int64_t k = cl.start[cell]; k < cl.start[cell + 1]; ++k) {
+                    const std::int32_t j = cl.items[k];
+                    if (j == i || (upper_only && j < i)) continue;
+                    const double* q = &body.reference[3 * std::int64_t(j)];
+                    const double d0 = q[0] - p[0], d1 = q[1] - p[1], d2 = q[2] - p[2];
+                    const double r2 = d0 * d0 + d1 * d1 + d2 * d2;
+                    if (r2 > delta2) continue;
+                    bool cut = false;
+                    for (const auto& crack : cracks)
+                        if (segment_crosses(crack, p, q)) { cut = true; break; }
+                    if (!cut) scratch.emplace_back(j, std::sqrt(r2));
+                }
+            }
+        }
+    }
+    std::sort(scratch.begin(), scratch.end());
+    for (const auto& [j, r] : scratch) f(j, r);
+}
+
+// Lattice sites at exactly the horizon (e.g. 3h) belong to the family; the
+// tolerance absorbs round-off in the generated coordinates.
+double horizon_squared(const Case& c) {
+    const double d = c.discretization.horizon * (1 + 1e-9);
+    return d * d;
+}
+
+}  // namespace
+
+double partial_volume_fraction(double r, double delta, double h) {
+    // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
+    if (r <= delta - 0.5 * h) return 1.0;
+    return std::clamp((delta + 0.5 * h - r) / h, 0.0, 1.0);
+}
+
+FamilyCount count_bonds(const Body& body, const Case& c, double micromodulus) {
+    const auto cl = make_cells(body, c.discretization.horizon);
+    const auto cracks = effective_precracks(c);
+    const double delta2 = horizon_squared(c);
+    const double delta = c.discretization.horizon, h = c.discretization.spacing;
+    const bool partial = c.discretization.partial_volume;
+    std::int64_t total = 0;
+    double max_sum = 0;
+#pragma omp parallel reduction(+ : total) reduction(max : max_sum)
+    {
+        std::vector<std::pair<std::int32_t, double>> scratch;
+#pragma omp for schedule(static)
+        for (std::int64_t i = 0; i < body.size(); ++i) {
+            double sum = 0;
+            for_each_partner(
+                body, cl, cracks, delta2, i, scratch,
+                [&](std::int32_t j, double r) {
+                    if (j > i) ++total;
+                    const double w = partial ? partial_volume_fraction(r, delta, h) : 1.0;
+                    sum += micromodulus / r * w * body.volume[j];
+                },
+                false);
+            max_sum = std::max(max_sum, sum);
+        }
+    }
+    return {total, max_sum};
+}
+
+BondFamily build_bond_family(const Body& body, const Case& c) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::int64_t n = body.size();
+    const auto cl = make_cells(body, c.discretization.horizon);
+    const auto cracks = effective_precracks(c);
+    const double delta2 = horizon_squared(c);
+    const double delta = c.discretization.horizon;
+    const double h = c.discretization.spacing;
+    const bool partial = c.discretization.partial_volume;
+
+    BondFamily bf;
+    bf.row_start.assign(n + 1, 0);
+#pragma omp parallel
+    {
+        std::vector<std::pair<std::int32_t, double>> scratch;
+#pragma omp for schedule(static)
+        for (std::int64_t i = 0; i < n; ++i) {
+            std::int64_t count = 0;
+            for_each_partner(body, cl, cracks, delta2, i, scratch, [&](std::int32_t, double) { ++count; });
+            bf.row_start[i + 1] = count;
+        }
+    }
+    for (std::int64_t i = 0; i < n; ++i) bf.row_start[i + 1] += bf.row_start[i];
+    const std::int64_t nb = bf.row_start[n];
+    bf.neighbour.resize(nb);
+    bf.length0.resize(nb);
+    bf.weight.resize(nb);
+#pragma omp parallel
+    {
+        std::vector<std::pair<std::int32_t, double>> scratch;
+#pragma omp for schedule(static)
+        for (std::int64_t i = 0; i < n; ++i) {
+            std::int64_t b = bf.row_start[i];
+            for_each_partner(body, cl, cracks, delta2, i, scratch, [&](std::int32_t j, double r) {
+                bf.neighbour[b] = j;
+                bf.length0[b] = r;
+                // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
+                bf.weight[b] = static_cast<float>(partial ? partial_volume_fraction(r, delta, h) : 1.0);
+                ++b;
+            });
+        }
+    }
+    bf.initial_bonds.assign(n, 0);
+    bf.initial_weighted_volume.assign(n, 0);
+    for (std::int64_t i = 0; i < n; ++i) {
+        for (std::int64_t b = bf.row_start[i]; b < bf.row_start[i + 1]; ++b) {
+            const std::int32_t j = bf.neighbour[b];
+            ++bf.initial_bonds[i];
+            ++bf.initial_bonds[j];
+            bf.initial_weighted_volume[i] += bf.weight[b] * body.volume[j];
+            bf.initial_weighted_volume[j] += bf.weight[b] * body.volume[i];
+        }
+    }
+    bf.neighbor_search_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return bf;
+}
+
+}  // namespace peridyn::detail

@@ -1,0 +1,424 @@
+// JSON -> Case: the schema check (proto/schemas/case.schema.json, embedded),
+// then the checks a schema cannot express, then the problem's size.
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "body.hpp"
+#include "geometry.hpp"
+#include "peridyn/case.hpp"
+#include "peridyn/json_schema.hpp"
+#include "peridyn/pmb.hpp"
+
+namespace peridyn {
+namespace detail {
+extern const char* const case_schema_text;
+}
+
+const nlohmann::json& case_schema() {
+    static const nlohmann::json schema = nlohmann::json::parse(detail::case_schema_text);
+    return schema;
+}
+
+const char* to_string(Component c) {
+    switch (c) {
+        case Component::x: return "x";
+        case Component::y: return "y";
+        case Component::z: return "z";
+    }
+    return "?";
+}
+
+namespace {
+
+using nlohmann::json;
+
+Vec3 vec3(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
+
+Component component(const json& j) {
+    const auto s = j.get<std::string>();
+    return s == "x" ? Component::x : s == "y" ? Component::y : Component::z;
+}
+
+std::string fmt(double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+}
+
+double norm(const Vec3& v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+
+// The schema has accepted the document: read it into the Case (defaults from the schema's text).
+Case read_case(const json& d) {
+    Case c;
+    c.source = d;
+    c.name = d["name"];
+    c.description = d.value("description", "");
+
+    const auto& m = d["material"];
+    c.material.E = m["E"];
+    c.material.density = m["density"];
+    const auto& cs = m["critical_stretch"];
+    const std::string rule = cs["rule"];
+    if (rule == "strength") c.material.critical_stretch = {CriticalStretch::Rule::strength, cs["sigma_max"]};
+    else if (rule == "energy") c.material.critical_stretch = {CriticalStretch::Rule::energy, cs["G0"]};
+    else c.material.critical_stretch = {CriticalStretch::Rule::direct, cs["s0"]};
+
+    const auto& g = d["geometry"];
+    const std::string shape = g["shape"];
+    if (shape == "box") {
+        c.geometry.shape = Geometry::Shape::box;
+        c.geometry.min = vec3(g["min"]);
+        c.geometry.max = vec3(g["max"]);
+    } else if (shape == "cylinder") {
+        c.geometry.shape = Geometry::Shape::cylinder;
+        c.geometry.base = vec3(g["base"]);
+        c.geometry.axis = component(g["axis"]);
+        c.geometry.radius = g["radius"];
+        c.geometry.length = g["length"];
+    } else {
+        c.geometry.shape = Geometry::Shape::scb;
+        c.geometry.radius = g["radius"];
+        c.geometry.thickness = g["thickness"];
+        if (g.contains("notch")) {
+            c.geometry.notch_length = g["notch"]["length"];
+            c.geometry.notch_width = g["notch"].value("width", 0.0);
+        }
+    }
+    for (const auto& p : d.value("precracks", json::array()))
+        c.precracks.push_back({vec3(p["corner"]), vec3(p["edge_a"]), vec3(p["edge_b"])});
+
+    const auto& disc = d["discretization"];
+    c.discretization.spacing = disc["spacing"];
+    c.discretization.horizon = disc.contains("horizon") ? disc["horizon"].get<double>()
+                                                        : disc.value("horizon_factor", 3.0) * c.discretization.spacing;
+    if (disc.contains("thickness") && disc["thickness"]["mode"] == "layers") {
+        c.discretization.layered = true;
+        c.discretization.layers = disc["thickness"]["layers"];
+        c.discretization.layer_spacing = disc["thickness"].value("layer_spacing", c.discretization.spacing);
+    }
+    c.discretization.partial_volume = disc.value("volume_correction", "partial") == "partial";
+    c.discretization.surface_correction = disc.value("surface_correction", "none") == "energy";
+
+    c.regions["all"] = Region{};
+    const json regions = d.value("regions", json::object());
+    for (const auto& [name, r] : regions.items()) {
+        Region reg;
+        const std::string type = r["type"];
+        if (type == "box") reg = {Region::Type::box, vec3(r["min"]), vec3(r["max"]), 0};
+        else if (type == "cylinder") reg = {Region::Type::cylinder, vec3(r["base"]), vec3(r["axis"]), r["radius"]};
+        else if (type == "sphere") reg = {Region::Type::sphere, vec3(r["center"]), {}, r["radius"]};
+        else reg = {Region::Type::near_line, vec3(r["point"]), vec3(r["direction"]), r["radius"]};
+        c.regions[name] = reg;
+    }
+
+    if (d.contains("initial_velocity")) {
+        const auto& iv = d["initial_velocity"];
+        c.initial_velocity.present = true;
+        c.initial_velocity.linear = iv["type"] == "linear";
+        if (iv.contains("value")) c.initial_velocity.value = vec3(iv["value"]);
+        if (iv.contains("origin")) c.initial_velocity.origin = vec3(iv["origin"]);
+        if (iv.contains("gradient"))
+            for (int k = 0; k < 3; ++k) c.initial_velocity.gradient[k] = vec3(iv["gradient"][k]);
+        c.initial_velocity.region = iv.value("region", "all");
+    }
+
+    for (const auto& k : d.value("constraints", json::array()))
+        c.constraints.push_back({k["region"], component(k["component"])});
+
+    for (const auto& s : d["stages"]) {
+        Stage st;
+        st.name = s["name"];
+        st.max_steps = s.value("max_steps", std::int64_t{10'000'000});
+        for (const auto& dr : s.value("drives", json::array())) {
+            Drive drive;
+            drive.region = dr["region"];
+            drive.component = component(dr["component"]);
+            const std::string mode = dr["mode"];
+            drive.mode = mode == "velocity" ? Drive::Mode::velocity : mode == "hold" ? Drive::Mode::hold : Drive::Mode::free;
+            drive.velocity = dr.value("velocity", 0.0);
+            st.drives.push_back(drive);
+        }
+        const auto& e = s["end"];
+        const std::string type = e["type"];
+        if (type == "displacement") {
+            st.end.type = EndCondition::Type::displacement;
+            st.end.region = e["region"];
+            st.end.component = component(e["component"]);
+            st.end.value = e["value"];
+        } else if (type == "steps") {
+            st.end.type = EndCondition::Type::steps;
+            st.end.steps = e["steps"];
+        } else {
+            st.end.type = EndCondition::Type::force_drop;
+            st.end.observable = e["observable"];
+            st.end.fraction = e["fraction"];
+        }
+        c.stages.push_back(st);
+    }
+
+    const auto& sv = d["solver"];
+    if (sv["type"] == "explicit") {
+        c.solver.type = Solver::Type::explicit_dynamics;
+        if (sv.contains("dt")) c.solver.dt = sv["dt"].get<double>();
+        c.solver.safety_factor = sv.value("safety_factor", 0.8);
+        c.solver.fail_when_unstable = sv.value("on_unstable", "error") == "error";
+        c.solver.rate_scale = sv.value("rate_scale", 1.0);
+        c.solver.damping = sv.value("damping", 0.0);
+    } else {
+        c.solver.type = Solver::Type::adr;
+        c.solver.increment = sv["increment"];
+        c.solver.tolerance = sv.value("tolerance", 1e-4);
+        c.solver.max_iterations = sv.value("max_iterations", std::int64_t{200'000});
+    }
+
+    const auto& out = d["outputs"];
+    for (const auto& o : out["observables"]) {
+        c.outputs.observables.push_back({o["name"], o["force"]["region"], component(o["force"]["component"]),
+                                         o["displacement"]["region"], component(o["displacement"]["component"])});
+    }
+    c.outputs.curve_every = out.value("curve_every", std::int64_t{100});
+    c.outputs.snapshot_every = out.value("snapshot_every", std::int64_t{0});
+    c.outputs.volume_weighted_damage = out.value("damage", "count") == "volume";
+    return c;
+}
+
+// Checks that need no particles.
+void check_structure(const Case& c, std::vector<CaseError>& errors) {
+    const auto& disc = c.discretization;
+    const std::string horizon_path =
+        c.source["discretization"].contains("horizon") ? "/discretization/horizon" : "/discretization/horizon_factor";
+    if (disc.horizon < disc.spacing)
+        errors.push_back({horizon_path, "horizon " + fmt(disc.horizon) + " m is smaller than the spacing " +
+                                            fmt(disc.spacing) + " m: particles would have no neighbours"});
+    if (disc.layered && disc.layer_spacing > disc.horizon && disc.layers > 1)
+        errors.push_back({"/discretization/thickness/layer_spacing",
+                          "layer spacing " + fmt(disc.layer_spacing) + " m exceeds the horizon " + fmt(disc.horizon) +
+                              " m: the layers would not bond to each other"});
+    const auto& g = c.geometry;
+    if (g.shape == Geometry::Shape::box) {
+        for (int k = 0; k < 3; ++k)
+            if (!(g.max[k] > g.min[k]))
+                errors.push_back({"/geometry/max/" + std::to_string(k),
+                                  "must be greater than min (" + fmt(g.min[k]) + "), got " + fmt(g.max[k])});
+    }
+    if (g.shape == Geometry::Shape::cylinder && disc.layered && g.axis != Component::z)
+        errors.push_back({"/discretization/thickness/mode", "layers need a thickness along z; the cylinder's axis is " +
+                                                                 std::string(to_string(g.axis))});
+    if (g.shape == Geometry::Shape::scb && g.notch_length >= g.radius)
+        errors.push_back({"/geometry/notch/length", "must be smaller than the radius (" + fmt(g.radius) + "), got " +
+                                                         fmt(g.notch_length)});
+    if (g.shape == Geometry::Shape::scb && g.notch_width >= 2 * g.radius)
+        errors.push_back({"/geometry/notch/width", "must be smaller than the diameter, got " + fmt(g.notch_width)});
+    for (std::size_t k = 0; k < c.precracks.size(); ++k) {
+        const auto& p = c.precracks[k];
+        const Vec3 n = {p.edge_a[1] * p.edge_b[2] - p.edge_a[2] * p.edge_b[1],
+                        p.edge_a[2] * p.edge_b[0] - p.edge_a[0] * p.edge_b[2],
+                        p.edge_a[0] * p.edge_b[1] - p.edge_a[1] * p.edge_b[0]};
+        if (norm(n) <= 1e-30)
+            errors.push_back({"/precracks/" + std::to_string(k), "edge_a and edge_b are parallel or zero: not a plane"});
+    }
+    for (const auto& [name, r] : c.regions) {
+        if ((r.type == Region::Type::cylinder || r.type == Region::Type::near_line) && norm(r.b) <= 1e-30)
+            errors.push_back({"/regions/" + name + (r.type == Region::Type::cylinder ? "/axis" : "/direction"),
+                              "must not be the zero vector"});
+        if (r.type == Region::Type::box)
+            for (int k = 0; k < 3; ++k)
+                if (r.b[k] < r.a[k])
+                    errors.push_back({"/regions/" + name + "/max/" + std::to_string(k),
+                                      "must be >= min (" + fmt(r.a[k]) + "), got " + fmt(r.b[k])});
+    }
+
+    auto need_region = [&](const std::string& name, const std::string& path) {
+        if (!c.regions.count(name)) {
+            std::string known;
+            for (const auto& [n, r] : c.regions) known += (known.empty() ? "" : ", ") + n;
+            errors.push_back({path, "names region '" + name + "', which is not defined (defined: " + known + ")"});
+        }
+    };
+    if (c.initial_velocity.present) need_region(c.initial_velocity.region, "/initial_velocity/region");
+    for (std::size_t k = 0; k < c.constraints.size(); ++k)
+        need_region(c.constraints[k].region, "/constraints/" + std::to_string(k) + "/region");
+
+    std::set<std::string> observable_names;
+    for (std::size_t k = 0; k < c.outputs.observables.size(); ++k) {
+        const auto& o = c.outputs.observables[k];
+        const std::string base = "/outputs/observables/" + std::to_string(k);
+        if (!observable_names.insert(o.name).second)
+            errors.push_back({base + "/name", "duplicates the observable name '" + o.name + "'"});
+        need_region(o.force_region, base + "/force/region");
+        need_region(o.displacement_region, base + "/displacement/region");
+    }
+    for (std::size_t s = 0; s < c.stages.size(); ++s) {
+        const auto& st = c.stages[s];
+        const std::string base = "/stages/" + std::to_string(s);
+        for (std::size_t k = 0; k < st.drives.size(); ++k) {
+            const auto& dr = st.drives[k];
+            const std::string dp = base + "/drives/" + std::to_string(k);
+            need_region(dr.region, dp + "/region");
+            const bool has_velocity = c.source["stages"][s]["drives"][k].contains("velocity");
+            if (dr.mode == Drive::Mode::velocity && !has_velocity)
+                errors.push_back({dp + "/velocity", "is required when mode is 'velocity'"});
+            if (dr.mode != Drive::Mode::velocity && has_velocity)
+                errors.push_back({dp + "/velocity", "is only meaningful with mode 'velocity'"});
+        }
+        if (st.end.type == EndCondition::Type::displacement) need_region(st.end.region, base + "/end/region");
+        if (st.end.type == EndCondition::Type::force_drop && !observable_names.count(st.end.observable))
+            errors.push_back({base + "/end/observable", "names observable '" + st.end.observable + "', which is not defined"});
+        if (st.end.type == EndCondition::Type::steps && st.end.steps > st.max_steps)
+            errors.push_back({base + "/end/steps", "exceeds the stage's max_steps (" + std::to_string(st.max_steps) + ")"});
+    }
+}
+
+}  // namespace
+
+double critical_stretch(const Case& c) {
+    const auto& cs = c.material.critical_stretch;
+    switch (cs.rule) {
+        case CriticalStretch::Rule::strength: return pmb::critical_stretch_from_strength(cs.value, c.material.E);
+        case CriticalStretch::Rule::energy:
+            return pmb::critical_stretch_from_energy(cs.value, c.material.E, c.discretization.horizon);
+        case CriticalStretch::Rule::direct: return cs.value;
+    }
+    return 0;
+}
+
+double micromodulus(const Case& c) { return pmb::micromodulus(c.material.E, c.discretization.horizon); }
+
+namespace {
+
+// Checks that need the particles (regions must select some; drives must not fight).
+void check_particles(const Case& c, const detail::Body& body, std::vector<CaseError>& errors) {
+    const std::int64_t n = body.size();
+    std::map<std::string, std::vector<char>> member;
+    for (const auto& [name, r] : c.regions) {
+        auto& m = member[name];
+        m.assign(n, 0);
+        std::int64_t count = 0;
+        for (std::int64_t i = 0; i < n; ++i) {
+            m[i] = detail::region_contains(r, body.reference[3 * i], body.reference[3 * i + 1], body.reference[3 * i + 2]);
+            count += m[i];
+        }
+        if (count == 0)
+            errors.push_back({"/regions/" + name, "selects no particle of the specimen"});
+    }
+    for (std::size_t s = 0; s < c.stages.size(); ++s) {
+        const auto& drives = c.stages[s].drives;
+        for (std::size_t a = 0; a < drives.size(); ++a) {
+            if (!member.count(drives[a].region)) continue;
+            for (std::size_t b = a + 1; b < drives.size(); ++b) {
+                if (!member.count(drives[b].region) || drives[a].component != drives[b].component) continue;
+                const auto& ma = member[drives[a].region];
+                const auto& mb = member[drives[b].region];
+                for (std::int64_t i = 0; i < n; ++i) {
+                    if (ma[i] && mb[i]) {
+                        errors.push_back({"/stages/" + std::to_string(s) + "/drives/" + std::to_string(b),
+                                          "drives component " + std::string(to_string(drives[b].component)) +
+                                              " of particles that drive " + std::to_string(a) +
+                                              " also drives (regions '" + drives[a].region + "' and '" +
+                                              drives[b].region + "' overlap)"});
+                        break;
+                    }
+                }
+            }
+        }
+    }
+}
+
+}  // namespace
+
+CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limits) {
+    CaseLoadResult result;
+    for (auto& e : validate_json(case_schema(), document)) result.errors.push_back({e.path, e.message});
+    if (!result.errors.empty()) return result;
+
+    Case c = read_case(document);
+    check_structure(c, result.errors);
+    if (!result.errors.empty()) return result;
+
+    // Size before allocation: count lattice sites without storing them.
+    detail::LatticeGenerator lattice(c.geometry, c.discretization);
+    const std::int64_t particles = lattice.count();
+    if (particles == 0) {
+        result.errors.push_back({"/discretization/spacing", "the specimen holds no lattice site at spacing " +
+                                                                fmt(c.discretization.spacing) + " m"});
+        return result;
+    }
+    if (particles > limits.max_particles) {
+        result.errors.push_back({"/discretization/spacing",
+                                 "discretizes to " + std::to_string(particles) + " particles, above the limit of " +
+                                     std::to_string(limits.max_particles)});
+        return result;
+    }
+    if (particles > std::numeric_limits<std::int32_t>::max()) {
+        result.errors.push_back({"/discretization/spacing", "too many particles for 32-bit bond indices"});
+        return result;
+    }
+    // Bond count bound before building: the lattice stencil per particle.
+    const double ratio = c.discretization.horizon / c.discretization.spacing;
+    const double stencil_bound = 4.19 * std::pow(ratio + 1, 3);  // (4/3) pi (ratio+1)^3 sites at most
+    if (particles * stencil_bound / 2 > 4.0 * limits.max_bonds) {
+        result.errors.push_back({"/discretization/horizon_factor",
+                                 "horizon/spacing = " + fmt(ratio) + " gives about " +
+                                     fmt(std::round(particles * stencil_bound / 2)) +
+                                     " bonds, far above the limit of " + std::to_string(limits.max_bonds)});
+        return result;
+    }
+
+    const auto body = detail::build_body(c);
+    check_particles(c, body, result.errors);
+    if (!result.errors.empty()) return result;
+
+    const double cm = micromodulus(c);
+    const auto family = detail::count_bonds(body, c, cm);
+    if (family.bonds > limits.max_bonds) {
+        result.errors.push_back({"/discretization/spacing", "discretizes to " + std::to_string(family.bonds) +
+                                                                " bonds, above the limit of " +
+                                                                std::to_string(limits.max_bonds)});
+        return result;
+    }
+    if (family.bonds == 0) {
+        result.errors.push_back({"/discretization/horizon_factor", "no two particles are within the horizon"});
+        return result;
+    }
+
+    CaseSize size;
+    size.particles = particles;
+    size.bonds = family.bonds;
+    // Bond arrays + row starts + per-particle state (reference, position, displacement,
+    // velocity, force per thread (2 assumed), volume, damage, stiffness).
+    size.memory_bytes = family.bonds * detail::BondFamily::bytes_per_bond + particles * (8 + 8 * 3 * 7 + 8 * 4);
+    size.stable_dt = std::sqrt(2.0 * c.material.density / family.max_stiffness_sum);
+    size.dt = c.solver.dt.value_or(c.solver.safety_factor * size.stable_dt);
+    if (c.solver.type == Solver::Type::explicit_dynamics && c.solver.dt && *c.solver.dt > size.stable_dt &&
+        c.solver.fail_when_unstable) {
+        result.errors.push_back({"/solver/dt", "must not exceed the stability bound sqrt(2 rho / sum_j (c/|xi|) V_j) = " +
+                                                   fmt(size.stable_dt) + " s, got " + fmt(*c.solver.dt) +
+                                                   " (set on_unstable to 'warn' to run anyway)"});
+        return result;
+    }
+    result.size = size;
+    result.value = std::move(c);
+    return result;
+}
+
+CaseLoadResult load_case_file(const std::string& path, const CaseLimits& limits) {
+    std::ifstream in(path);
+    if (!in) {
+        CaseLoadResult r;
+        r.errors.push_back({"", "cannot open " + path});
+        return r;
+    }
+    nlohmann::json doc;
+    try {
+        doc = nlohmann::json::parse(in);
+    } catch (const nlohmann::json::parse_error& e) {
+        CaseLoadResult r;
+        r.errors.push_back({"", std::string("not valid JSON: ") + e.what()});
+        return r;
+    }
+    return load_case(doc, limits);
+}
+
+}  // namespace peridyn

@@ -1,0 +1,42 @@
+// The bond kernel: PMB pairwise forces with irreversible breaking.
+//   f = mu * c * s * (xi + eta) / |xi + eta|,  s = (|xi + eta| - |xi|) / |xi|
+//   L_i = sum_j f_ij V_j w_ij   (w: partial-volume fraction; mu folded into w)
+// Each bond is evaluated once per step and its force applied to both ends.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "body.hpp"
+
+namespace peridyn::detail {
+
+class PmbForce {
+public:
+    PmbForce(double micromodulus, double critical_stretch, int threads);
+
+    // Splits rows into contiguous, bond-balanced blocks, one per thread.
+    void partition(const BondFamily& bonds);
+
+    // Internal force density L (3 per particle, N/m^3) at current positions
+    // `position` (3 per particle). Bonds whose stretch exceeds s0 are broken
+    // before their force is applied. Returns the number of bonds broken now.
+    // Deterministic for a given thread count.
+    std::int64_t compute(BondFamily& bonds, const std::vector<double>& position,
+                         const std::vector<double>& volume, std::vector<double>& force_density);
+
+    int threads() const { return threads_; }
+    double micromodulus() const { return c_; }
+    double critical_stretch() const { return s0_; }
+
+private:
+    double c_, s0_;
+    int threads_;
+    std::vector<std::int64_t> row_block_;           // threads+1 row boundaries
+    std::vector<std::vector<double>> scratch_;      // per thread > 0: private force density
+};
+
+// sum over both ends' bonds of (c / |xi|) V_other w: the stiffness bound per particle.
+std::vector<double> stiffness_sum(const BondFamily& bonds, const Body& body, double micromodulus);
+
+}  // namespace peridyn::detail

@@ -1,0 +1,472 @@
+// Staged loading of a PMB body: explicit velocity-Verlet time stepping, or
+// adaptive dynamic relaxation (adr.cpp), with prescribed-displacement drives.
+#include "peridyn/simulation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <omp.h>
+
+#include "body.hpp"
+#include "geometry.hpp"
+#include "pmb_force.hpp"
+#include "simulation_impl.hpp"
+
+namespace peridyn {
+
+using Clock = std::chrono::steady_clock;
+using detail::SimulationState;
+
+nlohmann::json RunSummary::to_json() const {
+    nlohmann::json j;
+    j["status"] = status == Status::succeeded ? "succeeded" : status == Status::cancelled ? "cancelled" : "failed";
+    if (!error.empty()) j["error"] = error;
+    j["particles"] = particles;
+    j["bonds"] = bonds;
+    j["broken_bonds"] = broken_bonds;
+    j["steps"] = steps;
+    j["dt_s"] = dt;
+    j["stable_dt_s"] = stable_dt;
+    j["wall_s"] = wall_s;
+    j["kernel_s"] = kernel_s;
+    j["neighbor_search_s"] = neighbor_search_s;
+    j["bond_evaluations_per_s"] = bond_evaluations_per_s;
+    j["bytes_per_bond"] = bytes_per_bond;
+    j["threads"] = threads;
+    j["integrator"] = integrator;
+    j["contact"] = false;  // no short-range contact pass: bonds only
+    j["thickness_treatment"] = thickness_treatment;
+    j["observables"] = nlohmann::json::array();
+    for (const auto& o : observables) {
+        j["observables"].push_back({{"name", o.name},
+                                    {"max_force_N", o.max_force_N},
+                                    {"displacement_at_max_m", o.displacement_at_max_m},
+                                    {"final_force_N", o.final_force_N},
+                                    {"final_displacement_m", o.final_displacement_m}});
+    }
+    if (!iterations_per_increment.empty()) {
+        j["iterations_per_increment"] = iterations_per_increment;
+        std::int64_t total = 0;
+        for (auto k : iterations_per_increment) total += k;
+        j["load_increments"] = iterations_per_increment.size();
+        j["relaxation_iterations"] = total;
+    }
+    return j;
+}
+
+namespace detail {
+
+std::string thickness_text(const Case& c) {
+    const auto& d = c.discretization;
+    std::string s;
+    if (d.layered) {
+        s = "layers: " + std::to_string(d.layers) + " over " + std::to_string(shape_thickness(c.geometry)) +
+            " m (volume h*h*t/layers), layer_spacing " + std::to_string(d.layer_spacing) + " m";
+    } else {
+        s = "lattice: cubic, spacing " + std::to_string(d.spacing) + " m in x, y and z";
+    }
+    return s;
+}
+
+SimulationState::SimulationState(const Case& c, const RunOptions& options)
+    : cs(c),
+      options(options),
+      body(build_body(c)),
+      bonds(build_bond_family(body, c)),
+      force(micromodulus(c), critical_stretch(c), options.threads) {
+    const std::int64_t n = body.size();
+    force.partition(bonds);
+    position = body.reference;
+    displacement.assign(3 * n, 0.0);
+    velocity.assign(3 * n, 0.0);
+    force_density.assign(3 * n, 0.0);
+    prescribed.assign(3 * n, 0);
+    prescribed_velocity.assign(3 * n, 0.0);
+
+    for (const auto& [name, r] : c.regions) {
+        auto& list = regions[name];
+        for (std::int64_t i = 0; i < n; ++i)
+            if (region_contains(r, body.reference[3 * i], body.reference[3 * i + 1], body.reference[3 * i + 2]))
+                list.push_back(static_cast<std::int32_t>(i));
+    }
+
+    if (c.discretization.surface_correction) apply_surface_correction();
+
+    const auto stiffness = stiffness_sum(bonds, body, force.micromodulus());
+    double max_k = 0;
+    for (double k : stiffness) max_k = std::max(max_k, k);
+    stable_dt = max_k > 0 ? std::sqrt(2.0 * c.material.density / max_k) : std::numeric_limits<double>::infinity();
+    dt = c.solver.dt.value_or(c.solver.safety_factor * stable_dt);
+
+    if (c.initial_velocity.present) {
+        const auto& iv = c.initial_velocity;
+        for (std::int32_t i : regions.at(iv.region)) {
+            for (int k = 0; k < 3; ++k) {
+                double v = iv.value[k];
+                if (iv.linear)
+                    for (int m = 0; m < 3; ++m) v += iv.gradient[k][m] * (body.reference[3 * i + m] - iv.origin[m]);
+                velocity[3 * i + k] = v;
+            }
+        }
+    }
+    for (const auto& k : c.constraints)
+        for (std::int32_t i : regions.at(k.region)) velocity[3 * i + int(k.component)] = 0.0;
+}
+
+void SimulationState::compute_forces() {
+    broken_bonds += force.compute(bonds, position, body.volume, force_density);
+    ++force_evaluations;
+}
+
+void SimulationState::begin_stage(const Stage& stage) {
+    std::fill(prescribed.begin(), prescribed.end(), 0);
+    std::fill(prescribed_velocity.begin(), prescribed_velocity.end(), 0.0);
+    for (const auto& k : cs.constraints)
+        for (std::int32_t i : regions.at(k.region)) prescribed[3 * i + int(k.component)] = 1;  // held at zero
+    for (const auto& d : stage.drives) {
+        if (d.mode == Drive::Mode::free) continue;
+        const double v = d.mode == Drive::Mode::velocity ? d.velocity * cs.solver.rate_scale : 0.0;
+        for (std::int32_t i : regions.at(d.region)) {
+            const std::int64_t dof = 3 * std::int64_t(i) + int(d.component);
+            if (prescribed[dof] && d.mode == Drive::Mode::velocity && v != 0.0) continue;  // constraints win
+            prescribed[dof] = 1;
+            prescribed_velocity[dof] = v;
+        }
+    }
+    for (std::size_t d = 0; d < prescribed.size(); ++d)
+        if (prescribed[d]) velocity[d] = prescribed_velocity[d];
+}
+
+double SimulationState::mean_displacement(const std::string& region, Component k) const {
+    const auto& list = regions.at(region);
+    double s = 0;
+    for (std::int32_t i : list) s += displacement[3 * i + int(k)];
+    return s / static_cast<double>(list.size());
+}
+
+double SimulationState::reaction_force(const std::string& region, Component k) const {
+    // The force the drive applies: it balances the internal force on the region's particles.
+    double s = 0;
+    for (std::int32_t i : regions.at(region)) s -= force_density[3 * i + int(k)] * body.volume[i];
+    return s;
+}
+
+void SimulationState::velocity_verlet_step() {
+    const std::int64_t ndof = static_cast<std::int64_t>(displacement.size());
+    const double h = dt, half = 0.5 * dt;
+    const double inv_rho = 1.0 / cs.material.density;
+    const double gamma = cs.solver.damping;
+    double* u = displacement.data();
+    double* v = velocity.data();
+    double* x = position.data();
+    const double* X = body.reference.data();
+    const double* L = force_density.data();
+    const unsigned char* fixed = prescribed.data();
+    const double* vp = prescribed_velocity.data();
+    const int threads = force.threads();
+    // Half kick with the forces of the current configuration, then drift.
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (std::int64_t d = 0; d < ndof; ++d) {
+        if (fixed[d]) {
+            v[d] = vp[d];
+        } else {
+            v[d] += half * (L[d] * inv_rho - gamma * v[d]);
+        }
+        u[d] += h * v[d];
+        x[d] = X[d] + u[d];
+    }
+    compute_forces();
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (std::int64_t d = 0; d < ndof; ++d) {
+        if (!fixed[d]) v[d] += half * (L[d] * inv_rho - gamma * v[d]);
+    }
+    ++step;
+    time += dt;
+}
+
+CurvePoint SimulationState::curve_point(int stage_index) const {
+    CurvePoint p;
+    p.step = step;
+    p.time_s = time;
+    p.stage_index = stage_index;
+    p.broken_bonds = broken_bonds;
+    for (const auto& o : cs.outputs.observables) {
+        p.displacement_m.push_back(mean_displacement(o.displacement_region, o.displacement_component));
+        p.force_N.push_back(reaction_force(o.force_region, o.force_component));
+    }
+    return p;
+}
+
+std::vector<double> SimulationState::damage() const {
+    const std::int64_t n = body.size();
+    std::vector<double> intact(n, 0.0);
+    const bool by_volume = cs.outputs.volume_weighted_damage;
+    for (std::int64_t i = 0; i < n; ++i) {
+        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
+            if (bonds.weight[b] == 0.0f) continue;
+            const std::int32_t j = bonds.neighbour[b];
+            if (by_volume) {
+                const double w = initial_weight.empty() ? bonds.weight[b] : initial_weight[b];
+                intact[i] += w * body.volume[j];
+                intact[j] += w * body.volume[i];
+            } else {
+                intact[i] += 1;
+                intact[j] += 1;
+            }
+        }
+    }
+    std::vector<double> phi(n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i) {
+        const double initial = by_volume ? bonds.initial_weighted_volume[i] : bonds.initial_bonds[i];
+        phi[i] = initial > 0 ? 1.0 - intact[i] / initial : 0.0;
+    }
+    return phi;
+}
+
+DamageSnapshot SimulationState::snapshot(int stage_index) const {
+    DamageSnapshot s;
+    s.step = step;
+    s.time_s = time;
+    s.stage_index = stage_index;
+    const auto phi = damage();
+    s.damage.assign(phi.begin(), phi.end());
+    s.displacement.assign(displacement.begin(), displacement.end());
+    return s;
+}
+
+Energies SimulationState::energies() const {
+    Energies e;
+    const std::int64_t n = body.size();
+    for (std::int64_t i = 0; i < n; ++i) {
+        const double m = cs.material.density * body.volume[i];
+        for (int k = 0; k < 3; ++k) e.kinetic_J += 0.5 * m * velocity[3 * i + k] * velocity[3 * i + k];
+    }
+    const double c = force.micromodulus();
+    for (std::int64_t i = 0; i < n; ++i) {
+        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
+            if (bonds.weight[b] == 0.0f) continue;
+            const std::int32_t j = bonds.neighbour[b];
+            double r2 = 0;
+            for (int k = 0; k < 3; ++k) {
+                const double d = position[3 * j + k] - position[3 * i + k];
+                r2 += d * d;
+            }
+            const double s = (std::sqrt(r2) - bonds.length0[b]) / bonds.length0[b];
+            e.strain_J += 0.5 * c * s * s * bonds.length0[b] * body.volume[i] * body.volume[j] * bonds.weight[b];
+        }
+    }
+    return e;
+}
+
+ParticleState SimulationState::particle_state() const {
+    ParticleState p;
+    const std::int64_t n = body.size();
+    p.x.resize(n), p.y.resize(n), p.z.resize(n);
+    p.ux.resize(n), p.uy.resize(n), p.uz.resize(n);
+    for (std::int64_t i = 0; i < n; ++i) {
+        p.x[i] = body.reference[3 * i], p.y[i] = body.reference[3 * i + 1], p.z[i] = body.reference[3 * i + 2];
+        p.ux[i] = displacement[3 * i], p.uy[i] = displacement[3 * i + 1], p.uz[i] = displacement[3 * i + 2];
+    }
+    p.damage = damage();
+    p.volume = body.volume;
+    return p;
+}
+
+// Runs the stages with the explicit integrator.
+class ExplicitDriver {
+public:
+    ExplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary) : s_(s), obs_(obs), sum_(summary) {}
+
+    void run() {
+        const auto& stages = s_.cs.stages;
+        const auto start = Clock::now();
+        auto last_report = start;
+        for (int si = 0; si < int(stages.size()); ++si) {
+            const Stage& st = stages[si];
+            s_.begin_stage(st);
+            const std::int64_t stage_start = s_.step;
+            double start_disp = 0;
+            if (st.end.type == EndCondition::Type::displacement)
+                start_disp = s_.mean_displacement(st.end.region, st.end.component);
+            double peak = 0;
+            bool done = false;
+            while (!done) {
+                const std::int64_t k = s_.step - stage_start;
+                if (k >= st.max_steps) {
+                    fail("stage '" + st.name + "' reached max_steps (" + std::to_string(st.max_steps) +
+                         ") before its end condition");
+                    return;
+                }
+                s_.velocity_verlet_step();
+                const std::int64_t ks = k + 1;
+                double stage_fraction = 0;
+                switch (st.end.type) {
+                    case EndCondition::Type::steps:
+                        stage_fraction = double(ks) / double(st.end.steps);
+                        done = ks >= st.end.steps;
+                        break;
+                    case EndCondition::Type::displacement: {
+                        const double u = s_.mean_displacement(st.end.region, st.end.component);
+                        const double span = st.end.value - start_disp;
+                        stage_fraction = span != 0 ? std::clamp((u - start_disp) / span, 0.0, 1.0) : 1.0;
+                        done = span == 0 || (u - st.end.value) * (start_disp - st.end.value) <= 0;
+                        break;
+                    }
+                    case EndCondition::Type::force_drop:
+                        stage_fraction = double(ks) / double(st.max_steps);
+                        break;
+                }
+                const bool curve_due = ks % s_.cs.outputs.curve_every == 0 || done;
+                if (curve_due) {
+                    auto p = s_.curve_point(si);
+                    for (std::size_t o = 0; o < p.force_N.size(); ++o) {
+                        if (!std::isfinite(p.force_N[o]) || !std::isfinite(p.displacement_m[o])) {
+                            fail("the solution became non-finite at step " + std::to_string(s_.step) +
+                                 " (unstable time step or runaway motion)");
+                            return;
+                        }
+                    }
+                    if (st.end.type == EndCondition::Type::force_drop) {
+                        const double f = std::fabs(p.force_N[observable_index(st.end.observable)]);
+                        peak = std::max(peak, f);
+                        if (peak > 0 && f < st.end.fraction * peak) done = true;
+                    }
+                    record(p);
+                }
+                if (s_.cs.outputs.snapshot_every > 0 && s_.step % s_.cs.outputs.snapshot_every == 0)
+                    obs_.on_snapshot(s_.snapshot(si));
+                if ((s_.step & 15) == 0 || done) {
+                    const auto now = Clock::now();
+                    if (std::chrono::duration<double>(now - last_report).count() >= s_.options.progress_interval_s ||
+                        done) {
+                        last_report = now;
+                        report(si, (si + std::min(stage_fraction, 1.0)) / stages.size(),
+                               std::chrono::duration<double>(now - start).count());
+                        if (obs_.cancel_requested()) {
+                            sum_.status = RunSummary::Status::cancelled;
+                            return;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+private:
+    std::size_t observable_index(const std::string& name) const {
+        const auto& obs = s_.cs.outputs.observables;
+        for (std::size_t k = 0; k < obs.size(); ++k)
+            if (obs[k].name == name) return k;
+        return 0;
+    }
+    void record(const CurvePoint& p) {
+        s_.curve.push_back(p);
+        obs_.on_curve_point(p);
+    }
+    void report(int si, double fraction, double elapsed) {
+        Progress pr;
+        pr.step = s_.step;
+        pr.stage_index = si;
+        pr.stage_name = s_.cs.stages[si].name;
+        pr.stage_count = int(s_.cs.stages.size());
+        pr.fraction = fraction;
+        pr.elapsed_s = elapsed;
+        pr.eta_s = fraction > 1e-6 ? elapsed * (1 - fraction) / fraction : -1;
+        if (!s_.curve.empty()) {
+            pr.force_N = s_.curve.back().force_N.at(0);
+            pr.displacement_m = s_.curve.back().displacement_m.at(0);
+        }
+        pr.broken_bonds = s_.broken_bonds;
+        obs_.on_progress(pr);
+    }
+    void fail(const std::string& why) {
+        sum_.status = RunSummary::Status::failed;
+        sum_.error = why;
+    }
+
+    SimulationState& s_;
+    RunObserver& obs_;
+    RunSummary& sum_;
+};
+
+}  // namespace detail
+
+struct Simulation::Impl {
+    Clock::time_point created = Clock::now();
+    detail::SimulationState state;
+    Impl(const Case& c, const RunOptions& o) : state(c, o) {
+        state.setup_s = std::chrono::duration<double>(Clock::now() - created).count() - state.bonds.neighbor_search_s;
+    }
+};
+
+Simulation::Simulation(const Case& c, RunOptions options) : impl_(std::make_unique<Impl>(c, options)) {}
+Simulation::~Simulation() = default;
+
+RunSummary Simulation::run(RunObserver& observer) {
+    auto& s = impl_->state;
+    RunSummary summary;
+    summary.particles = s.body.size();
+    summary.bonds = s.bonds.bond_count();
+    summary.dt = s.dt;
+    summary.stable_dt = s.stable_dt;
+    summary.neighbor_search_s = s.bonds.neighbor_search_s;
+    summary.bytes_per_bond = detail::BondFamily::bytes_per_bond;
+    summary.threads = s.force.threads();
+    summary.thickness_treatment = detail::thickness_text(s.cs);
+    summary.integrator = s.cs.solver.type == Solver::Type::adr ? "adaptive dynamic relaxation (Kilic & Madenci 2010)"
+                                                               : "velocity Verlet";
+    if (s.dt > s.stable_dt) {
+        observer.on_message("time step " + std::to_string(s.dt) + " s exceeds the stability bound " +
+                            std::to_string(s.stable_dt) + " s");
+    }
+    observer.on_body_ready(s.particle_state());
+
+    const auto t0 = Clock::now();
+    s.compute_forces();  // forces of the initial configuration for the first half kick
+    if (s.cs.solver.type == Solver::Type::adr) {
+        detail::run_adr(s, observer, summary);
+    } else {
+        detail::ExplicitDriver(s, observer, summary).run();
+    }
+    const double kernel_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    summary.kernel_s = kernel_s;
+    summary.steps = s.step;
+    summary.broken_bonds = s.broken_bonds;
+    summary.bond_evaluations_per_s =
+        kernel_s > 0 ? double(s.force_evaluations) * double(summary.bonds) / kernel_s : 0;
+    summary.wall_s = kernel_s + s.bonds.neighbor_search_s + s.setup_s;
+
+    for (std::size_t o = 0; o < s.cs.outputs.observables.size(); ++o) {
+        ObservableSummary os;
+        os.name = s.cs.outputs.observables[o].name;
+        for (const auto& p : s.curve) {
+            if (std::fabs(p.force_N[o]) > std::fabs(os.max_force_N)) {
+                os.max_force_N = p.force_N[o];
+                os.displacement_at_max_m = p.displacement_m[o];
+            }
+        }
+        if (!s.curve.empty()) {
+            os.final_force_N = s.curve.back().force_N[o];
+            os.final_displacement_m = s.curve.back().displacement_m[o];
+        }
+        summary.observables.push_back(os);
+    }
+    observer.on_snapshot(s.snapshot(std::max(0, int(s.cs.stages.size()) - 1)));
+    return summary;
+}
+
+std::int64_t Simulation::particle_count() const { return impl_->state.body.size(); }
+std::int64_t Simulation::bond_count() const { return impl_->state.bonds.bond_count(); }
+ParticleState Simulation::state() const { return impl_->state.particle_state(); }
+const std::vector<CurvePoint>& Simulation::curve() const { return impl_->state.curve; }
+Energies Simulation::energies() const { return impl_->state.energies(); }
+double Simulation::dt() const { return impl_->state.dt; }
+double Simulation::stable_dt() const { return impl_->state.stable_dt; }
+const std::vector<std::int32_t>& Simulation::region(const std::string& name) const {
+    return impl_->state.regions.at(name);
+}
+
+}  // namespace peridyn

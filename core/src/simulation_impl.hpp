@@ -1,0 +1,52 @@
+// The solver's state, shared by the explicit driver and adaptive dynamic relaxation.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "body.hpp"
+#include "peridyn/simulation.hpp"
+#include "pmb_force.hpp"
+
+namespace peridyn::detail {
+
+struct SimulationState {
+    SimulationState(const Case& c, const RunOptions& options);
+
+    Case cs;
+    RunOptions options;
+    Body body;
+    BondFamily bonds;
+    PmbForce force;
+    std::vector<float> initial_weight;  // partial-volume weights before the surface correction
+    std::map<std::string, std::vector<std::int32_t>> regions;
+
+    // Per degree of freedom (3 per particle).
+    std::vector<double> position, displacement, velocity, force_density;
+    std::vector<unsigned char> prescribed;    // 1: displacement prescribed this stage
+    std::vector<double> prescribed_velocity;  // m/s (rate_scale applied)
+
+    double dt = 0, stable_dt = 0, time = 0, setup_s = 0;
+    std::int64_t step = 0;
+    std::int64_t broken_bonds = 0;
+    std::int64_t force_evaluations = 0;
+    std::vector<CurvePoint> curve;
+
+    void compute_forces();
+    void begin_stage(const Stage& stage);
+    void velocity_verlet_step();
+    void apply_surface_correction();
+    double mean_displacement(const std::string& region, Component k) const;
+    double reaction_force(const std::string& region, Component k) const;
+    CurvePoint curve_point(int stage_index) const;
+    std::vector<double> damage() const;
+    DamageSnapshot snapshot(int stage_index) const;
+    Energies energies() const;
+    ParticleState particle_state() const;
+};
+
+void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary);
+std::string thickness_text(const Case& c);
+
+}  // namespace peridyn::detail

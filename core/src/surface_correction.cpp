@@ -1,0 +1,54 @@
+// Surface correction by the energy method (Madenci & Oterkus 2014; Le & Bobaru 2018):
+// particles near a free surface miss part of their family and are too soft.
+// Under a uniform uniaxial strain eps along k, the classical energy density is
+// W_k = (lambda + 2 mu) eps^2 / 2 = 0.6 E eps^2 (nu = 1/4); each particle's
+// peridynamic density W_k,i = sum_j (c s^2 |xi| / 4) V_j w gives the factor
+// g_k,i = W_k / W_k,i. A bond takes G_k = (g_k,i + g_k,j) / 2 per direction,
+// combined along its direction n as 1 / sqrt(sum_k (n_k / G_k)^2).
+#include <cmath>
+
+#include "simulation_impl.hpp"
+
+namespace peridyn::detail {
+
+void SimulationState::apply_surface_correction() {
+    const std::int64_t n = body.size();
+    const double c = force.micromodulus();
+    const double eps = 1e-3;  // any small strain: the ratio does not depend on it to first order
+    std::vector<double> W(3 * n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i) {
+        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
+            const std::int32_t j = bonds.neighbour[b];
+            const double L = bonds.length0[b];
+            for (int k = 0; k < 3; ++k) {
+                double r2 = 0;
+                for (int m = 0; m < 3; ++m) {
+                    const double d = (body.reference[3 * j + m] - body.reference[3 * i + m]) * (m == k ? 1 + eps : 1);
+                    r2 += d * d;
+                }
+                const double s = (std::sqrt(r2) - L) / L;
+                const double e = 0.25 * c * s * s * L * bonds.weight[b];
+                W[3 * i + k] += e * body.volume[j];
+                W[3 * j + k] += e * body.volume[i];
+            }
+        }
+    }
+    const double classical = 0.6 * cs.material.E * eps * eps;
+    initial_weight = bonds.weight;
+    for (std::int64_t i = 0; i < n; ++i) {
+        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
+            const std::int32_t j = bonds.neighbour[b];
+            double sum = 0;
+            for (int k = 0; k < 3; ++k) {
+                const double gi = W[3 * i + k] > 0 ? classical / W[3 * i + k] : 1.0;
+                const double gj = W[3 * j + k] > 0 ? classical / W[3 * j + k] : 1.0;
+                const double G = 0.5 * (gi + gj);
+                const double nk = (body.reference[3 * j + k] - body.reference[3 * i + k]) / bonds.length0[b];
+                sum += (nk / G) * (nk / G);
+            }
+            bonds.weight[b] = static_cast<float>(bonds.weight[b] / std::sqrt(sum));
+        }
+    }
+}
+
+}  // namespace peridyn::detail

@@ -1,0 +1,3 @@
+find_package(CLI11 REQUIRED)
+add_executable(peridyn main.cpp run_command.cpp validate_command.cpp progress_bar.cpp)
+target_link_libraries(peridyn PRIVATE peridyn::core CLI11::CLI11)

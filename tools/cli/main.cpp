@@ -1,0 +1,33 @@
+// peridyn: run, validate and reproduce peridynamic fracture cases locally.
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+
+int main(int argc, char** argv) {
+    using namespace peridyn::cli;
+    CLI::App app{"peridyn: 3D bond-based peridynamics (PMB) fracture simulator"};
+    app.require_subcommand(1);
+
+    ValidateOptions vo;
+    auto* validate = app.add_subcommand("validate", "Check a case file and print what it discretizes to");
+    validate->add_option("case", vo.case_path, "Case file (JSON)")->required();
+    validate->add_flag("--json", vo.json, "Machine-readable output");
+    validate->add_option("--max-particles", vo.max_particles, "Reject cases with more particles")->capture_default_str();
+
+    RunCommandOptions ro;
+    auto* run = app.add_subcommand("run", "Run a case and write its results");
+    run->add_option("case", ro.case_path, "Case file (JSON)")->required();
+    run->add_option("--out", ro.out_dir, "Output directory")->required();
+    run->add_option("--threads", ro.threads, "OpenMP threads (0: all cores)")->capture_default_str();
+    run->add_flag("--quiet", ro.quiet, "No progress output");
+    run->add_option("--max-particles", ro.max_particles, "Reject cases with more particles")->capture_default_str();
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e) == 0 ? 0 : 64;
+    }
+    if (*validate) return validate_command(vo);
+    if (*run) return run_command(ro);
+    return 64;
+}

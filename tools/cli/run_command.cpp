@@ -1,0 +1,122 @@
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "commands.hpp"
+#include "peridyn/case.hpp"
+#include "peridyn/output.hpp"
+#include "peridyn/simulation.hpp"
+#include "progress_bar.hpp"
+
+namespace peridyn::cli {
+
+namespace {
+
+volatile std::sig_atomic_t interrupted = 0;
+extern "C" void on_sigint(int) { interrupted = 1; }
+
+// Writes damage snapshots as numbered VTU files plus a .pvd collection.
+class CliObserver : public RunObserver {
+public:
+    CliObserver(const std::filesystem::path& dir, bool quiet) : dir_(dir), bar_(stderr, quiet) {}
+
+    void on_body_ready(const ParticleState& s) override {
+        x_ = s.x, y_ = s.y, z_ = s.z;
+    }
+    void on_progress(const Progress& p) override { bar_.update(p); }
+    void on_message(const std::string& m) override {
+        bar_.finish();
+        std::fprintf(stderr, "warning: %s\n", m.c_str());
+    }
+    void on_snapshot(const DamageSnapshot& s) override {
+        if (!series_.empty() && series_.back().step == s.step) return;  // final state already written
+        char name[64];
+        std::snprintf(name, sizeof name, "damage_%09lld.vtu", static_cast<long long>(s.step));
+        std::ofstream out(dir_ / name, std::ios::binary);
+        write_vtu(out, x_, y_, z_, s.damage, s.displacement);
+        series_.push_back({s.step, s.time_s, name});
+    }
+    bool cancel_requested() override { return interrupted != 0; }
+
+    void write_collection() {
+        std::vector<std::pair<double, std::string>> entries;
+        for (const auto& e : series_) entries.emplace_back(e.time_s, e.file);
+        std::ofstream out(dir_ / "damage.pvd");
+        write_pvd(out, entries);
+    }
+    void finish() { bar_.finish(); }
+
+private:
+    struct Entry {
+        std::int64_t step;
+        double time_s;
+        std::string file;
+    };
+    std::filesystem::path dir_;
+    ProgressBar bar_;
+    std::vector<double> x_, y_, z_;
+    std::vector<Entry> series_;
+};
+
+}  // namespace
+
+int run_command(const RunCommandOptions& o) {
+    CaseLimits limits;
+    limits.max_particles = o.max_particles;
+    const auto loaded = load_case_file(o.case_path, limits);
+    if (!loaded.ok()) {
+        for (const auto& e : loaded.errors) std::fprintf(stderr, "%s\n", e.to_string().c_str());
+        return invalid_case;
+    }
+    std::error_code ec;
+    std::filesystem::create_directories(o.out_dir, ec);
+    if (ec) {
+        std::fprintf(stderr, "cannot create %s: %s\n", o.out_dir.c_str(), ec.message().c_str());
+        return io_error;
+    }
+    const std::filesystem::path dir(o.out_dir);
+    const Case& c = *loaded.value;
+    if (!o.quiet)
+        std::fprintf(stderr, "%s: %lld particles, %lld bonds, dt %.4g s (stable %.4g s)\n", c.name.c_str(),
+                     static_cast<long long>(loaded.size.particles), static_cast<long long>(loaded.size.bonds),
+                     loaded.size.dt, loaded.size.stable_dt);
+
+    std::signal(SIGINT, on_sigint);
+    Simulation sim(c, RunOptions{o.threads, 0.2});
+    CliObserver observer(dir, o.quiet);
+    const RunSummary summary = sim.run(observer);
+    observer.finish();
+    observer.write_collection();
+
+    {
+        std::ofstream out(dir / "curve.csv");
+        write_curve_csv(out, c.outputs.observables, sim.curve());
+    }
+    {
+        std::ofstream out(dir / "particles.csv");
+        write_particles_csv(out, sim.state());
+    }
+    nlohmann::json j = summary.to_json();
+    j["case"] = c.name;
+    {
+        std::ofstream out(dir / "summary.json");
+        out << j.dump(2) << '\n';
+        if (!out) {
+            std::fprintf(stderr, "cannot write %s\n", (dir / "summary.json").c_str());
+            return io_error;
+        }
+    }
+    if (!o.quiet) {
+        std::fprintf(stderr, "%s after %lld steps in %.2f s (%.3g bond evaluations/s)\n", j["status"].get<std::string>().c_str(),
+                     static_cast<long long>(summary.steps), summary.wall_s, summary.bond_evaluations_per_s);
+        for (const auto& os : summary.observables)
+            std::fprintf(stderr, "  %s: max force %.6g N at displacement %.6g m\n", os.name.c_str(), os.max_force_N,
+                         os.displacement_at_max_m);
+        if (!summary.error.empty()) std::fprintf(stderr, "error: %s\n", summary.error.c_str());
+    }
+    return summary.status == RunSummary::Status::succeeded ? ok : run_failed;
+}
+
+}  // namespace peridyn::cli

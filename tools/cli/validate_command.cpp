@@ -1,0 +1,50 @@
+#include <cstdio>
+
+#include "commands.hpp"
+#include "peridyn/case.hpp"
+
+namespace peridyn::cli {
+
+int validate_command(const ValidateOptions& o) {
+    CaseLimits limits;
+    limits.max_particles = o.max_particles;
+    const auto result = load_case_file(o.case_path, limits);
+    if (!result.ok()) {
+        if (o.json) {
+            nlohmann::json j = {{"valid", false}, {"errors", nlohmann::json::array()}};
+            for (const auto& e : result.errors) j["errors"].push_back({{"path", e.path}, {"message", e.message}});
+            std::printf("%s\n", j.dump(2).c_str());
+        } else {
+            for (const auto& e : result.errors) std::fprintf(stderr, "%s\n", e.to_string().c_str());
+            std::fprintf(stderr, "%s: %zu error%s\n", o.case_path.c_str(), result.errors.size(),
+                         result.errors.size() == 1 ? "" : "s");
+        }
+        return invalid_case;
+    }
+    const auto& c = *result.value;
+    const auto& s = result.size;
+    if (o.json) {
+        nlohmann::json j = {{"valid", true},
+                            {"name", c.name},
+                            {"particles", s.particles},
+                            {"bonds", s.bonds},
+                            {"memory_bytes", s.memory_bytes},
+                            {"stable_dt_s", s.stable_dt},
+                            {"dt_s", s.dt},
+                            {"horizon_m", c.discretization.horizon},
+                            {"critical_stretch", critical_stretch(c)},
+                            {"micromodulus", micromodulus(c)}};
+        std::printf("%s\n", j.dump(2).c_str());
+    } else {
+        std::printf("%s: valid\n", o.case_path.c_str());
+        std::printf("  particles       %lld\n", static_cast<long long>(s.particles));
+        std::printf("  bonds           %lld (each counted once)\n", static_cast<long long>(s.bonds));
+        std::printf("  memory          %.1f MiB (estimate)\n", s.memory_bytes / 1048576.0);
+        std::printf("  horizon         %g m\n", c.discretization.horizon);
+        std::printf("  critical stretch %g\n", critical_stretch(c));
+        std::printf("  stable dt       %g s; dt used %g s\n", s.stable_dt, s.dt);
+    }
+    return ok;
+}
+
+}  // namespace peridyn::cli

@@ -76,7 +76,7 @@ class Problem:
     def label(self):
         return f"{self.edge}^3"
 
-    def lammps_input(self, steps):
+    def lammps_input(self, steps, dump_final=False):
         h, L = self.h, self.length
         v_half = STRAIN_RATE_PER_S * L / 2
         return f"""# {self.label} simple-cubic PMB block, written by bench/compare_with_lammps.py
@@ -102,7 +102,10 @@ compute         damage_sum all reduce sum c_damage
 thermo_style    custom step pe ke c_damage_sum
 thermo          {steps}
 timestep        {DT_S!r}
-run             {steps}
+""" + (f"""compute         displacement all displace/atom
+dump            final all custom {steps} final.dump id x y z c_displacement[1] c_displacement[2] c_displacement[3]
+dump_modify     final sort id format float %.17g
+""" if dump_final else "") + f"""run             {steps}
 """
 
     def peridyn_case(self, steps):
@@ -198,10 +201,10 @@ class Lammps:
         m = re.search(r"sizeof\(tagint\):\s*(\d+)-bit", out)
         self.tagint_bytes = int(m.group(1)) // 8 if m else 4
 
-    def run(self, problem, ranks, steps, workdir):
+    def run(self, problem, ranks, steps, workdir, dump_final=False):
         os.makedirs(workdir, exist_ok=True)
         with open(os.path.join(workdir, "in.block"), "w") as f:
-            f.write(problem.lammps_input(steps))
+            f.write(problem.lammps_input(steps, dump_final))
         for old in os.listdir(workdir):
             if old.startswith("peak_kib."):
                 os.remove(os.path.join(workdir, old))
@@ -253,7 +256,7 @@ class Peridyn:
     name = "peridyn"
 
     def __init__(self, exe):
-        self.exe = exe
+        self.exe = os.path.abspath(exe)  # runs start in their own directories
 
     def validate(self, case_path):
         out = subprocess.run([self.exe, "validate", case_path, "--json"], capture_output=True, text=True)
@@ -271,7 +274,7 @@ class Peridyn:
         env = dict(os.environ, OMP_NUM_THREADS=str(threads))
         peak_file = os.path.join(workdir, "peak_kib")
         cmd = ["/usr/bin/time", "-f", "%M", "-o", peak_file,
-               self.exe, "run", case_path, "--out", out_dir, "--threads", str(threads)]
+               self.exe, "run", case_path, "--out", out_dir, "--threads", str(threads), "--quiet"]
         rc, wall = run_logged(cmd, env, workdir, os.path.join(workdir, "run.out"))
         if rc != 0:
             raise RuntimeError(f"peridyn run exited {rc}; see {workdir}\n{tail(os.path.join(workdir, 'run.out'))}")
@@ -288,7 +291,7 @@ class Peridyn:
             "contact": summary.get("contact"),
             "peak_mib": read_peak_kib([peak_file]) / 1024,
             "broken_or_damage": summary.get("broken_bonds"),
-            "summary": summary,
+            "summary": summary, "out_dir": out_dir,
         }
 
 
@@ -353,8 +356,9 @@ def size_table(problem, results, bandwidth):
         if a and b and "error" not in a and "error" not in b:
             ratio = b["bond_evals_per_s"] / a["bond_evals_per_s"]
             results[(problem.edge, "ratio", cores)] = ratio
+            bpb = (b["bytes_per_bond"] / a["bytes_per_bond"]) if b.get("bytes_per_bond") and a.get("bytes_per_bond") else None
             lines.append(f"{cores:>5} {'ratio':<8} {'':>6} {'':>7} {ratio:>15.2f}x {ratio:>11.2f}x "
-                         f"{'':>7} {b['peak_mib'] / a['peak_mib']:>8.2f}x   (peridyn / LAMMPS)")
+                         f"{fmt(bpb, '.2f'):>6}x {b['peak_mib'] / a['peak_mib']:>8.2f}x   peridyn / LAMMPS")
     return lines
 
 
@@ -380,14 +384,15 @@ def breakdown_lines(problem, results):
 
 def per_step_paragraph(results, lammps):
     contact = None
-    for (edge, code, cores), r in results.items():
-        if code == "peridyn" and isinstance(r, dict) and "error" not in r and r.get("contact") is not None:
+    for key, r in results.items():
+        if key[1] == "peridyn" and isinstance(r, dict) and "error" not in r and r.get("contact") is not None:
             contact = r["contact"]
     if contact is None:
         peri_contact = ("summary.json carries no 'contact' field; the core's kernel "
                         "(core/src/pmb_force.hpp) documents bond forces only, so peridyn runs no contact pass")
     else:
-        peri_contact = f"summary.json reports contact = {json.dumps(contact)}"
+        peri_contact = ("no contact pass (summary.json: contact = false)" if contact is False
+                        else f"summary.json reports contact = {json.dumps(contact)}")
     return [
         "What each code computes per step:",
         f"  LAMMPS {lammps.version}, pair peri/pmb (MPI ranks, OMP_NUM_THREADS=1): a short-range contact pass over a",
@@ -404,6 +409,58 @@ def per_step_paragraph(results, lammps):
         "    2 x (tagint + double) per bond for the partner tag and r0 seen from both ends, plus 4 B per half-list pair.",
         "  Peak MiB: GNU time max RSS; for LAMMPS the sum over its ranks (each rank's own peak).",
     ]
+
+
+def lattice_index(x, y, z):
+    return tuple(int(round(c / SPACING_M - 0.5)) for c in (x, y, z))
+
+
+def lammps_final_displacements(dump_path):
+    """{lattice index: (ux, uy, uz)} from the last frame of the final.dump."""
+    lines = open(dump_path).read().splitlines()
+    start = max(i for i, l in enumerate(lines) if l.startswith("ITEM: ATOMS")) + 1
+    u = {}
+    for line in lines[start:]:
+        _, x, y, z, ux, uy, uz = line.split()
+        x, y, z, ux, uy, uz = map(float, (x, y, z, ux, uy, uz))
+        u[lattice_index(x - ux, y - uy, z - uz)] = (ux, uy, uz)
+    return u
+
+
+def peridyn_final_displacements(out_dir):
+    import csv
+
+    path = os.path.join(out_dir, "particles.csv")
+    u = {}
+    with open(path) as f:
+        for row in csv.DictReader(f):
+            u[lattice_index(float(row["x_m"]), float(row["y_m"]), float(row["z_m"]))] = (
+                float(row["ux_m"]), float(row["uy_m"]), float(row["uz_m"]))
+    return u
+
+
+def cross_check(problem, lammps, peridyn, steps, workdir):
+    """Same problem, same answer: final displacements of both codes, particle by particle."""
+    head = f"Cross-check, same problem in both codes ({problem.label}, {steps} steps, 1 core):"
+    if peridyn is None:
+        return [head, "  pending (no peridyn CLI)."]
+    try:
+        a = lammps.run(problem, 1, steps, os.path.join(workdir, "LAMMPS"), dump_final=True)
+        b = peridyn.run(problem, 1, steps, os.path.join(workdir, "peridyn"))
+        ua = lammps_final_displacements(os.path.join(workdir, "LAMMPS", "final.dump"))
+        ub = peridyn_final_displacements(b["out_dir"])
+    except Exception as e:  # noqa: BLE001 - reported in the output
+        return [head, f"  could not run: {e}"]
+    if set(ua) != set(ub):
+        return [head, f"  particle sets differ: LAMMPS {len(ua)}, peridyn {len(ub)}, common {len(set(ua) & set(ub))}"]
+    worst = max(math.dist(ua[k], ub[k]) for k in ua)
+    largest = max(math.hypot(*ua[k]) for k in ua)
+    rel = worst / largest if largest > 0 else float("inf")
+    verdict = "agree" if rel < 1e-6 else "DIFFER"
+    return [head,
+            f"  max over particles |u_peridyn - u_LAMMPS| = {worst:.3g} m, largest |u| = {largest:.3g} m: "
+            f"relative {rel:.2g} ({verdict}); broken bonds: LAMMPS damage sum {a['broken_or_damage']:g}, "
+            f"peridyn {b['broken_or_damage']}"]
 
 
 def run_scb(peridyn, case_path, workdir, threads):
@@ -469,6 +526,8 @@ def main():
     mode = "quick" if args.quick else "full"
     edges = [int(e) for e in args.edges.split(",")] if args.edges else EDGE_COUNTS[mode]
     target_s = args.target_kernel_s or TARGET_KERNEL_S[mode]
+    args.work = os.path.abspath(args.work)
+    args.stream = os.path.abspath(args.stream)
     os.makedirs(args.work, exist_ok=True)
     started = time.monotonic()
 
@@ -518,6 +577,9 @@ def main():
         if peridyn and (p.edge, "peridyn", 1) in results and "error" not in results[(p.edge, "peridyn", 1)]:
             results[(p.edge, "peridyn_validate")] = peridyn.validate(os.path.join(args.work, f"{p.edge}", "peridyn-1", "case.json"))
 
+    log("cross-check: final displacements of both codes on the smallest block ...")
+    check = cross_check(problems[0], lammps, peridyn, 200, os.path.join(args.work, "cross-check"))
+
     report = [f"peridyn vs LAMMPS, PMB bond kernel — bench/run.sh{' --quick' if args.quick else ''}{' --scb' if args.scb else ''}",
               f"Problem: free simple-cubic block, spacing h = {SPACING_M * 1e3:g} mm, horizon delta = {HORIZON_FACTOR} h, "
               f"E = {E_PA / 1e6:g} MPa, rho = {DENSITY_KG_PER_M3:g} kg/m^3, s0 = sigma_max/E = {SIGMA_MAX_PA / E_PA:.5f}, "
@@ -540,6 +602,7 @@ def main():
         report += size_table(p, results, bandwidth)
         report += breakdown_lines(p, results)
         report.append("")
+    report += check + [""]
     report += per_step_paragraph(results, lammps)
     if not peridyn:
         report += ["", f"peridyn: CLI not found ({args.peridyn}); its side is pending."]

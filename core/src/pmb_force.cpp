@@ -24,6 +24,52 @@ void PmbForce::partition(const BondFamily& bonds) {
     for (int t = 1; t < threads_; ++t) scratch_[t - 1].assign(3 * n, 0.0);
 }
 
+namespace {
+
+// One row block of the half list: F[i] accumulates in registers, F[j] is
+// scattered (j > i, so only this block's rows and later ones are touched).
+// s = (r - L) / L and f = c s w / r are folded into one division. (An
+// `omp simd` version with emulated gathers measured no faster on AVX-512.)
+template <bool UniformVolume>
+std::int64_t accumulate_rows(std::int64_t lo, std::int64_t hi, const std::int64_t* row, const std::int32_t* nbr,
+                             const double* len0, float* weight, const double* pos, const double* vol, double c,
+                             double s0, double* F) {
+    std::int64_t broken = 0;
+    const double cv = UniformVolume ? c * vol[0] : c;
+    for (std::int64_t i = lo; i < hi; ++i) {
+        const double xi = pos[3 * i], yi = pos[3 * i + 1], zi = pos[3 * i + 2];
+        const double vi = UniformVolume ? 1.0 : vol[i];
+        double fx = 0, fy = 0, fz = 0;
+        const std::int64_t b0 = row[i], b1 = row[i + 1];
+        for (std::int64_t b = b0; b < b1; ++b) {
+            const std::int64_t j = nbr[b];
+            const double dx = pos[3 * j] - xi, dy = pos[3 * j + 1] - yi, dz = pos[3 * j + 2] - zi;
+            const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+            const double L = len0[b];
+            const double stretch_num = r - L;  // s = stretch_num / L
+            const float w_old = weight[b];
+            const bool breaks = stretch_num > s0 * L;  // mu: 1 -> 0 the first step s > s0, for good
+            broken += (breaks && w_old != 0.0f) ? 1 : 0;
+            const float w = breaks ? 0.0f : w_old;
+            weight[b] = w;
+            const double k = cv * stretch_num * double(w) / (L * r);
+            const double vj = UniformVolume ? 1.0 : vol[j];
+            fx += k * vj * dx;
+            fy += k * vj * dy;
+            fz += k * vj * dz;
+            F[3 * j] -= k * vi * dx;
+            F[3 * j + 1] -= k * vi * dy;
+            F[3 * j + 2] -= k * vi * dz;
+        }
+        F[3 * i] += fx;
+        F[3 * i + 1] += fy;
+        F[3 * i + 2] += fz;
+    }
+    return broken;
+}
+
+}  // namespace
+
 std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& position,
                                const std::vector<double>& volume, std::vector<double>& force_density) {
     const std::int64_t n = static_cast<std::int64_t>(volume.size());
@@ -33,7 +79,12 @@ std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& pos
     float* weight = bonds.weight.data();
     const double* pos = position.data();
     const double* vol = volume.data();
-    const double c = c_, s0 = s0_;
+    if (uniform_volume_ < 0) {
+        uniform_volume_ = 1;
+        for (std::int64_t i = 1; i < n; ++i)
+            if (volume[i] != volume[0]) uniform_volume_ = 0;
+    }
+    const bool uniform = uniform_volume_ == 1;
     std::int64_t broken = 0;
 
 #pragma omp parallel num_threads(threads_) reduction(+ : broken)
@@ -43,34 +94,8 @@ std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& pos
         // Thread t writes only to particles >= lo (j > i >= lo).
         double* F = t == 0 ? force_density.data() : scratch_[t - 1].data();
         for (std::int64_t k = 3 * lo; k < 3 * n; ++k) F[k] = 0.0;
-
-        for (std::int64_t i = lo; i < hi; ++i) {
-            const double xi = pos[3 * i], yi = pos[3 * i + 1], zi = pos[3 * i + 2];
-            const double vi = vol[i];
-            double fx = 0, fy = 0, fz = 0;
-            for (std::int64_t b = row[i]; b < row[i + 1]; ++b) {
-                const std::int64_t j = nbr[b];
-                const double dx = pos[3 * j] - xi, dy = pos[3 * j + 1] - yi, dz = pos[3 * j + 2] - zi;
-                const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-                const double s = (r - len0[b]) / len0[b];
-                double w = weight[b];
-                if (s > s0 && w != 0.0f) {  // mu: 1 -> 0 the first step s > s0, for good
-                    weight[b] = 0.0f;
-                    w = 0.0;
-                    ++broken;
-                }
-                const double k = c * s * w / r;
-                fx += k * vol[j] * dx;
-                fy += k * vol[j] * dy;
-                fz += k * vol[j] * dz;
-                F[3 * j] -= k * vi * dx;
-                F[3 * j + 1] -= k * vi * dy;
-                F[3 * j + 2] -= k * vi * dz;
-            }
-            F[3 * i] += fx;
-            F[3 * i + 1] += fy;
-            F[3 * i + 2] += fz;
-        }
+        broken += uniform ? accumulate_rows<true>(lo, hi, row, nbr, len0, weight, pos, vol, c_, s0_, F)
+                          : accumulate_rows<false>(lo, hi, row, nbr, len0, weight, pos, vol, c_, s0_, F);
 #pragma omp barrier
         if (threads_ > 1) {
             // Fixed-order reduction of the private blocks: same result every run.

@@ -34,6 +34,7 @@ private:
     int threads_;
     std::vector<std::int64_t> row_block_;           // threads+1 row boundaries
     std::vector<std::vector<double>> scratch_;      // per thread > 0: private force density
+    int uniform_volume_ = -1;                       // -1 unknown, 0 no, 1 all particles share V
 };
 
 // sum over both ends' bonds of (c / |xi|) V_other w: the stiffness bound per particle.

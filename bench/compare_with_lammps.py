@@ -175,11 +175,27 @@ def read_peak_kib(paths):
     return total
 
 
+def busy_cpu_s():
+    """CPU time all processes have used since boot (user, nice, system, irq, softirq, steal)."""
+    with open("/proc/stat") as f:
+        fields = [int(v) for v in f.readline().split()[1:]]
+    user, nice, system, _idle, _iowait, irq, softirq, steal = (fields + [0] * 8)[:8]
+    return (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
+
+
+# Cores kept busy by other processes during the last run_logged call: the
+# machine is shared, so every figure carries the load it was measured under.
+last_other_load = {"cores": float("nan")}
+
+
 def run_logged(cmd, env, cwd, log_path):
     with open(log_path, "w") as out:
-        t0 = time.monotonic()
+        t0, busy0, own0 = time.monotonic(), busy_cpu_s(), os.times()
         rc = subprocess.call(cmd, env=env, cwd=cwd, stdout=out, stderr=subprocess.STDOUT)
-        return rc, time.monotonic() - t0
+        wall, busy1, own1 = time.monotonic() - t0, busy_cpu_s(), os.times()
+        own = (own1.children_user - own0.children_user) + (own1.children_system - own0.children_system)
+        last_other_load["cores"] = max(0.0, (busy1 - busy0 - own) / wall) if wall > 0 else float("nan")
+        return rc, wall
 
 
 def tail(path, lines=15):
@@ -248,7 +264,7 @@ class Lammps:
             "neighbor_builds": builds, "half_list_neighbours": half_neighbours,
             "bytes_per_bond": streamed / bonds, "bytes_per_bond_basis": "layout estimate",
             "peak_mib": peak_kib / 1024, "lammps_rank_mib": float(mem.group(1)) if mem else None,
-            "broken_or_damage": damage_sum,
+            "broken_or_damage": damage_sum, "other_load_cores": last_other_load["cores"], "workdir": workdir,
         }
 
 
@@ -291,7 +307,7 @@ class Peridyn:
             "contact": summary.get("contact"),
             "peak_mib": read_peak_kib([peak_file]) / 1024,
             "broken_or_damage": summary.get("broken_bonds"),
-            "summary": summary, "out_dir": out_dir,
+            "summary": summary, "out_dir": out_dir, "other_load_cores": last_other_load["cores"], "workdir": workdir,
         }
 
 
@@ -331,7 +347,7 @@ def fmt(x, spec):
 def size_table(problem, results, bandwidth):
     lines = []
     header = (f"{'cores':>5} {'code':<8} {'steps':>6} {'loop s':>7} {'particle-steps/s':>16} "
-              f"{'bond-evals/s':>12} {'B/bond':>7} {'peak MiB':>9} {'of BW bound':>11}")
+              f"{'bond-evals/s':>12} {'B/bond':>7} {'peak MiB':>9} {'of BW bound':>11} {'other load':>10}")
     lines.append(header)
     for cores in CORE_COUNTS:
         row = {}
@@ -351,7 +367,7 @@ def size_table(problem, results, bandwidth):
             lines.append(
                 f"{cores:>5} {code:<8} {r['steps']:>6} {r['loop_s']:>7.2f} {fmt_si(r['particle_steps_per_s']):>16} "
                 f"{fmt_si(r['bond_evals_per_s']):>12} {fmt(r.get('bytes_per_bond'), '.1f'):>7} "
-                f"{r['peak_mib']:>9.0f} {frac:>11}")
+                f"{r['peak_mib']:>9.0f} {frac:>11} {r['other_load_cores']:>10.2f}")
         a, b = row["LAMMPS"], row["peridyn"]
         if a and b and "error" not in a and "error" not in b:
             ratio = b["bond_evals_per_s"] / a["bond_evals_per_s"]
@@ -521,6 +537,7 @@ def main():
     ap.add_argument("--scb-case", default=os.path.join(os.path.dirname(__file__), "..", "proto", "cases", "scb-mode1.json"))
     ap.add_argument("--edges", help="comma-separated block edges (particles = edge^3), overrides the mode's sizes")
     ap.add_argument("--target-kernel-s", type=float, help="loop time aimed at per run")
+    ap.add_argument("--repeats", type=int, default=1, help="runs per code, size and core count; the fastest is reported")
     args = ap.parse_args()
 
     mode = "quick" if args.quick else "full"
@@ -558,24 +575,37 @@ def main():
                     results[key] = {"error": f"skipped: needs about {need:.0f} MiB, {mem_available_mib():.0f} MiB available"}
                     log(f"  {code.name} x{cores}: {results[key]['error']}")
                     continue
-                for attempt in range(2):
+                # Best of --repeats runs; a first run far too short to time
+                # (the step count came from a poor guess) is redone once, uncounted.
+                best, counted, runs, recalibrated = None, 0, 0, False
+                while counted < args.repeats:
                     steps = int(min(MAX_STEPS, max(MIN_STEPS, round(target_s * rate_guess[(code.name, cores)] / p.bonds))))
                     log(f"  {code.name} on {cores} core(s): {steps} steps ...")
+                    runs += 1
                     try:
-                        r = rates(code.run(p, cores, steps, os.path.join(args.work, f"{p.edge}", f"{code.name}-{cores}")))
+                        r = rates(code.run(p, cores, steps, os.path.join(args.work, f"{p.edge}", f"{code.name}-{cores}", f"run{runs}")))
                     except Exception as e:  # noqa: BLE001 - recorded and printed in the table
-                        results[key] = {"error": str(e)}
+                        if best is None:
+                            results[key] = {"error": str(e)}
                         log(f"    failed: {e}")
                         break
                     rate_guess[(code.name, cores)] = r["bond_evals_per_s"]
-                    results[key] = r
                     peak_per_particle[(code.name, cores)] = r["peak_mib"] / p.particles
-                    log(f"    loop {r['loop_s']:.2f} s, {fmt_si(r['bond_evals_per_s'])} bond-evals/s, peak {r['peak_mib']:.0f} MiB")
-                    # A first guess far off makes a run too short to time; redo it once, cheaply.
-                    if r["loop_s"] >= target_s / 4 or steps >= MAX_STEPS or p.particles > 200_000:
-                        break
-        if peridyn and (p.edge, "peridyn", 1) in results and "error" not in results[(p.edge, "peridyn", 1)]:
-            results[(p.edge, "peridyn_validate")] = peridyn.validate(os.path.join(args.work, f"{p.edge}", "peridyn-1", "case.json"))
+                    log(f"    loop {r['loop_s']:.2f} s, {fmt_si(r['bond_evals_per_s'])} bond-evals/s, "
+                        f"peak {r['peak_mib']:.0f} MiB, other load {r['other_load_cores']:.2f} cores")
+                    if (r["loop_s"] < target_s / 4 and steps < MAX_STEPS and p.particles <= 200_000
+                            and not recalibrated):
+                        recalibrated = True
+                        continue
+                    counted += 1
+                    if best is None or r["bond_evals_per_s"] > best["bond_evals_per_s"]:
+                        best = r
+                if best is not None:
+                    best["repeats"] = counted
+                    results[key] = best
+        b1 = results.get((p.edge, "peridyn", 1))
+        if peridyn and b1 and "error" not in b1:
+            results[(p.edge, "peridyn_validate")] = peridyn.validate(os.path.join(b1["workdir"], "case.json"))
 
     log("cross-check: final displacements of both codes on the smallest block ...")
     check = cross_check(problems[0], lammps, peridyn, 200, os.path.join(args.work, "cross-check"))
@@ -584,7 +614,10 @@ def main():
               f"Problem: free simple-cubic block, spacing h = {SPACING_M * 1e3:g} mm, horizon delta = {HORIZON_FACTOR} h, "
               f"E = {E_PA / 1e6:g} MPa, rho = {DENSITY_KG_PER_M3:g} kg/m^3, s0 = sigma_max/E = {SIGMA_MAX_PA / E_PA:.5f}, "
               f"partial volumes (LAMMPS's linear rule), dt = {DT_S:g} s,",
-              f"  initial v_x = {STRAIN_RATE_PER_S:g}/s * (x - centre) in both codes (no bond may break).", ""]
+              f"  initial v_x = {STRAIN_RATE_PER_S:g}/s * (x - centre) in both codes (no bond may break).",
+              f"Each figure: the fastest of {args.repeats} run(s); loops aimed at about {target_s:g} s. 'other load': cores kept busy",
+              "  by other processes during that run (/proc/stat less this harness's own children); above ~0.2 the machine",
+              "  was not quiet and the figures, 2-core ones most, are below what it can do.", ""]
     report += bw_lines + [""]
     for p in problems:
         counts = [f"lattice {p.bonds:,}"]
@@ -616,6 +649,13 @@ def main():
     r1, r2 = results.get((largest, "ratio", 1)), results.get((largest, "ratio", 2))
     report += ["", f"Harness wall time {time.monotonic() - started:.0f} s. Ratios: peridyn / LAMMPS bond evaluations per second, "
                f"largest size ({problems[-1].label}), measured in this run."]
+    loaded = [f"{code} x{cores} ({results[(largest, code, cores)]['other_load_cores']:.2f})"
+              for code in ("LAMMPS", "peridyn") for cores in CORE_COUNTS
+              if "error" not in results.get((largest, code, cores), {"error": 1})
+              and results[(largest, code, cores)]["other_load_cores"] > 0.2]
+    if loaded:
+        report.append("Warning: other processes were using the machine during the largest-size runs of " + ", ".join(loaded)
+                      + " cores; repeat on a quiet machine for figures to record.")
     last = f"ratio_1core={'n/a' if r1 is None else f'{r1:.2f}'} ratio_2core={'n/a' if r2 is None else f'{r2:.2f}'}"
     report.append(last)
 

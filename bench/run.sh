@@ -3,6 +3,7 @@
 #   bench/run.sh            blocks of 1e4, 1e5 and 1e6 particles, 1 and 2 cores each
 #   bench/run.sh --quick    1e4, 1e5 and 3e5 particles, shorter loops (under 5 minutes)
 #   bench/run.sh --scb      also time the mode-I SCB case (proto/cases/scb-mode1.json)
+#   bench/run.sh --repeats N   each measurement the fastest of N runs (default 1)
 # Installs LAMMPS, Open MPI and GNU time if missing, builds peridyn if its CLI is
 # missing, then runs bench/compare_with_lammps.py. Its last line reads
 #   ratio_1core=X ratio_2core=Y
@@ -15,13 +16,15 @@ cd "$here"
 
 py_args=()
 mode=full
-for arg in "$@"; do
-  case "$arg" in
+while (($#)); do
+  case "$1" in
     --quick) py_args+=(--quick); mode=quick ;;
     --scb) py_args+=(--scb) ;;
-    -h|--help) sed -n '2,11p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    *) echo "run.sh: unknown option '$arg' (expected --quick, --scb)" >&2; exit 64 ;;
+    --repeats) py_args+=(--repeats "${2:?--repeats needs a count}"); shift ;;
+    -h|--help) sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "run.sh: unknown option '$1' (expected --quick, --scb, --repeats N)" >&2; exit 64 ;;
   esac
+  shift
 done
 
 build_dir="${PERIDYN_BUILD_DIR:-$here/build}"

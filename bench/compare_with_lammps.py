@@ -479,7 +479,7 @@ def cross_check(problem, lammps, peridyn, steps, workdir):
             f"peridyn {b['broken_or_damage']}"]
 
 
-def run_scb(peridyn, case_path, workdir, threads):
+def run_scb(peridyn, case_path, workdir, threads, block_rate=None):
     lines = ["", f"Time to solution: mode-I SCB ({os.path.relpath(case_path)}), peridyn, {threads} thread(s)"]
     if not os.path.exists(case_path):
         return lines + [f"  {case_path} does not exist yet: not run."]
@@ -499,10 +499,14 @@ def run_scb(peridyn, case_path, workdir, threads):
     if rc != 0:
         return lines + [f"  peridyn run exited {rc}; see {workdir}", tail(os.path.join(workdir, "run.out"))]
     s = json.load(open(os.path.join(out_dir, "summary.json")))
-    timing = {k: v for k, v in s.items() if k.endswith("_s") and isinstance(v, (int, float))}
+    timing = {k: v for k, v in s.items() if k.endswith("_s") and not k.endswith("per_s") and not k.endswith("dt_s")
+              and isinstance(v, (int, float))}
     lines.append(f"  {s.get('particles'):,} particles, {s.get('bonds'):,} bonds, {s.get('steps'):,} steps, "
                  f"{s.get('broken_bonds', '-')} bonds broken; thickness: {s.get('thickness_treatment', '-')}")
-    lines.append(f"  time to solution {wall:.1f} s (process wall), peak {read_peak_kib([peak_file]) / 1024:.0f} MiB")
+    lines.append(f"  time to solution {wall:.1f} s (process wall), peak {read_peak_kib([peak_file]) / 1024:.0f} MiB; "
+                 f"dt {s.get('dt_s', float('nan')):.3g} s (stable {s.get('stable_dt_s', float('nan')):.3g} s), "
+                 f"{fmt_si(s.get('bond_evaluations_per_s'))} bond-evals/s in the loop; "
+                 f"other load {last_other_load['cores']:.2f} cores")
     parts = {k: timing[k] for k in ("kernel_s", "neighbor_search_s") if k in timing}
     rest = timing.get("wall_s", wall) - sum(parts.values())
     parts["rest (setup, curves, output)"] = rest
@@ -510,14 +514,21 @@ def run_scb(peridyn, case_path, workdir, threads):
     lines.append("  " + ", ".join(f"{k} {v:.1f} s ({100 * v / total:.0f}%)" for k, v in parts.items()))
     dominant = max(parts, key=parts.get)
     lines.append(f"  dominated by: {dominant}")
+    if block_rate and "kernel_s" in parts and s.get("steps"):
+        rate, label = block_rate
+        bond_s = s["bonds"] * s["steps"] / rate
+        lines.append(f"  estimate: at the {label} block's rate in this run ({fmt_si(rate)} bond-evals/s, {threads} threads) the "
+                     f"bond loop alone takes {bond_s:.1f} s of the {parts['kernel_s']:.1f} s kernel; the rest is per-step work "
+                     "outside it (integration, drives, observables, thread start-up)")
     other = {k: v for k, v in timing.items() if k not in ("kernel_s", "neighbor_search_s", "wall_s")}
     if other:
         lines.append("  other timers: " + ", ".join(f"{k} {v:.2f}" for k, v in other.items()))
     for ob in s.get("observables", []):
         mx, fin = ob.get("max_force_N"), ob.get("final_force_N")
         past = (fin is not None and mx is not None and abs(fin) < abs(mx))
+        share = abs(fin) / abs(mx) if mx else float("nan")
         lines.append(f"  {ob.get('name')}: peak {mx:.4g} N at {1e3 * ob.get('displacement_at_max_m', 0):.4g} mm; "
-                     f"final {fin:.4g} N at {1e3 * ob.get('final_displacement_m', 0):.4g} mm "
+                     f"final {fin:.4g} N ({100 * share:.0f}% of peak) at {1e3 * ob.get('final_displacement_m', 0):.4g} mm "
                      f"({'past the peak' if past else 'NOT past the peak'})")
     return lines
 
@@ -641,7 +652,9 @@ def main():
         report += ["", f"peridyn: CLI not found ({args.peridyn}); its side is pending."]
     if args.scb:
         if peridyn:
-            report += run_scb(peridyn, os.path.abspath(args.scb_case), os.path.join(args.work, "scb"), 2)
+            b2 = results.get((problems[0].edge, "peridyn", 2))
+            block_rate = (b2["bond_evals_per_s"], problems[0].label) if b2 and "error" not in b2 else None
+            report += run_scb(peridyn, os.path.abspath(args.scb_case), os.path.join(args.work, "scb"), 2, block_rate)
         else:
             report += ["", "SCB time to solution: pending (no peridyn CLI)."]
 

@@ -10,6 +10,9 @@ them consistent. Decisions (model.md) and their defaults:
   - mixed mode: left support at x = -15 mm.
   - tearing: supports move apart in x (left -x, right +x); in z anti-symmetric
     (left +z, right -z).
+  - surface correction: energy method. The layered body is ~3-4x too stiff in-plane
+    without it (layer volume h*h*t/3 with layer_spacing h); the correction scales
+    each bond so uniform-strain energy matches the classical value.
   - loading rates: 2 mm/min (bending), 20 mm/min (tearing) times rate_scale.
 """
 import json, os, sys
@@ -25,7 +28,7 @@ MATERIAL = {"model": "pmb", "E": 227e6, "density": 200,
             "critical_stretch": {"rule": "strength", "sigma_max": 5.36e6}}
 DISC = {"spacing": H, "horizon_factor": 3,
         "thickness": {"mode": "layers", "layers": 3, "layer_spacing": H},
-        "volume_correction": "partial"}
+        "volume_correction": "partial", "surface_correction": "energy"}
 SOLVER = {"type": "explicit", "dt": 1.5e-7, "on_unstable": "error", "rate_scale": RATE_SCALE}
 
 def line(x, y):

@@ -97,15 +97,18 @@ set             group all volume {self.volume!r}
 velocity        all ramp vx {-v_half!r} {v_half!r} x 0.0 {L!r} sum no units box
 neighbor        {LAMMPS_SKIN_FACTOR * h!r} bin
 fix             integrate all nve
-compute         damage all damage/atom
-compute         damage_sum all reduce sum c_damage
-thermo_style    custom step pe ke c_damage_sum
+thermo_style    custom step pe ke
 thermo          {steps}
 timestep        {DT_S!r}
 """ + (f"""compute         displacement all displace/atom
 dump            final all custom {steps} final.dump id x y z c_displacement[1] c_displacement[2] c_displacement[3]
 dump_modify     final sort id format float %.17g
 """ if dump_final else "") + f"""run             {steps}
+# Outside the timed loop: damage (broken-bond) sum at the end, from a zero-step run.
+compute         damage all damage/atom
+compute         damage_sum all reduce sum c_damage
+thermo_style    custom step pe ke c_damage_sum
+run             0 post no
 """
 
     def peridyn_case(self, steps):
@@ -248,7 +251,7 @@ class Lammps:
         half_neighbours = round(float(re.search(r"^Neighs:\s*(\S+) ave", text, re.M).group(1)) * procs)
         builds = int(re.search(r"Neighbor list builds = (\d+)", text).group(1))
         mem = re.search(r"Per MPI rank memory allocation \(min/avg/max\) = \S+ \| (\S+) \|", text)
-        # Last thermo row: step pe ke damage_sum.
+        # The timed run is the first; the damage sum is the zero-step run's thermo row: step pe ke damage_sum.
         rows = re.findall(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s+(\S+)\s*$", text, re.M)
         damage_sum = float(rows[-1][3]) if rows else float("nan")
         peak_kib = read_peak_kib(os.path.join(workdir, f"peak_kib.{r}") for r in range(ranks))
@@ -309,6 +312,26 @@ class Peridyn:
             "broken_or_damage": summary.get("broken_bonds"),
             "summary": summary, "out_dir": out_dir, "other_load_cores": last_other_load["cores"], "workdir": workdir,
         }
+
+
+def machine_line(peridyn_exe):
+    model = "unknown CPU"
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    with open("/proc/meminfo") as f:
+        mem_gib = int(f.readline().split()[1]) / 2**20
+    here = os.path.dirname(os.path.abspath(__file__))
+    git = subprocess.run(["git", "-C", here, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(["git", "-C", here, "status", "--porcelain", "--", "core", "tools"],
+                           capture_output=True, text=True).stdout.strip()
+    built = ""
+    if peridyn_exe and os.path.exists(peridyn_exe):
+        built = time.strftime(", peridyn CLI built %Y-%m-%d %H:%M", time.localtime(os.path.getmtime(peridyn_exe)))
+    return (f"Machine: {model}, {os.cpu_count()} cores, {mem_gib:.1f} GiB; source at {git or '?'}"
+            f"{' with uncommitted changes in core/ or tools/' if dirty else ''}{built}")
 
 
 def rates(r):
@@ -629,6 +652,7 @@ def main():
               f"Each figure: the fastest of {args.repeats} run(s); loops aimed at about {target_s:g} s. 'other load': cores kept busy",
               "  by other processes during that run (/proc/stat less this harness's own children); above ~0.2 the machine",
               "  was not quiet and the figures, 2-core ones most, are below what it can do.", ""]
+    report += [machine_line(args.peridyn), f"LAMMPS {lammps.version} ({lammps.lmp}), {args.mpirun}", ""]
     report += bw_lines + [""]
     for p in problems:
         counts = [f"lattice {p.bonds:,}"]

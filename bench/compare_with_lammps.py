@@ -323,7 +323,7 @@ def machine_line(peridyn_exe):
                 break
     with open("/proc/meminfo") as f:
         mem_gib = int(f.readline().split()[1]) / 2**20
-    here = os.path.dirname(os.path.abspath(__file__))
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
     git = subprocess.run(["git", "-C", here, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run(["git", "-C", here, "status", "--porcelain", "--", "core", "tools"],
                            capture_output=True, text=True).stdout.strip()

@@ -191,6 +191,17 @@ def busy_cpu_s():
 last_other_load = {"cores": float("nan")}
 
 
+def wait_for_quiet(limit_s, threshold_cores=0.2):
+    """Waits (at most limit_s) until other processes use less than threshold_cores over a second."""
+    deadline = time.monotonic() + limit_s
+    while True:
+        busy0 = busy_cpu_s()
+        time.sleep(1.0)
+        load = busy_cpu_s() - busy0
+        if load < threshold_cores or time.monotonic() >= deadline:
+            return load
+
+
 def run_logged(cmd, env, cwd, log_path):
     with open(log_path, "w") as out:
         t0, busy0, own0 = time.monotonic(), busy_cpu_s(), os.times()
@@ -571,6 +582,8 @@ def main():
     ap.add_argument("--scb-case", default=os.path.join(os.path.dirname(__file__), "..", "proto", "cases", "scb-mode1.json"))
     ap.add_argument("--edges", help="comma-separated block edges (particles = edge^3), overrides the mode's sizes")
     ap.add_argument("--target-kernel-s", type=float, help="loop time aimed at per run")
+    ap.add_argument("--wait-quiet", type=float, default=0, metavar="S",
+                    help="before each run wait up to S seconds for other processes to go below 0.2 cores")
     ap.add_argument("--repeats", type=int, default=1, help="runs per code, size and core count; the fastest is reported")
     args = ap.parse_args()
 
@@ -614,6 +627,9 @@ def main():
                 best, counted, runs, recalibrated = None, 0, 0, False
                 while counted < args.repeats:
                     steps = int(min(MAX_STEPS, max(MIN_STEPS, round(target_s * rate_guess[(code.name, cores)] / p.bonds))))
+                    if args.wait_quiet > 0:
+                        idle = wait_for_quiet(args.wait_quiet)
+                        log(f"  (other load before the run: {idle:.2f} cores)")
                     log(f"  {code.name} on {cores} core(s): {steps} steps ...")
                     runs += 1
                     try:

@@ -4,6 +4,7 @@
 #   bench/run.sh --quick    1e4, 1e5 and 3e5 particles, shorter loops (under 5 minutes)
 #   bench/run.sh --scb      also time the mode-I SCB case (proto/cases/scb-mode1.json)
 #   bench/run.sh --repeats N   each measurement the fastest of N runs (default 1)
+#   bench/run.sh --wait-quiet S   before each run wait up to S s for the shared machine to be idle
 # Installs LAMMPS, Open MPI and GNU time if missing, builds peridyn if its CLI is
 # missing, then runs bench/compare_with_lammps.py. Its last line reads
 #   ratio_1core=X ratio_2core=Y
@@ -21,8 +22,9 @@ while (($#)); do
     --quick) py_args+=(--quick); mode=quick ;;
     --scb) py_args+=(--scb) ;;
     --repeats) py_args+=(--repeats "${2:?--repeats needs a count}"); shift ;;
-    -h|--help) sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    *) echo "run.sh: unknown option '$1' (expected --quick, --scb, --repeats N)" >&2; exit 64 ;;
+    --wait-quiet) py_args+=(--wait-quiet "${2:?--wait-quiet needs seconds}"); shift ;;
+    -h|--help) sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "run.sh: unknown option '$1' (expected --quick, --scb, --repeats N, --wait-quiet S)" >&2; exit 64 ;;
   esac
   shift
 done

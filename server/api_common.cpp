@@ -1,0 +1,153 @@
+#include "api_common.hpp"
+
+#include <charconv>
+
+namespace peridyn::server {
+
+using nlohmann::json;
+
+namespace {
+std::optional<std::int64_t> parse_int(const std::string& text) {
+    std::int64_t value = 0;
+    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+    return value;
+}
+
+json parse_or_null(const std::optional<std::string>& text) {
+    if (!text) return nullptr;
+    return json::parse(*text, nullptr, false);
+}
+}  // namespace
+
+json parse_json_body(const RequestContext& ctx) {
+    auto type = std::string(ctx.request[http::field::content_type]);
+    auto semicolon = type.find(';');
+    auto media = type.substr(0, semicolon);
+    while (!media.empty() && media.back() == ' ') media.pop_back();
+    for (auto& c : media) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    // curl -d sends form encoding by default; its body is still the JSON the user meant.
+    bool acceptable = media.empty() || media == "application/json" || media == "text/plain" ||
+                      media == "application/x-www-form-urlencoded" ||
+                      (media.size() > 5 && media.ends_with("+json"));
+    if (!acceptable) {
+        throw ProblemError{http::status::unsupported_media_type,
+                           "the body must be JSON (Content-Type: application/json), got " + type,
+                           {{"Content-Type", "expected application/json"}}};
+    }
+    const auto& body = ctx.request.body();
+    if (body.empty()) {
+        throw ProblemError{http::status::bad_request, "the request needs a JSON body",
+                           {{"", "empty body"}}};
+    }
+    try {
+        return json::parse(body);
+    } catch (const json::parse_error& e) {
+        throw ProblemError{http::status::bad_request, "the body is not valid JSON",
+                           {{"", "not JSON at byte " + std::to_string(e.byte) + ": " + e.what()}}};
+    } catch (const json::exception& e) {  // e.g. a number overflowing a double
+        throw ProblemError{http::status::bad_request, "the body is not valid JSON", {{"", e.what()}}};
+    }
+}
+
+PageRequest page_request(const RequestContext& ctx) {
+    PageRequest page;
+    if (auto limit = ctx.query_value("limit")) {
+        auto value = parse_int(*limit);
+        if (!value || *value < 1 || *value > 200) {
+            throw ProblemError{http::status::bad_request, "bad limit",
+                               {{"limit", "must be an integer from 1 to 200, got `" + *limit + "`"}}};
+        }
+        page.limit = static_cast<int>(*value);
+    }
+    if (auto cursor = ctx.query_value("cursor"); cursor && !cursor->empty()) {
+        auto value = parse_int(*cursor);
+        if (!value || *value <= 0) {
+            throw ProblemError{http::status::bad_request, "bad cursor",
+                               {{"cursor", "must be a next_cursor value from an earlier page"}}};
+        }
+        page.before_id = *value;
+    }
+    return page;
+}
+
+json page_json(json items, int limit, std::optional<std::int64_t> last_id) {
+    bool full = static_cast<int>(items.size()) == limit;
+    return {{"items", std::move(items)},
+            {"next_cursor", full && last_id ? json(std::to_string(*last_id)) : json(nullptr)}};
+}
+
+void require_owner_or_admin(const RequestContext& ctx, std::int64_t owner_id, const std::string& what) {
+    const auto& user = ctx.caller();
+    if (user.id != owner_id && !user.admin) {
+        throw ProblemError{http::status::forbidden,
+                           "only the owner of " + what + " or an admin may do this; you are " + user.name};
+    }
+}
+
+CaseLoadResult validate_case(const json& document, std::int64_t max_particles) {
+    CaseLimits limits;
+    limits.max_particles = max_particles;
+    auto result = load_case(document, limits);
+    std::vector<FieldError> errors;
+    for (const auto& e : result.errors) errors.push_back({e.path, e.message});
+    if (result.ok() && result.size.particles > max_particles) {
+        // The core enforces limits too; this holds whatever it reports.
+        errors.push_back({"/discretization/spacing",
+                          "the case discretizes to " + std::to_string(result.size.particles) +
+                              " particles; the limit per job is " + std::to_string(max_particles)});
+    }
+    if (!errors.empty()) {
+        throw ProblemError{http::status::unprocessable_entity,
+                           "the case is invalid: " + std::to_string(errors.size()) + " error(s)",
+                           std::move(errors)};
+    }
+    return result;
+}
+
+JobRecord existing_job(Store& store, const RequestContext& ctx) {
+    auto id = id_param(ctx, "id");
+    auto job = store.get_job(id);
+    if (!job) throw ProblemError{http::status::not_found, "no job " + std::to_string(id)};
+    return *job;
+}
+
+json job_json(const JobRecord& j) {
+    auto base = "/api/v1/jobs/" + std::to_string(j.id);
+    return {{"id", j.id},
+            {"state", j.state},
+            {"owner", j.owner},
+            {"case_id", j.case_id ? json(*j.case_id) : json(nullptr)},
+            {"case_name", j.case_name},
+            {"particles", j.particles},
+            {"attempt", j.attempt},
+            {"cancel_requested", j.cancel_requested},
+            {"rerun_of", j.rerun_of ? json(*j.rerun_of) : json(nullptr)},
+            {"created_at", j.created_at},
+            {"started_at", j.started_at ? json(*j.started_at) : json(nullptr)},
+            {"finished_at", j.finished_at ? json(*j.finished_at) : json(nullptr)},
+            {"progress", parse_or_null(j.progress)},
+            {"summary", parse_or_null(j.summary)},
+            {"error", j.error ? json(*j.error) : json(nullptr)},
+            {"last_event_id", j.last_seq},
+            {"links",
+             {{"self", base},
+              {"events", base + "/events"},
+              {"curve", base + "/curve"},
+              {"summary", base + "/summary"},
+              {"snapshots", base + "/snapshots"},
+              {"vtu", base + "/vtu"}}}};
+}
+
+json case_json(const CaseRecord& c, bool with_document) {
+    json j = {{"id", c.id},
+              {"name", c.name},
+              {"owner", c.owner},
+              {"particles", c.particles},
+              {"bonds", c.bonds},
+              {"created_at", c.created_at}};
+    if (with_document) j["case"] = json::parse(c.document, nullptr, false);
+    return j;
+}
+
+}  // namespace peridyn::server

@@ -1,0 +1,41 @@
+// Pieces every API handler uses: body parsing, paging, ownership checks,
+// case validation through the core, and the JSON forms of records.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "peridyn/case.hpp"
+#include "router.hpp"
+#include "store.hpp"
+
+namespace peridyn::server {
+
+// The body as JSON; ProblemError 415 for a non-JSON content type, 400 when malformed.
+nlohmann::json parse_json_body(const RequestContext& ctx);
+
+struct PageRequest {
+    int limit = 50;
+    std::optional<std::int64_t> before_id;
+};
+// ?limit=1..200 and ?cursor= (as returned in next_cursor).
+PageRequest page_request(const RequestContext& ctx);
+nlohmann::json page_json(nlohmann::json items, int limit, std::optional<std::int64_t> last_id);
+
+// ProblemError 403 unless the caller owns the record or is an admin.
+void require_owner_or_admin(const RequestContext& ctx, std::int64_t owner_id, const std::string& what);
+
+// The core's verdict on a case document under the server's limits; throws
+// ProblemError 422 listing every error (paths are JSON Pointers into the case).
+CaseLoadResult validate_case(const nlohmann::json& document, std::int64_t max_particles);
+
+// The job of path parameter {id}; ProblemError 404 when there is none.
+JobRecord existing_job(Store& store, const RequestContext& ctx);
+
+nlohmann::json job_json(const JobRecord& job);
+nlohmann::json case_json(const CaseRecord& record, bool with_document);
+
+}  // namespace peridyn::server

@@ -1,0 +1,36 @@
+// Every limit and time-out of the service, each with a command-line flag.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace peridyn::server {
+
+struct ServerConfig {
+    std::string listen = "127.0.0.1:8080";
+    std::string db_path = "var/peridyn.db";
+    std::string web_dir;  // empty: no static files
+
+    int workers = 1;          // jobs run at once
+    int threads_per_job = 0;  // solver threads per job, 0: the core's default
+    int io_threads = 2;
+
+    std::size_t max_header_bytes = 16 * 1024;
+    std::size_t max_body_bytes = 8 * 1024 * 1024;
+    double read_timeout_s = 30;   // to receive one request, headers and body
+    double idle_timeout_s = 60;   // between requests on a kept-alive connection
+    double write_timeout_s = 30;  // to send one response or one event
+    int max_connections = 1024;
+
+    double heartbeat_s = 15;           // SSE comment line while nothing else is sent
+    double progress_interval_s = 0.25;  // at most this often a job's progress is stored and sent
+
+    int max_queued_per_user = 16;
+    std::int64_t max_particles = 2'000'000;
+    int max_attempts = 3;  // a job interrupted by this many server deaths fails
+
+    bool log_requests = false;
+};
+
+}  // namespace peridyn::server

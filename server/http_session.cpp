@@ -1,0 +1,161 @@
+#include "http_session.hpp"
+
+#include <chrono>
+#include <iostream>
+
+#include <boost/asio/dispatch.hpp>
+
+#include "server.hpp"
+#include "sse_stream.hpp"
+
+namespace peridyn::server {
+
+namespace beast = boost::beast;
+namespace net = boost::asio;
+using namespace std::chrono_literals;
+
+namespace {
+std::chrono::steady_clock::duration seconds(double s) {
+    return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+}  // namespace
+
+HttpSession::HttpSession(net::ip::tcp::socket&& socket, Server& server)
+    : stream_(std::move(socket)), server_(server) {
+    ++server_.open_connections;
+    beast::error_code ec;
+    auto peer = stream_.socket().remote_endpoint(ec);
+    peer_is_loopback_ = !ec && peer.address().is_loopback();
+}
+
+HttpSession::~HttpSession() { --server_.open_connections; }
+
+void HttpSession::run() {
+    net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::read_header, shared_from_this()));
+}
+
+void HttpSession::refuse() {
+    net::dispatch(stream_.get_executor(), [self = shared_from_this()] {
+        auto res = problem(http::status::service_unavailable, "too many connections; try again shortly");
+        res.set(http::field::retry_after, "1");
+        self->send(std::move(res), true);
+    });
+}
+
+void HttpSession::read_header() {
+    parser_.emplace();
+    parser_->header_limit(static_cast<std::uint32_t>(server_.config().max_header_bytes));
+    parser_->body_limit(server_.config().max_body_bytes);
+    const auto& cfg = server_.config();
+    stream_.expires_after(seconds(first_request_ ? cfg.read_timeout_s : cfg.idle_timeout_s));
+    http::async_read_header(stream_, buffer_, *parser_,
+                            beast::bind_front_handler(&HttpSession::on_header, shared_from_this()));
+}
+
+void HttpSession::on_header(beast::error_code ec, std::size_t) {
+    if (ec) return answer_read_error(ec);
+    first_request_ = false;
+    auto& req = parser_->get();
+    if (beast::iequals(req[http::field::expect], "100-continue")) {
+        // curl waits for this before sending a larger body.
+        continue_ = std::make_shared<http::response<http::empty_body>>(http::status::continue_, req.version());
+        stream_.expires_after(seconds(server_.config().write_timeout_s));
+        http::async_write(stream_, *continue_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+            if (ec) return self->stream_.close();
+            self->read_body();
+        });
+        return;
+    }
+    read_body();
+}
+
+void HttpSession::read_body() {
+    stream_.expires_after(seconds(server_.config().read_timeout_s));
+    http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_body, shared_from_this()));
+}
+
+void HttpSession::answer_read_error(beast::error_code ec) {
+    if (ec == http::error::end_of_stream || ec == net::error::connection_reset || ec == net::error::eof) {
+        beast::error_code ignored;
+        stream_.socket().shutdown(net::ip::tcp::socket::shutdown_send, ignored);
+        return;
+    }
+    if (ec == beast::error::timeout) {
+        if (parser_ && parser_->got_some()) {
+            return send(problem(http::status::request_timeout, "the request did not arrive in time"), true);
+        }
+        return stream_.close();
+    }
+    if (ec == http::error::header_limit) {
+        return send(problem(http::status::request_header_fields_too_large,
+                            "request headers exceed " + std::to_string(server_.config().max_header_bytes) + " bytes"),
+                    true);
+    }
+    if (ec == http::error::body_limit) {
+        return send(problem(http::status::payload_too_large,
+                            "request body exceeds " + std::to_string(server_.config().max_body_bytes) + " bytes"),
+                    true);
+    }
+    if (ec == net::error::operation_aborted) return;
+    send(problem(http::status::bad_request, "malformed HTTP request: " + ec.message()), true);
+}
+
+void HttpSession::on_body(beast::error_code ec, std::size_t) {
+    if (ec) return answer_read_error(ec);
+    auto request = parser_->release();
+    std::string route;
+    auto started = std::chrono::steady_clock::now();
+    Reply reply = server_.handle(request, peer_is_loopback_, route);
+    if (auto* stream = std::get_if<EventStreamRequest>(&reply)) {
+        server_.metrics().observe_request(std::string(request.method_string()), route, 200,
+                                          std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+        std::make_shared<SseStream>(std::move(stream_), server_, *stream)->start();
+        return;
+    }
+    auto& response = std::get<Response>(reply);
+    server_.metrics().observe_request(std::string(request.method_string()), route, response.result_int(),
+                                      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+    if (server_.config().log_requests) {
+        std::cerr << request.method_string() << " " << request.target() << " " << response.result_int() << "\n";
+    }
+    response.version(request.version());
+    bool close = !request.keep_alive() || server_.shutting_down();
+    if (request.method() == http::verb::head) {
+        auto size = response.body().size();
+        response.body().clear();
+        response.content_length(size);
+    }
+    send(std::move(response), close);
+}
+
+void HttpSession::send(Response&& response, bool close) {
+    response.set(http::field::server, "peridynd");
+    response.keep_alive(!close);
+    if (response.result() != http::status::no_content && response.find(http::field::content_length) == response.end()) {
+        response.prepare_payload();
+    }
+    response_ = std::make_shared<Response>(std::move(response));
+    stream_.expires_after(seconds(server_.config().write_timeout_s));
+    http::async_write(stream_, *response_, beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), close));
+}
+
+void HttpSession::on_write(bool close, beast::error_code ec, std::size_t) {
+    response_.reset();
+    if (ec) return stream_.close();
+    if (close) return linger_close();
+    read_header();
+}
+
+void HttpSession::linger_close() {
+    beast::error_code ignored;
+    stream_.socket().shutdown(net::ip::tcp::socket::shutdown_send, ignored);
+    stream_.expires_after(2s);
+    stream_.async_read_some(net::buffer(scratch_), beast::bind_front_handler(&HttpSession::on_linger, shared_from_this()));
+}
+
+void HttpSession::on_linger(beast::error_code ec, std::size_t) {
+    if (ec) return stream_.close();
+    stream_.async_read_some(net::buffer(scratch_), beast::bind_front_handler(&HttpSession::on_linger, shared_from_this()));
+}
+
+}  // namespace peridyn::server

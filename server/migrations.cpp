@@ -1,0 +1,168 @@
+#include "migrations.hpp"
+
+#include <array>
+#include <string_view>
+
+namespace peridyn::server {
+
+namespace {
+
+struct Migration {
+    int version;
+    std::string_view description;
+    std::string_view sql;
+};
+
+// Append only. A released migration is never edited: add the next one.
+constexpr std::array kMigrations{
+    Migration{1, "users and hashed bearer tokens", R"sql(
+CREATE TABLE users(
+  id INTEGER PRIMARY KEY,
+  name TEXT NOT NULL UNIQUE,
+  is_admin INTEGER NOT NULL DEFAULT 0,
+  created_at TEXT NOT NULL);
+CREATE TABLE tokens(
+  id INTEGER PRIMARY KEY,
+  user_id INTEGER NOT NULL REFERENCES users(id) ON DELETE CASCADE,
+  sha256 TEXT NOT NULL UNIQUE,
+  created_at TEXT NOT NULL,
+  revoked_at TEXT);
+)sql"},
+    Migration{2, "cases, jobs and their event log", R"sql(
+CREATE TABLE cases(
+  id INTEGER PRIMARY KEY,
+  owner_id INTEGER NOT NULL REFERENCES users(id),
+  name TEXT NOT NULL,
+  document TEXT NOT NULL,
+  particles INTEGER NOT NULL,
+  bonds INTEGER NOT NULL,
+  created_at TEXT NOT NULL);
+CREATE INDEX cases_owner ON cases(owner_id, id);
+CREATE TABLE jobs(
+  id INTEGER PRIMARY KEY,
+  owner_id INTEGER NOT NULL REFERENCES users(id),
+  case_id INTEGER REFERENCES cases(id) ON DELETE SET NULL,
+  rerun_of INTEGER REFERENCES jobs(id) ON DELETE SET NULL,
+  case_name TEXT NOT NULL,
+  document TEXT NOT NULL,
+  particles INTEGER NOT NULL,
+  state TEXT NOT NULL CHECK(state IN ('queued','running','succeeded','failed','cancelled')),
+  attempt INTEGER NOT NULL DEFAULT 0,
+  cancel_requested INTEGER NOT NULL DEFAULT 0,
+  created_at TEXT NOT NULL,
+  started_at TEXT,
+  finished_at TEXT,
+  progress TEXT,
+  summary TEXT,
+  error TEXT,
+  last_seq INTEGER NOT NULL DEFAULT 0);
+CREATE INDEX jobs_state ON jobs(state, id);
+CREATE INDEX jobs_owner ON jobs(owner_id, id);
+CREATE TABLE job_events(
+  job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  seq INTEGER NOT NULL,
+  kind TEXT NOT NULL,
+  data TEXT NOT NULL,
+  created_at TEXT NOT NULL,
+  PRIMARY KEY(job_id, seq)) WITHOUT ROWID;
+CREATE TABLE list_events(
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  job_id INTEGER NOT NULL,
+  kind TEXT NOT NULL,
+  data TEXT NOT NULL,
+  created_at TEXT NOT NULL);
+CREATE TABLE idempotency_keys(
+  user_id INTEGER NOT NULL REFERENCES users(id) ON DELETE CASCADE,
+  key TEXT NOT NULL,
+  request_sha256 TEXT NOT NULL,
+  job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  created_at TEXT NOT NULL,
+  PRIMARY KEY(user_id, key)) WITHOUT ROWID;
+)sql"},
+    Migration{3, "results: curve points, reference body, damage snapshots", R"sql(
+CREATE TABLE curve_points(
+  job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  idx INTEGER NOT NULL,
+  step INTEGER NOT NULL,
+  time_s REAL NOT NULL,
+  stage_index INTEGER NOT NULL,
+  broken_bonds INTEGER NOT NULL,
+  displacement_m TEXT NOT NULL,
+  force_N TEXT NOT NULL,
+  PRIMARY KEY(job_id, idx)) WITHOUT ROWID;
+CREATE TABLE job_bodies(
+  job_id INTEGER PRIMARY KEY REFERENCES jobs(id) ON DELETE CASCADE,
+  particles INTEGER NOT NULL,
+  positions BLOB NOT NULL);
+CREATE TABLE snapshots(
+  job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  idx INTEGER NOT NULL,
+  step INTEGER NOT NULL,
+  time_s REAL NOT NULL,
+  stage_index INTEGER NOT NULL,
+  particles INTEGER NOT NULL,
+  data BLOB NOT NULL,
+  PRIMARY KEY(job_id, idx));
+)sql"},
+};
+
+int scalar_int(Database& db, std::string_view sql) {
+    auto st = db.prepare(sql);
+    return st.step() ? static_cast<int>(st.int64(0)) : 0;
+}
+
+}  // namespace
+
+int latest_schema_version() { return kMigrations.back().version; }
+
+int migrate(Database& db, const std::string& path) {
+    int application_id = 0;
+    int table_count = 0;
+    try {
+        application_id = scalar_int(db, "PRAGMA application_id");
+        table_count = scalar_int(db, "SELECT count(*) FROM sqlite_schema");
+    } catch (const SqliteError& e) {
+        throw ForeignDatabase(path + " is not a SQLite database (" + e.what() + ")");
+    }
+    const bool fresh = table_count == 0 && application_id == 0;
+    if (!fresh && application_id != kApplicationId) {
+        throw ForeignDatabase(path + " is a SQLite database but not a peridyn store (application_id " +
+                              std::to_string(application_id) + "); refusing to touch it");
+    }
+    int current = 0;
+    if (!fresh) {
+        current = scalar_int(db, "SELECT coalesce(max(version), 0) FROM schema_version");
+        if (current > latest_schema_version()) {
+            throw ForeignDatabase(path + " has schema version " + std::to_string(current) +
+                                  ", newer than this peridynd knows (" +
+                                  std::to_string(latest_schema_version()) +
+                                  "); upgrade peridynd, the store is left as it is");
+        }
+    }
+
+    db.exec("PRAGMA journal_mode=WAL");
+    db.exec("PRAGMA synchronous=NORMAL");
+    db.exec("PRAGMA foreign_keys=ON");
+    if (fresh) {
+        Transaction tx(db);
+        db.exec("PRAGMA application_id=" + std::to_string(kApplicationId));
+        db.exec(
+            "CREATE TABLE schema_version(version INTEGER PRIMARY KEY, description TEXT NOT NULL, "
+            "applied_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ','now')))");
+        tx.commit();
+    }
+    for (const auto& m : kMigrations) {
+        if (m.version <= current) continue;
+        Transaction tx(db);
+        db.exec(m.sql);
+        db.prepare("INSERT INTO schema_version(version, description) VALUES(?, ?)")
+            .bind(1, m.version)
+            .bind(2, m.description)
+            .run();
+        tx.commit();
+        current = m.version;
+    }
+    return current;
+}
+
+}  // namespace peridyn::server

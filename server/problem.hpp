@@ -1,0 +1,34 @@
+// Responses: JSON bodies and RFC 9457 problem details
+// ({"type","title","status","detail","errors":[{"path","message"}]}).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <boost/beast/http.hpp>
+#include <nlohmann/json.hpp>
+
+namespace peridyn::server {
+
+namespace http = boost::beast::http;
+using Response = http::response<http::string_body>;
+
+struct FieldError {
+    std::string path;  // JSON Pointer into the request body, or the parameter's name
+    std::string message;
+};
+
+Response json_response(http::status status, const nlohmann::json& body);
+Response text_response(http::status status, std::string body, std::string content_type);
+Response problem(http::status status, std::string detail, std::vector<FieldError> errors = {});
+
+// Thrown by handlers; the dispatcher turns it into a problem response.
+struct ProblemError {
+    ProblemError(http::status s, std::string d, std::vector<FieldError> e = {})
+        : status(s), detail(std::move(d)), errors(std::move(e)) {}
+    http::status status;
+    std::string detail;
+    std::vector<FieldError> errors;
+};
+
+}  // namespace peridyn::server

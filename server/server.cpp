@@ -1,0 +1,179 @@
+#include "server.hpp"
+
+#include <chrono>
+#include <future>
+#include <iostream>
+#include <thread>
+
+#include <boost/asio/signal_set.hpp>
+
+#include "api_cases.hpp"
+#include "api_jobs.hpp"
+#include "api_results.hpp"
+#include "api_system.hpp"
+#include "http_listener.hpp"
+#include "job_worker.hpp"
+
+namespace peridyn::server {
+
+namespace net = boost::asio;
+
+void register_api_routes(Server& server) {
+    register_system_routes(server);
+    register_cases_routes(server);
+    register_jobs_routes(server);
+    register_results_routes(server);
+}
+
+Server::Server(ServerConfig config)
+    : config_(std::move(config)),
+      store_(config_.db_path, config_.io_threads + config_.workers + 2),
+      queue_(store_, hub_),
+      auth_(store_),
+      static_files_(config_.web_dir),
+      io_(std::max(1, config_.io_threads)) {
+    register_api_routes(*this);
+}
+
+Server::~Server() = default;
+
+Reply Server::handle(const Request& request, bool peer_is_loopback, std::string& route_out) {
+    try {
+        return dispatch(request, peer_is_loopback, route_out);
+    } catch (const ProblemError& e) {
+        return problem(e.status, e.detail, e.errors);
+    } catch (const nlohmann::json::exception& e) {
+        return problem(http::status::bad_request, std::string("bad JSON: ") + e.what(), {{"", e.what()}});
+    } catch (const SqliteError& e) {
+        std::cerr << "peridynd: store: " << e.what() << std::endl;
+        auto res = problem(http::status::service_unavailable, "the store is busy; retry shortly");
+        res.set(http::field::retry_after, "1");
+        return res;
+    } catch (const std::exception& e) {
+        std::cerr << "peridynd: " << request.method_string() << " " << request.target() << ": " << e.what()
+                  << std::endl;
+        return problem(http::status::internal_server_error, e.what());
+    }
+}
+
+Reply Server::dispatch(const Request& request, bool peer_is_loopback, std::string& route_out) {
+    route_out = "(none)";
+    std::string_view target = request.target();
+    if (target.empty() || target.front() != '/') {
+        return problem(http::status::bad_request, "the request target must be an absolute path");
+    }
+    auto question = target.find('?');
+    auto raw_path = target.substr(0, question);
+    auto raw_query = question == std::string_view::npos ? std::string_view() : target.substr(question + 1);
+    auto path = percent_decode(raw_path, false);
+    auto query = parse_query(raw_query);
+    if (!path) return problem(http::status::bad_request, "malformed percent-encoding in the path");
+    if (!query) return problem(http::status::bad_request, "malformed query string");
+
+    RequestContext ctx{request, *path, std::move(*query), {}, std::nullopt, peer_is_loopback};
+    bool api = path->starts_with("/api/") || *path == "/api" || *path == "/metrics";
+    auto match = router_.match(request.method(), *path);
+    if (!match.route) {
+        if (!match.allowed.empty()) {
+            std::string allow;
+            for (auto verb : match.allowed) allow += (allow.empty() ? "" : ", ") + std::string(http::to_string(verb));
+            auto res = problem(http::status::method_not_allowed,
+                               std::string(request.method_string()) + " is not allowed here; use " + allow);
+            res.set(http::field::allow, allow);
+            return res;
+        }
+        if (api) return problem(http::status::not_found, "no route " + *path);
+        if (request.method() != http::verb::get && request.method() != http::verb::head) {
+            return problem(http::status::method_not_allowed, "static files answer GET only");
+        }
+        route_out = "(static)";
+        return static_files_.serve(raw_path);
+    }
+    const Route& route = *match.route;
+    route_out = route.pattern;
+    ctx.params = std::move(match.params);
+
+    if (route.access != Access::open && !(route.access == Access::loopback_or_admin && peer_is_loopback)) {
+        std::optional<std::string> token;
+        auto header = request.find(http::field::authorization);
+        if (header != request.end()) {
+            token = bearer_token(header->value());
+            if (!token) {
+                auto res = problem(http::status::unauthorized, "malformed Authorization header",
+                                   {{"Authorization", "expected `Bearer <token>`"}});
+                res.set(http::field::www_authenticate, "Bearer");
+                return res;
+            }
+        } else if (route.access == Access::user_or_query_token) {
+            token = ctx.query_value("access_token");
+        }
+        if (!token) {
+            auto res = problem(http::status::unauthorized,
+                               "this route needs `Authorization: Bearer <token>`; create one with "
+                               "`peridynd token add NAME`",
+                               {{"Authorization", "missing"}});
+            res.set(http::field::www_authenticate, "Bearer");
+            return res;
+        }
+        ctx.user = auth_.authenticate(*token);
+        if (!ctx.user) {
+            auto res = problem(http::status::unauthorized, "unknown or revoked token",
+                               {{"Authorization", "token not recognised"}});
+            res.set(http::field::www_authenticate, "Bearer error=\"invalid_token\"");
+            return res;
+        }
+        if (route.access == Access::loopback_or_admin && !ctx.user->admin) {
+            return problem(http::status::forbidden, "from outside loopback this route is for admins");
+        }
+    }
+    return route.handler(ctx);
+}
+
+int Server::run() {
+    auto requeued = store_.requeue_interrupted(config_.max_attempts);
+    hub_.publish(requeued);
+    for (const auto& e : requeued) {
+        if (e.topic != 0) std::cerr << "peridynd: job " << e.topic << ": " << e.data << std::endl;
+    }
+
+    auto listener = std::make_shared<HttpListener>(io_, parse_listen_address(config_.listen), *this);
+    auto local = listener->local_endpoint();
+    std::string host = local.address().is_v6() ? "[" + local.address().to_string() + "]" : local.address().to_string();
+    std::cout << "peridynd listening on http://" << host << ":" << local.port() << std::endl;
+    std::cerr << "peridynd: store " << config_.db_path << " (schema " << store_.schema_version() << "), "
+              << config_.workers << " worker(s) x " << config_.threads_per_job << " thread(s)"
+              << (config_.web_dir.empty() ? "" : ", web " + config_.web_dir) << std::endl;
+    listener->run();
+
+    JobWorkers workers(config_, store_, hub_, queue_, metrics_);
+    workers.start();
+
+    std::promise<int> stop_signal;
+    net::signal_set signals(io_, SIGINT, SIGTERM);
+    signals.async_wait([&](boost::system::error_code ec, int signal) {
+        if (!ec) stop_signal.set_value(signal);
+    });
+
+    std::vector<std::thread> io_threads;
+    for (int i = 0; i < std::max(1, config_.io_threads); ++i) io_threads.emplace_back([this] { io_.run(); });
+
+    int signal = stop_signal.get_future().get();
+    std::cerr << "peridynd: signal " << signal << ": stopping" << std::endl;
+    shutting_down_ = true;
+    listener->stop();
+    queue_.stop();   // running solvers stop at their next poll ...
+    workers.join();  // ... and their jobs go back to the queue
+    hub_.broadcast_shutdown();
+    // Let streams send their last frame and in-flight responses finish.
+    auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+    while (open_event_streams > 0 && std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    io_.stop();
+    for (auto& t : io_threads) t.join();
+    std::cerr << "peridynd: stopped" << std::endl;
+    return 0;
+}
+
+}  // namespace peridyn::server

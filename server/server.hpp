@@ -1,0 +1,69 @@
+// The service assembled: store, event hub, queue and workers, router, and the
+// Asio I/O threads. Server::run() blocks until SIGTERM/SIGINT, then shuts
+// down in order: stop accepting, interrupt running jobs (re-queued), close
+// event streams, drain the I/O threads.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include <boost/asio/io_context.hpp>
+
+#include "auth.hpp"
+#include "config.hpp"
+#include "event_hub.hpp"
+#include "job_queue.hpp"
+#include "metrics.hpp"
+#include "router.hpp"
+#include "static_files.hpp"
+#include "store.hpp"
+
+namespace peridyn::server {
+
+class HttpListener;
+
+class Server {
+public:
+    explicit Server(ServerConfig config);
+    ~Server();
+
+    // Binds, prints "peridynd listening on http://HOST:PORT", serves until a signal.
+    int run();
+
+    // One request, on its connection's strand. route_out names the matched
+    // route pattern, for metrics.
+    Reply handle(const Request& request, bool peer_is_loopback, std::string& route_out);
+
+    const ServerConfig& config() const { return config_; }
+    Store& store() { return store_; }
+    EventHub& hub() { return hub_; }
+    JobQueue& queue() { return queue_; }
+    Metrics& metrics() { return metrics_; }
+    Router& router() { return router_; }
+    boost::asio::io_context& io() { return io_; }
+    bool shutting_down() const { return shutting_down_; }
+
+    std::atomic<std::int64_t> open_connections{0};
+    std::atomic<std::int64_t> open_event_streams{0};
+
+private:
+    Reply dispatch(const Request& request, bool peer_is_loopback, std::string& route_out);
+
+    ServerConfig config_;
+    Store store_;
+    EventHub hub_;
+    Metrics metrics_;
+    JobQueue queue_;
+    Authenticator auth_;
+    Router router_;
+    StaticFiles static_files_;
+    boost::asio::io_context io_;
+    std::atomic<bool> shutting_down_{false};
+};
+
+// Registers every route of the API on router (used by Server and by the
+// test that checks proto/openapi.yaml against the routes).
+void register_api_routes(Server& server);
+
+}  // namespace peridyn::server

@@ -1,0 +1,160 @@
+#include "sse_stream.hpp"
+
+#include <chrono>
+
+#include <boost/asio/post.hpp>
+#include <boost/asio/write.hpp>
+#include <nlohmann/json.hpp>
+
+#include "server.hpp"
+
+namespace peridyn::server {
+
+namespace beast = boost::beast;
+namespace net = boost::asio;
+
+namespace {
+constexpr std::size_t kMaxQueuedFrames = 20'000;  // a client this far behind is dropped
+constexpr int kReplayPage = 500;
+
+bool is_final_state(const StoredEvent& e) {
+    if (e.kind != "state") return false;
+    auto data = nlohmann::json::parse(e.data, nullptr, false);
+    if (!data.is_object()) return false;
+    auto state = data.value("state", "");
+    return state == "succeeded" || state == "failed" || state == "cancelled";
+}
+}  // namespace
+
+std::string sse_frame(const StoredEvent& e) {
+    std::string frame;
+    frame.reserve(e.data.size() + 40);
+    if (e.seq > 0) frame += "id: " + std::to_string(e.seq) + "\n";
+    frame += "event: " + e.kind + "\n";
+    // The data is JSON without raw newlines (nlohmann's dump escapes them).
+    frame += "data: " + e.data + "\n\n";
+    return frame;
+}
+
+SseStream::SseStream(beast::tcp_stream&& stream, Server& server, EventStreamRequest request)
+    : stream_(std::move(stream)),
+      server_(server),
+      topic_(request.topic),
+      last_sent_(request.last_event_id),
+      heartbeat_(stream_.get_executor()) {
+    ++server_.open_event_streams;
+}
+
+SseStream::~SseStream() { --server_.open_event_streams; }
+
+void SseStream::start() {
+    std::weak_ptr<SseStream> weak = weak_from_this();
+    auto executor = stream_.get_executor();
+    subscription_ = server_.hub().subscribe(topic_, [weak, executor](std::shared_ptr<const StoredEvent> e) {
+        net::post(executor, [weak, e] {
+            if (auto self = weak.lock()) self->deliver(*e);
+        });
+    });
+    enqueue(
+        "HTTP/1.1 200 OK\r\n"
+        "Server: peridynd\r\n"
+        "Content-Type: text/event-stream; charset=utf-8\r\n"
+        "Cache-Control: no-cache\r\n"
+        "X-Accel-Buffering: no\r\n"
+        "Connection: close\r\n\r\n"
+        "retry: 2000\n\n");
+    watch_peer();
+
+    // Subscribed first, then replayed: a live event that overtakes the replay
+    // is dropped by its sequence number, none falls between.
+    bool finished = false;
+    if (topic_ != 0) {
+        auto job = server_.store().get_job(topic_);
+        finished = !job || job->terminal();
+    }
+    for (;;) {
+        auto page = topic_ != 0 ? server_.store().job_events_after(topic_, last_sent_, kReplayPage)
+                                : server_.store().list_events_after(last_sent_, kReplayPage);
+        for (const auto& e : page) deliver(e);
+        if (static_cast<int>(page.size()) < kReplayPage || ending_) break;
+    }
+    if (finished && !ending_) end("job finished");
+    if (server_.shutting_down() && !ending_) end("server shutting down");
+    arm_heartbeat();
+}
+
+void SseStream::deliver(const StoredEvent& e) {
+    if (ending_ || closed_) return;
+    if (e.kind == "shutdown") return end("server shutting down");
+    if (e.seq > 0) {
+        if (e.seq <= last_sent_) return;
+        last_sent_ = e.seq;
+    }
+    enqueue(sse_frame(e));
+    if (topic_ != 0 && is_final_state(e)) end("job finished");
+}
+
+void SseStream::end(const std::string& reason) {
+    if (ending_) return;
+    enqueue(sse_frame(StoredEvent{topic_, 0, "end", nlohmann::json{{"reason", reason}}.dump()}));
+    ending_ = true;
+}
+
+void SseStream::enqueue(std::string frame) {
+    if (closed_) return;
+    if (queue_.size() >= kMaxQueuedFrames) return close();
+    queue_.push_back(std::move(frame));
+    if (!writing_) write_next();
+}
+
+void SseStream::write_next() {
+    if (queue_.empty()) {
+        if (ending_) close();
+        return;
+    }
+    writing_ = true;
+    stream_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(server_.config().write_timeout_s)));
+    net::async_write(stream_, net::buffer(queue_.front()),
+                     beast::bind_front_handler(&SseStream::on_write, shared_from_this()));
+}
+
+void SseStream::on_write(beast::error_code ec, std::size_t) {
+    writing_ = false;
+    if (ec) return close();
+    stream_.expires_never();
+    queue_.pop_front();
+    write_next();
+}
+
+// The client sends nothing on an event stream; a read completes only when it leaves.
+void SseStream::watch_peer() {
+    stream_.socket().async_read_some(net::buffer(peer_bytes_),
+                                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                                         if (ec) return self->close();
+                                         self->watch_peer();
+                                     });
+}
+
+void SseStream::arm_heartbeat() {
+    if (closed_) return;
+    heartbeat_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(server_.config().heartbeat_s)));
+    heartbeat_.async_wait([self = shared_from_this()](beast::error_code ec) {
+        if (ec || self->closed_) return;
+        if (self->queue_.empty() && !self->ending_) self->enqueue(": heartbeat\n\n");
+        self->arm_heartbeat();
+    });
+}
+
+void SseStream::close() {
+    if (closed_) return;
+    closed_ = true;
+    subscription_.reset();
+    heartbeat_.cancel();
+    beast::error_code ignored;
+    stream_.socket().shutdown(net::ip::tcp::socket::shutdown_both, ignored);
+    stream_.close();
+}
+
+}  // namespace peridyn::server

@@ -1,0 +1,54 @@
+// A Server-Sent Events response: replays the stored log after Last-Event-ID,
+// then forwards live events from the hub, with a heartbeat comment while
+// quiet. A job's stream ends after the job's final state; the job-list stream
+// runs until the client or the server goes away. Everything happens on the
+// connection's strand, one write at a time from one outgoing queue.
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <string>
+
+#include <boost/asio/steady_timer.hpp>
+#include <boost/beast/core.hpp>
+
+#include "event_hub.hpp"
+#include "router.hpp"
+
+namespace peridyn::server {
+
+class Server;
+
+class SseStream : public std::enable_shared_from_this<SseStream> {
+public:
+    SseStream(boost::beast::tcp_stream&& stream, Server& server, EventStreamRequest request);
+    ~SseStream();
+    void start();
+
+private:
+    void deliver(const StoredEvent& event);
+    void enqueue(std::string frame);
+    void write_next();
+    void on_write(boost::beast::error_code ec, std::size_t bytes);
+    void watch_peer();
+    void arm_heartbeat();
+    void end(const std::string& reason);
+    void close();
+
+    boost::beast::tcp_stream stream_;
+    Server& server_;
+    std::int64_t topic_;
+    std::int64_t last_sent_;
+    boost::asio::steady_timer heartbeat_;
+    std::deque<std::string> queue_;
+    std::array<char, 512> peer_bytes_{};
+    bool writing_ = false;
+    bool ending_ = false;
+    bool closed_ = false;
+    std::unique_ptr<EventHub::Subscription> subscription_;
+};
+
+// "id: N\nevent: KIND\ndata: JSON\n\n" (no id line for unstored events).
+std::string sse_frame(const StoredEvent& event);
+
+}  // namespace peridyn::server

@@ -1,0 +1,678 @@
+#include "store.hpp"
+
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "migrations.hpp"
+
+namespace peridyn::server {
+
+using nlohmann::json;
+
+std::string now_iso8601() {
+    auto now = std::chrono::system_clock::now();
+    auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+    std::time_t t = std::chrono::system_clock::to_time_t(now);
+    std::tm tm{};
+    gmtime_r(&t, &tm);
+    char buf[40];
+    std::size_t n = std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+    std::snprintf(buf + n, sizeof buf - n, ".%03dZ", static_cast<int>(ms));
+    return buf;
+}
+
+// A connection borrowed from the pool for the length of one store call.
+class Store::Lease {
+public:
+    Lease(Store& store, std::unique_ptr<Database> db) : store_(store), db_(std::move(db)) {}
+    ~Lease() {
+        std::lock_guard lock(store_.pool_mutex_);
+        store_.idle_.push_back(std::move(db_));
+        store_.pool_cv_.notify_one();
+    }
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    Database& operator*() { return *db_; }
+    Database* operator->() { return db_.get(); }
+
+private:
+    Store& store_;
+    std::unique_ptr<Database> db_;
+};
+
+Store::Lease Store::lease() {
+    std::unique_lock lock(pool_mutex_);
+    pool_cv_.wait(lock, [&] { return !idle_.empty(); });
+    auto db = std::move(idle_.back());
+    idle_.pop_back();
+    return Lease(*this, std::move(db));
+}
+
+Store::Store(const std::string& path, int connections, int busy_timeout_ms) {
+    std::filesystem::path p(path);
+    if (p.has_parent_path() && !std::filesystem::exists(p.parent_path())) {
+        std::filesystem::create_directories(p.parent_path());
+    }
+    auto first = std::make_unique<Database>(path, true, busy_timeout_ms);
+    schema_version_ = migrate(*first, path);
+    idle_.push_back(std::move(first));
+    for (int i = 1; i < std::max(1, connections); ++i) {
+        auto db = std::make_unique<Database>(path, false, busy_timeout_ms);
+        db->exec("PRAGMA foreign_keys=ON");
+        db->exec("PRAGMA synchronous=NORMAL");
+        idle_.push_back(std::move(db));
+    }
+}
+
+Store::~Store() = default;
+
+namespace {
+
+constexpr const char* kJobColumns =
+    "SELECT j.id, j.owner_id, u.name, j.case_id, j.rerun_of, j.case_name, j.particles, j.state, "
+    "j.attempt, j.cancel_requested, j.created_at, j.started_at, j.finished_at, j.progress, "
+    "j.summary, j.error, j.last_seq FROM jobs j JOIN users u ON u.id = j.owner_id ";
+
+JobRecord read_job(const Statement& st) {
+    JobRecord j;
+    j.id = st.int64(0);
+    j.owner_id = st.int64(1);
+    j.owner = st.text(2);
+    j.case_id = st.optional_int64(3);
+    j.rerun_of = st.optional_int64(4);
+    j.case_name = st.text(5);
+    j.particles = st.int64(6);
+    j.state = st.text(7);
+    j.attempt = static_cast<int>(st.int64(8));
+    j.cancel_requested = st.int64(9) != 0;
+    j.created_at = st.text(10);
+    j.started_at = st.optional_text(11);
+    j.finished_at = st.optional_text(12);
+    j.progress = st.optional_text(13);
+    j.summary = st.optional_text(14);
+    j.error = st.optional_text(15);
+    j.last_seq = st.int64(16);
+    return j;
+}
+
+std::optional<JobRecord> load_job(Database& db, std::int64_t id) {
+    auto st = db.prepare(std::string(kJobColumns) + "WHERE j.id = ?");
+    st.bind(1, id);
+    if (!st.step()) return std::nullopt;
+    return read_job(st);
+}
+
+StoredEvent append_job_event(Database& db, std::int64_t job_id, const std::string& kind,
+                             const std::string& data) {
+    auto seq_st = db.prepare("UPDATE jobs SET last_seq = last_seq + 1 WHERE id = ? RETURNING last_seq");
+    seq_st.bind(1, job_id);
+    if (!seq_st.step()) throw SqliteError("job " + std::to_string(job_id) + " vanished", 0);
+    std::int64_t seq = seq_st.int64(0);
+    seq_st.run();
+    db.prepare("INSERT INTO job_events(job_id, seq, kind, data, created_at) VALUES(?,?,?,?,?)")
+        .bind(1, job_id)
+        .bind(2, seq)
+        .bind(3, kind)
+        .bind(4, data)
+        .bind(5, now_iso8601())
+        .run();
+    return {job_id, seq, kind, data};
+}
+
+StoredEvent append_list_event(Database& db, std::int64_t job_id, const std::string& kind,
+                              const std::string& data) {
+    db.prepare("INSERT INTO list_events(job_id, kind, data, created_at) VALUES(?,?,?,?)")
+        .bind(1, job_id)
+        .bind(2, kind)
+        .bind(3, data)
+        .bind(4, now_iso8601())
+        .run();
+    return {0, db.last_insert_rowid(), kind, data};
+}
+
+// A state change goes to both logs: the job's own and the job list's.
+void emit_state(Database& db, std::int64_t job_id, const std::string& reason,
+                std::vector<StoredEvent>& out) {
+    auto job = load_job(db, job_id);
+    if (!job) return;
+    json data = {{"id", job->id},           {"state", job->state},       {"attempt", job->attempt},
+                 {"owner", job->owner},     {"case_name", job->case_name}, {"at", now_iso8601()}};
+    if (!reason.empty()) data["reason"] = reason;
+    if (job->error) data["error"] = *job->error;
+    if (job->cancel_requested && !job->terminal()) data["cancel_requested"] = true;
+    out.push_back(append_job_event(db, job_id, "state", data.dump()));
+    out.push_back(append_list_event(db, job_id, "state", data.dump()));
+}
+
+std::vector<double> json_doubles(const std::string& text) {
+    return json::parse(text).get<std::vector<double>>();
+}
+
+}  // namespace
+
+// ---- users and tokens ----
+
+void Store::add_token(const std::string& user, bool admin, const std::string& token_sha256) {
+    auto db = lease();
+    Transaction tx(*db);
+    auto now = now_iso8601();
+    db->prepare(
+          "INSERT INTO users(name, is_admin, created_at) VALUES(?, ?, ?) "
+          "ON CONFLICT(name) DO UPDATE SET is_admin = max(is_admin, excluded.is_admin)")
+        .bind(1, user)
+        .bind(2, admin ? 1 : 0)
+        .bind(3, now)
+        .run();
+    db->prepare(
+          "INSERT INTO tokens(user_id, sha256, created_at) "
+          "SELECT id, ?, ? FROM users WHERE name = ?")
+        .bind(1, token_sha256)
+        .bind(2, now)
+        .bind(3, user)
+        .run();
+    tx.commit();
+}
+
+std::vector<UserListing> Store::list_users() {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT u.name, u.is_admin, u.created_at, "
+        "(SELECT count(*) FROM tokens t WHERE t.user_id = u.id AND t.revoked_at IS NULL) "
+        "FROM users u ORDER BY u.name");
+    std::vector<UserListing> out;
+    while (st.step()) {
+        out.push_back({st.text(0), st.int64(1) != 0, static_cast<int>(st.int64(3)), st.text(2)});
+    }
+    return out;
+}
+
+int Store::revoke_tokens(const std::string& user) {
+    auto db = lease();
+    Transaction tx(*db);
+    db->prepare(
+          "UPDATE tokens SET revoked_at = ? WHERE revoked_at IS NULL AND "
+          "user_id = (SELECT id FROM users WHERE name = ?)")
+        .bind(1, now_iso8601())
+        .bind(2, user)
+        .run();
+    int n = db->changes();
+    tx.commit();
+    return n;
+}
+
+std::optional<User> Store::user_for_token(const std::string& token_sha256) {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT u.id, u.name, u.is_admin FROM tokens t JOIN users u ON u.id = t.user_id "
+        "WHERE t.sha256 = ? AND t.revoked_at IS NULL");
+    st.bind(1, token_sha256);
+    if (!st.step()) return std::nullopt;
+    return User{st.int64(0), st.text(1), st.int64(2) != 0};
+}
+
+std::optional<User> Store::user_by_name(const std::string& name) {
+    auto db = lease();
+    auto st = db->prepare("SELECT id, name, is_admin FROM users WHERE name = ?");
+    st.bind(1, name);
+    if (!st.step()) return std::nullopt;
+    return User{st.int64(0), st.text(1), st.int64(2) != 0};
+}
+
+// ---- cases ----
+
+CaseRecord Store::insert_case(std::int64_t owner_id, const std::string& name,
+                              const std::string& document, std::int64_t particles,
+                              std::int64_t bonds) {
+    auto db = lease();
+    Transaction tx(*db);
+    auto now = now_iso8601();
+    db->prepare(
+          "INSERT INTO cases(owner_id, name, document, particles, bonds, created_at) "
+          "VALUES(?,?,?,?,?,?)")
+        .bind(1, owner_id)
+        .bind(2, name)
+        .bind(3, document)
+        .bind(4, particles)
+        .bind(5, bonds)
+        .bind(6, now)
+        .run();
+    std::int64_t id = db->last_insert_rowid();
+    tx.commit();
+    auto st = db->prepare("SELECT name FROM users WHERE id = ?");
+    st.bind(1, owner_id);
+    std::string owner = st.step() ? st.text(0) : std::string();
+    return {id, owner_id, owner, name, document, particles, bonds, now};
+}
+
+std::optional<CaseRecord> Store::get_case(std::int64_t id) {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT c.id, c.owner_id, u.name, c.name, c.document, c.particles, c.bonds, c.created_at "
+        "FROM cases c JOIN users u ON u.id = c.owner_id WHERE c.id = ?");
+    st.bind(1, id);
+    if (!st.step()) return std::nullopt;
+    return CaseRecord{st.int64(0), st.int64(1), st.text(2), st.text(3),
+                      st.text(4),  st.int64(5), st.int64(6), st.text(7)};
+}
+
+std::vector<CaseRecord> Store::list_cases(std::optional<std::int64_t> owner_id,
+                                          std::optional<std::int64_t> before_id, int limit) {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT c.id, c.owner_id, u.name, c.name, c.particles, c.bonds, c.created_at "
+        "FROM cases c JOIN users u ON u.id = c.owner_id "
+        "WHERE (?1 IS NULL OR c.owner_id = ?1) AND (?2 IS NULL OR c.id < ?2) "
+        "ORDER BY c.id DESC LIMIT ?3");
+    st.bind(1, owner_id).bind(2, before_id).bind(3, limit);
+    std::vector<CaseRecord> out;
+    while (st.step()) {
+        out.push_back({st.int64(0), st.int64(1), st.text(2), st.text(3), "", st.int64(4),
+                       st.int64(5), st.text(6)});
+    }
+    return out;
+}
+
+bool Store::delete_case(std::int64_t id) {
+    auto db = lease();
+    Transaction tx(*db);
+    db->prepare("DELETE FROM cases WHERE id = ?").bind(1, id).run();
+    bool deleted = db->changes() > 0;
+    tx.commit();
+    return deleted;
+}
+
+// ---- jobs (API side) ----
+
+SubmitResult Store::submit_job(const NewJob& job, std::int64_t max_queued_per_owner) {
+    auto db = lease();
+    Transaction tx(*db);
+    SubmitResult result;
+    if (job.idempotency_key) {
+        auto st = db->prepare(
+            "SELECT request_sha256, job_id FROM idempotency_keys WHERE user_id = ? AND key = ?");
+        st.bind(1, job.owner_id).bind(2, *job.idempotency_key);
+        if (st.step()) {
+            result.outcome = st.text(0) == job.request_sha256
+                                 ? SubmitResult::Outcome::replayed
+                                 : SubmitResult::Outcome::idempotency_conflict;
+            if (auto existing = load_job(*db, st.int64(1))) result.job = *existing;
+            return result;
+        }
+    }
+    {
+        auto st = db->prepare("SELECT count(*) FROM jobs WHERE owner_id = ? AND state = 'queued'");
+        st.bind(1, job.owner_id);
+        st.step();
+        result.queued_for_owner = st.int64(0);
+        if (max_queued_per_owner > 0 && result.queued_for_owner >= max_queued_per_owner) {
+            result.outcome = SubmitResult::Outcome::queue_limit;
+            return result;
+        }
+    }
+    auto now = now_iso8601();
+    db->prepare(
+          "INSERT INTO jobs(owner_id, case_id, rerun_of, case_name, document, particles, state, "
+          "created_at) VALUES(?,?,?,?,?,?, 'queued', ?)")
+        .bind(1, job.owner_id)
+        .bind(2, job.case_id)
+        .bind(3, job.rerun_of)
+        .bind(4, job.case_name)
+        .bind(5, job.document)
+        .bind(6, job.particles)
+        .bind(7, now)
+        .run();
+    std::int64_t id = db->last_insert_rowid();
+    if (job.idempotency_key) {
+        db->prepare(
+              "INSERT INTO idempotency_keys(user_id, key, request_sha256, job_id, created_at) "
+              "VALUES(?,?,?,?,?)")
+            .bind(1, job.owner_id)
+            .bind(2, *job.idempotency_key)
+            .bind(3, job.request_sha256)
+            .bind(4, id)
+            .bind(5, now)
+            .run();
+    }
+    emit_state(*db, id, "submitted", result.events);
+    result.job = *load_job(*db, id);
+    tx.commit();
+    result.outcome = SubmitResult::Outcome::created;
+    return result;
+}
+
+std::optional<JobRecord> Store::get_job(std::int64_t id) {
+    auto db = lease();
+    return load_job(*db, id);
+}
+
+std::optional<std::string> Store::get_job_document(std::int64_t id) {
+    auto db = lease();
+    auto st = db->prepare("SELECT document FROM jobs WHERE id = ?");
+    st.bind(1, id);
+    if (!st.step()) return std::nullopt;
+    return st.text(0);
+}
+
+std::vector<JobRecord> Store::list_jobs(const JobFilter& filter) {
+    auto db = lease();
+    auto st = db->prepare(std::string(kJobColumns) +
+                          "WHERE (?1 IS NULL OR j.state = ?1) AND (?2 IS NULL OR j.owner_id = ?2) "
+                          "AND (?3 IS NULL OR j.id < ?3) ORDER BY j.id DESC LIMIT ?4");
+    st.bind(1, filter.state).bind(2, filter.owner_id).bind(3, filter.before_id).bind(4, filter.limit);
+    std::vector<JobRecord> out;
+    while (st.step()) out.push_back(read_job(st));
+    return out;
+}
+
+ChangeResult Store::request_cancel(std::int64_t id) {
+    auto db = lease();
+    Transaction tx(*db);
+    ChangeResult result;
+    auto job = load_job(*db, id);
+    if (!job) return result;
+    if (job->state == "queued") {
+        result.events = finish_locked(*db, id, "cancelled", std::nullopt, std::nullopt,
+                                      "cancelled before it started");
+    } else if (job->state == "running" && !job->cancel_requested) {
+        db->prepare("UPDATE jobs SET cancel_requested = 1 WHERE id = ?").bind(1, id).run();
+        emit_state(*db, id, "cancel requested", result.events);
+    }
+    result.job = load_job(*db, id);
+    tx.commit();
+    return result;
+}
+
+Store::DeleteOutcome Store::delete_job(std::int64_t id, std::vector<StoredEvent>& events) {
+    auto db = lease();
+    Transaction tx(*db);
+    auto job = load_job(*db, id);
+    if (!job) return DeleteOutcome::not_found;
+    if (job->state == "running") return DeleteOutcome::running;
+    json data = {{"id", id}, {"state", "deleted"}, {"owner", job->owner}, {"at", now_iso8601()}};
+    db->prepare("DELETE FROM jobs WHERE id = ?").bind(1, id).run();
+    events.push_back(append_list_event(*db, id, "deleted", data.dump()));
+    tx.commit();
+    return DeleteOutcome::deleted;
+}
+
+// ---- jobs (worker side) ----
+
+std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events) {
+    auto db = lease();
+    Transaction tx(*db);
+    auto st = db->prepare(
+        "UPDATE jobs SET state = 'running', attempt = attempt + 1, started_at = ?, "
+        "progress = NULL, error = NULL "
+        "WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY id LIMIT 1) "
+        "RETURNING id, document");
+    st.bind(1, now_iso8601());
+    if (!st.step()) return std::nullopt;
+    std::int64_t id = st.int64(0);
+    std::string document = st.text(1);
+    st.run();
+    // A new attempt starts its results from nothing; the event log keeps counting.
+    for (const char* table : {"curve_points", "snapshots", "job_bodies"}) {
+        db->prepare(std::string("DELETE FROM ") + table + " WHERE job_id = ?").bind(1, id).run();
+    }
+    emit_state(*db, id, "", events);
+    auto job = load_job(*db, id);
+    tx.commit();
+    job->document = std::move(document);
+    return job;
+}
+
+std::vector<StoredEvent> Store::requeue_interrupted(int max_attempts) {
+    auto db = lease();
+    Transaction tx(*db);
+    std::vector<StoredEvent> events;
+    std::vector<std::pair<std::int64_t, int>> running;
+    {
+        auto st = db->prepare("SELECT id, attempt FROM jobs WHERE state = 'running' ORDER BY id");
+        while (st.step()) running.emplace_back(st.int64(0), static_cast<int>(st.int64(1)));
+    }
+    for (auto [id, attempt] : running) {
+        if (attempt >= max_attempts) {
+            auto more = finish_locked(*db, id, "failed", std::nullopt,
+                                      "the server stopped during each of " +
+                                          std::to_string(attempt) + " attempts",
+                                      "interrupted too often");
+            events.insert(events.end(), more.begin(), more.end());
+        } else {
+            db->prepare("UPDATE jobs SET state = 'queued', cancel_requested = 0 WHERE id = ?")
+                .bind(1, id)
+                .run();
+            emit_state(*db, id, "server restarted while the job ran; re-queued", events);
+        }
+    }
+    tx.commit();
+    return events;
+}
+
+std::vector<StoredEvent> Store::requeue(std::int64_t job_id, const std::string& reason) {
+    auto db = lease();
+    Transaction tx(*db);
+    std::vector<StoredEvent> events;
+    db->prepare("UPDATE jobs SET state = 'queued', cancel_requested = 0 WHERE id = ? AND state = 'running'")
+        .bind(1, job_id)
+        .run();
+    if (db->changes() > 0) emit_state(*db, job_id, reason, events);
+    tx.commit();
+    return events;
+}
+
+std::vector<StoredEvent> Store::record_progress(std::int64_t job_id, const std::string& progress_json,
+                                                std::span<const CurvePoint> new_points,
+                                                std::int64_t first_index) {
+    auto db = lease();
+    Transaction tx(*db);
+    std::vector<StoredEvent> events;
+    if (!new_points.empty()) {
+        auto st = db->prepare(
+            "INSERT OR REPLACE INTO curve_points(job_id, idx, step, time_s, stage_index, "
+            "broken_bonds, displacement_m, force_N) VALUES(?,?,?,?,?,?,?,?)");
+        json points = json::array();
+        std::int64_t index = first_index;
+        for (const auto& p : new_points) {
+            st.reset();
+            st.bind(1, job_id)
+                .bind(2, index)
+                .bind(3, p.step)
+                .bind(4, p.time_s)
+                .bind(5, p.stage_index)
+                .bind(6, p.broken_bonds)
+                .bind(7, json(p.displacement_m).dump())
+                .bind(8, json(p.force_N).dump())
+                .run();
+            points.push_back({{"index", index},
+                              {"step", p.step},
+                              {"time_s", p.time_s},
+                              {"stage_index", p.stage_index},
+                              {"broken_bonds", p.broken_bonds},
+                              {"displacement_m", p.displacement_m},
+                              {"force_N", p.force_N}});
+            ++index;
+        }
+        events.push_back(append_job_event(*db, job_id, "curve", json{{"points", points}}.dump()));
+    }
+    if (!progress_json.empty()) {
+        db->prepare("UPDATE jobs SET progress = ? WHERE id = ?").bind(1, progress_json).bind(2, job_id).run();
+        events.push_back(append_job_event(*db, job_id, "progress", progress_json));
+    }
+    tx.commit();
+    return events;
+}
+
+void Store::store_body(std::int64_t job_id, std::int64_t particles, std::span<const std::byte> positions) {
+    auto db = lease();
+    Transaction tx(*db);
+    db->prepare("INSERT OR REPLACE INTO job_bodies(job_id, particles, positions) VALUES(?,?,?)")
+        .bind(1, job_id)
+        .bind(2, particles)
+        .bind_blob(3, positions)
+        .run();
+    tx.commit();
+}
+
+std::vector<StoredEvent> Store::store_snapshot(std::int64_t job_id, std::int64_t index,
+                                               const DamageSnapshot& meta,
+                                               std::span<const std::byte> blob) {
+    auto db = lease();
+    Transaction tx(*db);
+    db->prepare(
+          "INSERT OR REPLACE INTO snapshots(job_id, idx, step, time_s, stage_index, particles, data) "
+          "VALUES(?,?,?,?,?,?,?)")
+        .bind(1, job_id)
+        .bind(2, index)
+        .bind(3, meta.step)
+        .bind(4, meta.time_s)
+        .bind(5, meta.stage_index)
+        .bind(6, static_cast<std::int64_t>(meta.damage.size()))
+        .bind_blob(7, blob)
+        .run();
+    json data = {{"index", index}, {"step", meta.step}, {"time_s", meta.time_s},
+                 {"stage_index", meta.stage_index}};
+    std::vector<StoredEvent> events{append_job_event(*db, job_id, "snapshot", data.dump())};
+    tx.commit();
+    return events;
+}
+
+std::vector<StoredEvent> Store::append_message(std::int64_t job_id, const std::string& message) {
+    auto db = lease();
+    Transaction tx(*db);
+    std::vector<StoredEvent> events{
+        append_job_event(*db, job_id, "message", json{{"message", message}}.dump())};
+    tx.commit();
+    return events;
+}
+
+std::vector<StoredEvent> Store::finish_job(std::int64_t job_id, const std::string& state,
+                                           const std::optional<std::string>& summary_json,
+                                           const std::optional<std::string>& error) {
+    auto db = lease();
+    Transaction tx(*db);
+    auto events = finish_locked(*db, job_id, state, summary_json, error, "");
+    tx.commit();
+    return events;
+}
+
+std::vector<StoredEvent> Store::finish_locked(Database& db, std::int64_t job_id,
+                                              const std::string& state,
+                                              const std::optional<std::string>& summary_json,
+                                              const std::optional<std::string>& error,
+                                              const std::string& reason) {
+    std::vector<StoredEvent> events;
+    db.prepare(
+          "UPDATE jobs SET state = ?, finished_at = ?, summary = ?, error = ? "
+          "WHERE id = ? AND state IN ('queued', 'running')")
+        .bind(1, state)
+        .bind(2, now_iso8601())
+        .bind(3, summary_json)
+        .bind(4, error)
+        .bind(5, job_id)
+        .run();
+    if (db.changes() > 0) emit_state(db, job_id, reason, events);
+    return events;
+}
+
+// ---- event logs ----
+
+std::vector<StoredEvent> Store::job_events_after(std::int64_t job_id, std::int64_t seq, int limit) {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT seq, kind, data FROM job_events WHERE job_id = ? AND seq > ? ORDER BY seq LIMIT ?");
+    st.bind(1, job_id).bind(2, seq).bind(3, limit);
+    std::vector<StoredEvent> out;
+    while (st.step()) out.push_back({job_id, st.int64(0), st.text(1), st.text(2)});
+    return out;
+}
+
+std::vector<StoredEvent> Store::list_events_after(std::int64_t seq, int limit) {
+    auto db = lease();
+    auto st = db->prepare("SELECT seq, kind, data FROM list_events WHERE seq > ? ORDER BY seq LIMIT ?");
+    st.bind(1, seq).bind(2, limit);
+    std::vector<StoredEvent> out;
+    while (st.step()) out.push_back({0, st.int64(0), st.text(1), st.text(2)});
+    return out;
+}
+
+// ---- results ----
+
+std::vector<CurveRow> Store::curve(std::int64_t job_id) {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT idx, step, time_s, stage_index, broken_bonds, displacement_m, force_N "
+        "FROM curve_points WHERE job_id = ? ORDER BY idx");
+    st.bind(1, job_id);
+    std::vector<CurveRow> out;
+    while (st.step()) {
+        CurveRow row;
+        row.index = st.int64(0);
+        row.point.step = st.int64(1);
+        row.point.time_s = st.real(2);
+        row.point.stage_index = static_cast<int>(st.int64(3));
+        row.point.broken_bonds = st.int64(4);
+        row.point.displacement_m = json_doubles(st.text(5));
+        row.point.force_N = json_doubles(st.text(6));
+        out.push_back(std::move(row));
+    }
+    return out;
+}
+
+std::vector<SnapshotInfo> Store::snapshots(std::int64_t job_id) {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT idx, step, time_s, stage_index, particles, length(data) FROM snapshots "
+        "WHERE job_id = ? ORDER BY idx");
+    st.bind(1, job_id);
+    std::vector<SnapshotInfo> out;
+    while (st.step()) {
+        out.push_back({st.int64(0), st.int64(1), st.real(2), static_cast<int>(st.int64(3)),
+                       st.int64(4), st.int64(5)});
+    }
+    return out;
+}
+
+std::optional<std::vector<std::byte>> Store::snapshot_blob(std::int64_t job_id, std::int64_t index,
+                                                           SnapshotInfo* info) {
+    auto db = lease();
+    // index -1: the latest snapshot.
+    auto st = db->prepare(
+        "SELECT idx, step, time_s, stage_index, particles, length(data), data FROM snapshots "
+        "WHERE job_id = ?1 AND (idx = ?2 OR ?2 < 0) ORDER BY idx DESC LIMIT 1");
+    st.bind(1, job_id).bind(2, index);
+    if (!st.step()) return std::nullopt;
+    if (info) {
+        *info = {st.int64(0), st.int64(1), st.real(2), static_cast<int>(st.int64(3)), st.int64(4),
+                 st.int64(5)};
+    }
+    return st.blob(6);
+}
+
+std::optional<std::vector<std::byte>> Store::body_positions(std::int64_t job_id) {
+    auto db = lease();
+    auto st = db->prepare("SELECT positions FROM job_bodies WHERE job_id = ?");
+    st.bind(1, job_id);
+    if (!st.step()) return std::nullopt;
+    return st.blob(0);
+}
+
+Store::Counts Store::job_counts() {
+    auto db = lease();
+    auto st = db->prepare("SELECT state, count(*) FROM jobs GROUP BY state");
+    Counts c;
+    while (st.step()) {
+        auto state = st.text(0);
+        auto n = st.int64(1);
+        if (state == "queued") c.queued = n;
+        else if (state == "running") c.running = n;
+        else if (state == "succeeded") c.succeeded = n;
+        else if (state == "failed") c.failed = n;
+        else if (state == "cancelled") c.cancelled = n;
+    }
+    return c;
+}
+
+}  // namespace peridyn::server

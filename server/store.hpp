@@ -1,0 +1,207 @@
+// The durable state of the service: users and tokens, cases, jobs, the
+// per-job event log that SSE streams replay, curves, reference bodies and
+// damage snapshots. Every write is one BEGIN IMMEDIATE transaction; methods
+// that change a job return the events they appended so the caller can
+// publish exactly what was committed.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "peridyn/run_observer.hpp"
+#include "sqlite.hpp"
+
+namespace peridyn::server {
+
+struct User {
+    std::int64_t id = 0;
+    std::string name;
+    bool admin = false;
+};
+
+struct UserListing {
+    std::string name;
+    bool admin = false;
+    int active_tokens = 0;
+    std::string created_at;
+};
+
+struct CaseRecord {
+    std::int64_t id = 0;
+    std::int64_t owner_id = 0;
+    std::string owner;
+    std::string name;
+    std::string document;  // empty in listings
+    std::int64_t particles = 0;
+    std::int64_t bonds = 0;
+    std::string created_at;
+};
+
+struct JobRecord {
+    std::int64_t id = 0;
+    std::int64_t owner_id = 0;
+    std::string owner;
+    std::optional<std::int64_t> case_id;
+    std::optional<std::int64_t> rerun_of;
+    std::string case_name;
+    std::string document;  // filled by claim_next_job and get_job_document only
+    std::int64_t particles = 0;
+    std::string state;
+    int attempt = 0;
+    bool cancel_requested = false;
+    std::string created_at;
+    std::optional<std::string> started_at, finished_at;
+    std::optional<std::string> progress, summary, error;  // JSON, JSON, text
+    std::int64_t last_seq = 0;
+    bool terminal() const { return state == "succeeded" || state == "failed" || state == "cancelled"; }
+};
+
+// One entry of an event log. topic is the job id, or 0 for the job-list log.
+// seq 0 marks an event that was not persisted (it carries no SSE id).
+struct StoredEvent {
+    std::int64_t topic = 0;
+    std::int64_t seq = 0;
+    std::string kind;
+    std::string data;  // JSON
+};
+
+struct NewJob {
+    std::int64_t owner_id = 0;
+    std::optional<std::int64_t> case_id;
+    std::optional<std::int64_t> rerun_of;
+    std::string case_name;
+    std::string document;
+    std::int64_t particles = 0;
+    std::optional<std::string> idempotency_key;
+    std::string request_sha256;  // of the submission, to tell a retry from a different request
+};
+
+struct SubmitResult {
+    enum class Outcome { created, replayed, idempotency_conflict, queue_limit } outcome{};
+    JobRecord job;
+    std::vector<StoredEvent> events;
+    std::int64_t queued_for_owner = 0;
+};
+
+struct JobFilter {
+    std::optional<std::string> state;
+    std::optional<std::int64_t> owner_id;
+    std::optional<std::int64_t> before_id;  // cursor: newest first, ids below this
+    int limit = 50;
+};
+
+struct CurveRow {
+    std::int64_t index = 0;
+    CurvePoint point;
+};
+
+struct SnapshotInfo {
+    std::int64_t index = 0;
+    std::int64_t step = 0;
+    double time_s = 0;
+    int stage_index = 0;
+    std::int64_t particles = 0;
+    std::int64_t bytes = 0;
+};
+
+struct ChangeResult {
+    std::optional<JobRecord> job;  // after the change; empty when the job does not exist
+    std::vector<StoredEvent> events;
+};
+
+class Store {
+public:
+    // Opens or creates the file, checks it and migrates it. Throws
+    // ForeignDatabase or SqliteError with a message fit for the operator.
+    Store(const std::string& path, int connections, int busy_timeout_ms = 10'000);
+    ~Store();
+    Store(const Store&) = delete;
+    Store& operator=(const Store&) = delete;
+
+    int schema_version() const { return schema_version_; }
+
+    // Users and tokens. add_token creates the user when new; --admin promotes.
+    void add_token(const std::string& user, bool admin, const std::string& token_sha256);
+    std::vector<UserListing> list_users();
+    int revoke_tokens(const std::string& user);
+    std::optional<User> user_for_token(const std::string& token_sha256);
+    std::optional<User> user_by_name(const std::string& name);
+
+    // Cases.
+    CaseRecord insert_case(std::int64_t owner_id, const std::string& name,
+                           const std::string& document, std::int64_t particles, std::int64_t bonds);
+    std::optional<CaseRecord> get_case(std::int64_t id);
+    std::vector<CaseRecord> list_cases(std::optional<std::int64_t> owner_id,
+                                       std::optional<std::int64_t> before_id, int limit);
+    bool delete_case(std::int64_t id);
+
+    // Jobs, as the API sees them.
+    SubmitResult submit_job(const NewJob& job, std::int64_t max_queued_per_owner);
+    std::optional<JobRecord> get_job(std::int64_t id);
+    std::optional<std::string> get_job_document(std::int64_t id);
+    std::vector<JobRecord> list_jobs(const JobFilter& filter);
+    // Queued: cancelled at once. Running: flagged, the worker stops it. Finished: unchanged.
+    ChangeResult request_cancel(std::int64_t id);
+    enum class DeleteOutcome { deleted, not_found, running };
+    DeleteOutcome delete_job(std::int64_t id, std::vector<StoredEvent>& events);
+
+    // Jobs, as the workers see them.
+    // Atomically moves the oldest queued job to running, counting the attempt,
+    // and clears what an earlier attempt left of its results.
+    std::optional<JobRecord> claim_next_job(std::vector<StoredEvent>& events);
+    // At start-up: jobs left running by a dead process go back to the queue,
+    // or fail once they have used max_attempts.
+    std::vector<StoredEvent> requeue_interrupted(int max_attempts);
+    // At shutdown: a job stopped by us, not by its owner, goes back to the queue.
+    std::vector<StoredEvent> requeue(std::int64_t job_id, const std::string& reason);
+    std::vector<StoredEvent> record_progress(std::int64_t job_id, const std::string& progress_json,
+                                             std::span<const CurvePoint> new_points,
+                                             std::int64_t first_index);
+    void store_body(std::int64_t job_id, std::int64_t particles, std::span<const std::byte> positions);
+    std::vector<StoredEvent> store_snapshot(std::int64_t job_id, std::int64_t index,
+                                            const DamageSnapshot& meta,
+                                            std::span<const std::byte> blob);
+    std::vector<StoredEvent> append_message(std::int64_t job_id, const std::string& message);
+    std::vector<StoredEvent> finish_job(std::int64_t job_id, const std::string& state,
+                                        const std::optional<std::string>& summary_json,
+                                        const std::optional<std::string>& error);
+
+    // Event logs, for SSE replay.
+    std::vector<StoredEvent> job_events_after(std::int64_t job_id, std::int64_t seq, int limit);
+    std::vector<StoredEvent> list_events_after(std::int64_t seq, int limit);
+
+    // Results.
+    std::vector<CurveRow> curve(std::int64_t job_id);
+    std::vector<SnapshotInfo> snapshots(std::int64_t job_id);
+    std::optional<std::vector<std::byte>> snapshot_blob(std::int64_t job_id, std::int64_t index,
+                                                        SnapshotInfo* info = nullptr);
+    std::optional<std::vector<std::byte>> body_positions(std::int64_t job_id);
+
+    struct Counts {
+        std::int64_t queued = 0, running = 0, succeeded = 0, failed = 0, cancelled = 0;
+    };
+    Counts job_counts();
+
+private:
+    class Lease;
+    Lease lease();
+    std::vector<StoredEvent> finish_locked(Database& db, std::int64_t job_id, const std::string& state,
+                                           const std::optional<std::string>& summary_json,
+                                           const std::optional<std::string>& error,
+                                           const std::string& reason);
+
+    std::mutex pool_mutex_;
+    std::condition_variable pool_cv_;
+    std::vector<std::unique_ptr<Database>> idle_;
+    int schema_version_ = 0;
+};
+
+std::string now_iso8601();
+
+}  // namespace peridyn::server

@@ -1,5 +1,6 @@
 // JSON -> Case: the schema check (proto/schemas/case.schema.json, embedded),
 // then the checks a schema cannot express, then the problem's size.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -219,6 +220,8 @@ void check_structure(const Case& c, std::vector<CaseError>& errors) {
         if (norm(n) <= 1e-30)
             errors.push_back({"/precracks/" + std::to_string(k), "edge_a and edge_b are parallel or zero: not a plane"});
     }
+    if (c.source.contains("regions") && c.source["regions"].contains("all"))
+        errors.push_back({"/regions/all", "'all' is predefined (every particle) and cannot be redefined"});
     for (const auto& [name, r] : c.regions) {
         if ((r.type == Region::Type::cylinder || r.type == Region::Type::near_line) && norm(r.b) <= 1e-30)
             errors.push_back({"/regions/" + name + (r.type == Region::Type::cylinder ? "/axis" : "/direction"),
@@ -326,6 +329,44 @@ void check_particles(const Case& c, const detail::Body& body, std::vector<CaseEr
     }
 }
 
+// The lattice's bounding grid, in floating point so that no spacing can overflow it,
+// and a lower bound on the sites inside the shape (its share of the grid's area).
+struct BoundingGrid {
+    double sites = 0;
+    double particles_lower_bound = 0;
+};
+
+BoundingGrid bounding_grid(const Case& c) {
+    const auto& g = c.geometry;
+    const auto& d = c.discretization;
+    constexpr double pi = 3.14159265358979323846;
+    double extent[3] = {0, 0, 0};
+    double fill = 1;  // area of the shape's cross-section / area of its bounding rectangle
+    switch (g.shape) {
+        case Geometry::Shape::box:
+            for (int k = 0; k < 3; ++k) extent[k] = g.max[k] - g.min[k];
+            break;
+        case Geometry::Shape::cylinder:
+            for (int k = 0; k < 3; ++k) extent[k] = 2 * g.radius;
+            extent[int(g.axis)] = g.length;
+            fill = pi / 4;
+            break;
+        case Geometry::Shape::scb:
+            extent[0] = 2 * g.radius, extent[1] = g.radius, extent[2] = g.thickness;
+            fill =
+                std::max(0.0, pi / 4 - g.notch_width * g.notch_length / (2 * g.radius * g.radius));
+            break;
+    }
+    const double h = d.spacing;
+    const double nx = std::max(1.0, extent[0] / h), ny = std::max(1.0, extent[1] / h);
+    const double nz = d.layered ? d.layers : std::max(1.0, extent[2] / h);
+    BoundingGrid grid;
+    grid.sites = nx * ny * nz;
+    // Lattice sites sit at cell centres: a cell's worth of boundary may be lost per row.
+    grid.particles_lower_bound = std::max(0.0, fill * nx * ny - 2 * (nx + ny)) * nz;
+    return grid;
+}
+
 }  // namespace
 
 CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limits) {
@@ -337,7 +378,18 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
     check_structure(c, result.errors);
     if (!result.errors.empty()) return result;
 
-    // Size before allocation: count lattice sites without storing them.
+    // Size before allocation, and before counting: counting visits every site of the
+    // bounding grid, so a tiny spacing must be refused from the extents alone.
+    const BoundingGrid grid = bounding_grid(c);
+    if (grid.particles_lower_bound > 2.0 * static_cast<double>(limits.max_particles) ||
+        grid.sites > 64.0 * static_cast<double>(limits.max_particles) + 1e6) {
+        const std::string sites = std::isfinite(grid.sites) ? "about " + fmt(grid.sites) : "more than 1e308";
+        result.errors.push_back({"/discretization/spacing",
+                                 "at spacing " + fmt(c.discretization.spacing) + " m the specimen's lattice has " +
+                                     sites + " sites, above the particle limit of " +
+                                     std::to_string(limits.max_particles)});
+        return result;
+    }
     detail::LatticeGenerator lattice(c.geometry, c.discretization);
     const std::int64_t particles = lattice.count();
     if (particles == 0) {
@@ -383,13 +435,38 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
         return result;
     }
 
+    // Extreme but schema-valid magnitudes (a 1e-100 m specimen, E = 1e-320 Pa) overflow or
+    // underflow the derived constants; a solver handed inf or 0 would never finish.
+    const bool absolute_horizon = c.source["discretization"].contains("horizon");
+    const double s0 = critical_stretch(c);
+    if (!(std::isfinite(cm) && cm > 0))
+        result.errors.push_back(
+            {absolute_horizon ? "/discretization/horizon" : "/discretization/spacing",
+             "gives the micromodulus c = 12 E / (pi delta^4) = " + fmt(cm) +
+                 " (E = " + fmt(c.material.E) + " Pa, delta = " + fmt(c.discretization.horizon) +
+                 " m): not a finite positive number"});
+    if (!(std::isfinite(s0) && s0 > 0))
+        result.errors.push_back({"/material/critical_stretch",
+                                 "gives the critical stretch s0 = " + fmt(s0) + " (E = " +
+                                     fmt(c.material.E) + " Pa): not a finite positive number"});
+    const double stable_dt = std::sqrt(2.0 * c.material.density / family.max_stiffness_sum);
+    if (result.errors.empty() && !(std::isfinite(stable_dt) && stable_dt > 0))
+        result.errors.push_back(
+            {family.max_stiffness_sum > 0 && std::isfinite(family.max_stiffness_sum)
+                 ? "/material/density"
+                 : "/material/E",
+             "gives the stable time step sqrt(2 rho / sum_j (c/|xi|) V_j) = " + fmt(stable_dt) +
+                 " s (rho = " + fmt(c.material.density) + " kg/m^3, sum = " +
+                 fmt(family.max_stiffness_sum) + "): not a finite positive number"});
+    if (!result.errors.empty()) return result;
+
     CaseSize size;
     size.particles = particles;
     size.bonds = family.bonds;
     // Bond arrays + row starts + per-particle state (reference, position, displacement,
     // velocity, force per thread (2 assumed), volume, damage, stiffness).
     size.memory_bytes = family.bonds * detail::BondFamily::bytes_per_bond + particles * (8 + 8 * 3 * 7 + 8 * 4);
-    size.stable_dt = std::sqrt(2.0 * c.material.density / family.max_stiffness_sum);
+    size.stable_dt = stable_dt;
     size.dt = c.solver.dt.value_or(c.solver.safety_factor * size.stable_dt);
     if (c.solver.type == Solver::Type::explicit_dynamics && c.solver.dt && *c.solver.dt > size.stable_dt &&
         c.solver.fail_when_unstable) {
@@ -413,7 +490,7 @@ CaseLoadResult load_case_file(const std::string& path, const CaseLimits& limits)
     nlohmann::json doc;
     try {
         doc = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::parse_error& e) {
+    } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for 1e400
         CaseLoadResult r;
         r.errors.push_back({"", std::string("not valid JSON: ") + e.what()});
         return r;

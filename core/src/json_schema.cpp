@@ -137,7 +137,8 @@ private:
                       std::vector<SchemaError>& out) const {
         const auto& str = v.get_ref<const std::string&>();
         if (auto it = s.find("minLength"); it != s.end() && str.size() < it->get<std::size_t>())
-            out.push_back({path, "must have at least " + it->dump() + " characters"});
+            out.push_back({path, "must have at least " + it->dump() +
+                                     (it->get<std::size_t>() == 1 ? " character" : " characters")});
         if (auto it = s.find("maxLength"); it != s.end() && str.size() > it->get<std::size_t>())
             out.push_back({path, "must have at most " + it->dump() + " characters, got " +
                                      std::to_string(str.size())});

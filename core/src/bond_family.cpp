@@ -70,7 +70,10 @@ CellList make_cells(const Body& body, double delta) {
             cl.lo[c] = std::min(cl.lo[c], body.reference[3 * i + c]);
             hi[c] = std::max(hi[c], body.reference[3 * i + c]);
         }
-    cl.inv_cell = 1.0 / delta;
+    // Cells a little wider than the horizon: with an edge of exactly delta, a pair at
+    // |xi| = delta (on-lattice, e.g. 3h) can land two cells apart after rounding of
+    // (p - lo) / delta and be missed. The margin exceeds the horizon tolerance (1e-9).
+    cl.inv_cell = 1.0 / (delta * (1 + 1e-6));
     for (int c = 0; c < 3; ++c) cl.dims[c] = std::max<std::int64_t>(1, static_cast<std::int64_t>((hi[c] - cl.lo[c]) * cl.inv_cell) + 1);
     const std::int64_t ncells = cl.dims[0] * cl.dims[1] * cl.dims[2];
     std::vector<std::int64_t> cell(n);

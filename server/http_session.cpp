@@ -56,6 +56,9 @@ void HttpSession::on_header(beast::error_code ec, std::size_t) {
     if (ec) return answer_read_error(ec);
     first_request_ = false;
     auto& req = parser_->get();
+    if (req.version() != 10 && req.version() != 11) {
+        return send(problem(http::status::http_version_not_supported, "this server speaks HTTP/1.0 and HTTP/1.1"), true);
+    }
     if (beast::iequals(req[http::field::expect], "100-continue")) {
         // curl waits for this before sending a larger body.
         continue_ = std::make_shared<http::response<http::empty_body>>(http::status::continue_, req.version());
@@ -80,12 +83,8 @@ void HttpSession::answer_read_error(beast::error_code ec) {
         stream_.socket().shutdown(net::ip::tcp::socket::shutdown_send, ignored);
         return;
     }
-    if (ec == beast::error::timeout) {
-        if (parser_ && parser_->got_some()) {
-            return send(problem(http::status::request_timeout, "the request did not arrive in time"), true);
-        }
-        return stream_.close();
-    }
+    // tcp_stream has already closed the socket when its timer fired.
+    if (ec == beast::error::timeout) return;
     if (ec == http::error::header_limit) {
         return send(problem(http::status::request_header_fields_too_large,
                             "request headers exceed " + std::to_string(server_.config().max_header_bytes) + " bytes"),

@@ -67,8 +67,13 @@ Reply Server::dispatch(const Request& request, bool peer_is_loopback, std::strin
     auto raw_query = question == std::string_view::npos ? std::string_view() : target.substr(question + 1);
     auto path = percent_decode(raw_path, false);
     auto query = parse_query(raw_query);
-    if (!path) return problem(http::status::bad_request, "malformed percent-encoding in the path");
-    if (!query) return problem(http::status::bad_request, "malformed query string");
+    if (!path) {
+        return problem(http::status::bad_request, "malformed percent-encoding in the path",
+                       {{"path", "bad %-escape or encoded NUL"}});
+    }
+    if (!query) {
+        return problem(http::status::bad_request, "malformed query string", {{"query", "bad %-escape or encoded NUL"}});
+    }
 
     RequestContext ctx{request, *path, std::move(*query), {}, std::nullopt, peer_is_loopback};
     bool api = path->starts_with("/api/") || *path == "/api" || *path == "/metrics";

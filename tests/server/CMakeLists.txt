@@ -1,0 +1,19 @@
+# Server tests: unit tests of the store and HTTP pieces, and end-to-end tests
+# that start the real peridynd on a free loopback port with a temporary store.
+find_package(Boost 1.74 REQUIRED)
+find_package(SQLite3 REQUIRED)
+
+add_executable(peridynd_tests
+  server_process.cpp
+  http_client.cpp
+  test_store.cpp
+  test_http_pieces.cpp
+  test_api.cpp
+  test_requests.cpp
+  test_jobs.cpp)
+target_link_libraries(peridynd_tests PRIVATE peridyn_server GTest::gtest_main SQLite::SQLite3)
+target_compile_definitions(peridynd_tests PRIVATE ${PERIDYN_TEST_DEFINES}
+  PERIDYND="$<TARGET_FILE:peridynd>"
+  PERIDYN_SERVER_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+add_dependencies(peridynd_tests peridynd)
+gtest_discover_tests(peridynd_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)

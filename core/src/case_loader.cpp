@@ -410,11 +410,16 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
     // Bond count bound before building: the lattice stencil per particle.
     const double ratio = c.discretization.horizon / c.discretization.spacing;
     const double stencil_bound = 4.19 * std::pow(ratio + 1, 3);  // (4/3) pi (ratio+1)^3 sites at most
-    if (particles * stencil_bound / 2 > 4.0 * limits.max_bonds) {
-        result.errors.push_back({"/discretization/horizon_factor",
-                                 "horizon/spacing = " + fmt(ratio) + " gives about " +
-                                     fmt(std::round(particles * stencil_bound / 2)) +
-                                     " bonds, far above the limit of " + std::to_string(limits.max_bonds)});
+    // The stencil is an upper bound (a small or thin body has far fewer bonds), so it only
+    // refuses problems too large to count exactly; smaller ones get the exact count below.
+    const double bond_bound = particles * stencil_bound / 2;
+    if (bond_bound > 4.0 * limits.max_bonds && bond_bound > 2e9) {
+        result.errors.push_back({c.source["discretization"].contains("horizon") ? "/discretization/horizon"
+                                                                                 : "/discretization/horizon_factor",
+                                 "horizon/spacing = " + fmt(ratio) + " allows up to about " +
+                                     fmt(std::round(bond_bound)) +
+                                     " bonds, more than 4 times the limit of " +
+                                     std::to_string(limits.max_bonds)});
         return result;
     }
 

@@ -8,6 +8,7 @@ set(PERIDYN_TEST_DEFINES
     PERIDYN_CLI="$<TARGET_FILE:peridyn>")
 
 add_subdirectory(core)
+add_subdirectory(cli)
 if(PERIDYN_BUILD_SERVER AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt)
   add_subdirectory(server)
 endif()

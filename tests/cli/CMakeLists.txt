@@ -1,0 +1,15 @@
+# `peridyn validate` and the case loader, pinned by the corpus in proto/examples
+# (and the cases in proto/cases).
+
+# Runs the real CLI binary.
+add_executable(peridyn_validate_cli_tests test_validate_cli.cpp)
+target_link_libraries(peridyn_validate_cli_tests PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(peridyn_validate_cli_tests PRIVATE ${PERIDYN_TEST_DEFINES})
+add_dependencies(peridyn_validate_cli_tests peridyn)
+gtest_discover_tests(peridyn_validate_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+
+# The same corpus through peridyn::load_case, and the schema validator on small schemas.
+add_executable(peridyn_case_loader_tests test_case_corpus.cpp test_json_schema.cpp)
+target_link_libraries(peridyn_case_loader_tests PRIVATE peridyn::core GTest::gtest_main)
+target_compile_definitions(peridyn_case_loader_tests PRIVATE ${PERIDYN_TEST_DEFINES})
+gtest_discover_tests(peridyn_case_loader_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")

@@ -1,0 +1,222 @@
+// `peridyn validate` on the case corpus: the real binary, its exit code, its
+// stderr lines (`/json/pointer: message`) and its --json output.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <cstring>
+#include <sstream>
+
+#include "corpus.hpp"
+
+extern char** environ;
+
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+using namespace peridyn::corpus;
+
+struct CliResult {
+    int exit_code = -1;
+    std::string out, err;
+    double wall_s = 0;
+};
+
+// Runs the peridyn binary with stdout and stderr sent to files (no pipe to fill up).
+CliResult run_cli(const std::vector<std::string>& args) {
+    static int counter = 0;
+    const std::string tag = std::to_string(++counter);
+    const fs::path out = scratch_dir() / ("stdout-" + tag), err = scratch_dir() / ("stderr-" + tag);
+    std::vector<std::string> argv_s = {PERIDYN_CLI};
+    argv_s.insert(argv_s.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    CliResult r;
+    const auto t0 = std::chrono::steady_clock::now();
+    pid_t pid = 0;
+    const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    if (rc != 0) {
+        r.err = "posix_spawn failed: " + std::string(std::strerror(rc));
+        return r;
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    r.out = read_text(out);
+    r.err = read_text(err);
+    return r;
+}
+
+std::vector<std::string> lines(const std::string& text) {
+    std::vector<std::string> v;
+    std::istringstream in(text);
+    for (std::string l; std::getline(in, l);) v.push_back(l);
+    return v;
+}
+
+// A stderr line that reports the error at `path` (the CLI prints the root as "/").
+bool reports(const std::string& err, const std::string& path, const std::string& message) {
+    const std::string prefix = (path.empty() ? "/" : path) + ": ";
+    for (const auto& l : lines(err))
+        if (l.rfind(prefix, 0) == 0 && l.find(message, prefix.size()) != std::string::npos)
+            return true;
+    return false;
+}
+
+// --- valid cases -----------------------------------------------------------------
+
+std::vector<fs::path> valid_files() {
+    auto v = json_files("examples/valid");
+    const auto cases = json_files("cases");
+    v.insert(v.end(), cases.begin(), cases.end());
+    return v;
+}
+
+class ValidCase : public ::testing::TestWithParam<fs::path> {};
+
+TEST_P(ValidCase, ExitsZeroAndReportsItsSize) {
+    const auto r = run_cli({"validate", GetParam().string(), "--json"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    json j;
+    ASSERT_NO_THROW(j = json::parse(r.out)) << r.out;
+    EXPECT_EQ(j.at("valid"), true);
+    ASSERT_TRUE(j.at("particles").is_number_integer()) << j.dump();
+    ASSERT_TRUE(j.at("bonds").is_number_integer()) << j.dump();
+    EXPECT_GT(j["particles"].get<std::int64_t>(), 0);
+    EXPECT_GT(j["bonds"].get<std::int64_t>(), 0);
+    EXPECT_GT(j.at("stable_dt_s").get<double>(), 0);
+    EXPECT_LT(r.wall_s, 5.0) << "validation is meant to be quick";
+}
+
+TEST_P(ValidCase, PlainOutputSaysValid) {
+    const auto r = run_cli({"validate", GetParam().string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find(": valid"), std::string::npos) << r.out;
+}
+
+INSTANTIATE_TEST_SUITE_P(Corpus, ValidCase, ::testing::ValuesIn(valid_files()),
+                         [](const auto& info) {
+                             return info.param.parent_path().filename().string() + "_" +
+                                    test_name(info.param);
+                         });
+
+// --- invalid cases ---------------------------------------------------------------
+
+class InvalidCaseFile : public ::testing::TestWithParam<fs::path> {};
+
+TEST_P(InvalidCaseFile, ExitsTwoAndNamesThePath) {
+    const auto c = read_invalid_case(GetParam());
+    const auto file = write_scratch(GetParam().filename().string(), c.document_text);
+    const auto r = run_cli({"validate", file.string()});
+    EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+    EXPECT_TRUE(reports(r.err, c.expect_path, c.expect_message))
+        << "expected a line starting with '" << (c.expect_path.empty() ? "/" : c.expect_path)
+        << ": ' containing '" << c.expect_message << "'; stderr was:\n"
+        << r.err;
+}
+
+TEST_P(InvalidCaseFile, JsonOutputListsThePath) {
+    const auto c = read_invalid_case(GetParam());
+    const auto file = write_scratch(GetParam().filename().string(), c.document_text);
+    const auto r = run_cli({"validate", file.string(), "--json"});
+    EXPECT_EQ(r.exit_code, 2);
+    json j;
+    ASSERT_NO_THROW(j = json::parse(r.out)) << r.out;
+    EXPECT_EQ(j.at("valid"), false);
+    bool found = false;
+    for (const auto& e : j.at("errors"))
+        found |= e.at("path") == c.expect_path &&
+                 e.at("message").get<std::string>().find(c.expect_message) != std::string::npos;
+    EXPECT_TRUE(found) << j.dump(2);
+}
+
+INSTANTIATE_TEST_SUITE_P(Corpus, InvalidCaseFile,
+                         ::testing::ValuesIn(json_files("examples/invalid")),
+                         [](const auto& info) { return test_name(info.param); });
+
+// --- the corpus itself and the CLI's edges ---------------------------------------
+
+TEST(ValidateCorpus, IsPresent) {
+    EXPECT_GE(json_files("examples/valid").size(), 8u);
+    EXPECT_GE(json_files("examples/invalid").size(), 30u);
+    EXPECT_GE(json_files("cases").size(), 1u);
+}
+
+TEST(ValidateCli, FileThatIsNotJsonIsRejectedWithAClearMessage) {
+    const auto file = write_scratch("not-json.json", "schema_version: 1\nname: yaml-is-not-json\n");
+    const auto r = run_cli({"validate", file.string()});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(reports(r.err, "", "not valid JSON")) << r.err;
+    EXPECT_NE(r.err.find("line 1"), std::string::npos) << "the message should say where: " << r.err;
+}
+
+TEST(ValidateCli, EmptyFileIsRejected) {
+    const auto r = run_cli({"validate", write_scratch("empty.json", "").string()});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(reports(r.err, "", "not valid JSON")) << r.err;
+}
+
+TEST(ValidateCli, MissingFileIsRejected) {
+    const auto missing = (scratch_dir() / "no-such-case.json").string();
+    const auto r = run_cli({"validate", missing});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(reports(r.err, "", "cannot open")) << r.err;
+    EXPECT_NE(r.err.find("no-such-case.json"), std::string::npos) << r.err;
+}
+
+TEST(ValidateCli, MaxParticlesBelowTheCountRejectsAValidCase) {
+    const auto file = (proto_dir() / "examples/valid/box-lattice-explicit.json").string();
+    const auto sized = run_cli({"validate", file, "--json"});
+    ASSERT_EQ(sized.exit_code, 0) << sized.err;
+    const auto particles = json::parse(sized.out).at("particles").get<std::int64_t>();
+
+    // Exactly at the count: accepted; one below: rejected at the spacing.
+    EXPECT_EQ(run_cli({"validate", file, "--max-particles", std::to_string(particles)}).exit_code,
+              0);
+    const auto just_below =
+        run_cli({"validate", file, "--max-particles", std::to_string(particles - 1)});
+    EXPECT_EQ(just_below.exit_code, 2);
+    EXPECT_TRUE(reports(just_below.err, "/discretization/spacing", std::to_string(particles - 1)))
+        << just_below.err;
+
+    // Far below: refused from the lattice's extents without counting.
+    const auto far_below = run_cli({"validate", file, "--max-particles", "10"});
+    EXPECT_EQ(far_below.exit_code, 2);
+    EXPECT_TRUE(reports(far_below.err, "/discretization/spacing", "limit of 10")) << far_below.err;
+}
+
+TEST(ValidateCli, ParticleCountBombIsRejectedWithinASecond) {
+    const auto c = read_invalid_case(proto_dir() / "examples/invalid/particle-count-bomb.json");
+    ASSERT_EQ(c.document.at("discretization").at("spacing"), 1e-5);
+    const auto r = run_cli({"validate", write_scratch("bomb.json", c.document_text).string()});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(reports(r.err, "/discretization/spacing", "particle limit")) << r.err;
+    EXPECT_LT(r.wall_s, 1.0);
+}
+
+TEST(ValidateCli, EveryErrorIsPrinted) {
+    // Three independent schema errors in one document: all three reported, then a count.
+    auto doc = json::parse(read_text(proto_dir() / "examples/valid/minimal-defaults.json"));
+    doc["material"]["E"] = -1;
+    doc["discretization"]["spacing"] = 0;
+    doc["outputs"]["damage"] = "both";
+    const auto r = run_cli({"validate", write_scratch("three-errors.json", doc.dump()).string()});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(reports(r.err, "/material/E", "must be > 0, got -1")) << r.err;
+    EXPECT_TRUE(reports(r.err, "/discretization/spacing", "> 0")) << r.err;
+    EXPECT_TRUE(reports(r.err, "/outputs/damage", "one of")) << r.err;
+    EXPECT_NE(r.err.find("3 errors"), std::string::npos) << r.err;
+}
+
+}  // namespace

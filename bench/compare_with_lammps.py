@@ -351,13 +351,17 @@ def rates(r):
     return r
 
 
-def stream_bandwidth(exe, array_mib):
-    out = subprocess.run([exe, "--mib", str(array_mib), "--repeats", "10", "--threads", "1,2"],
-                         capture_output=True, text=True, check=True).stdout
+def stream_bandwidth(exe, array_mib, workdir):
+    out_path = os.path.join(workdir, "stream_bandwidth.out")
+    rc, _ = run_logged([exe, "--mib", str(array_mib), "--repeats", "10", "--threads", "1,2"], None, workdir, out_path)
+    if rc != 0:
+        raise RuntimeError(f"stream_bandwidth exited {rc}: {tail(out_path)}")
+    out = "\n".join(l for l in open(out_path).read().splitlines() if l.startswith("{"))
     by_threads = {}
     for line in out.splitlines():
         d = json.loads(line)
         d["best_GB_per_s"] = max(d["triad_GB_per_s"], d["read_GB_per_s"])
+        d["other_load_cores"] = last_other_load["cores"]
         by_threads[d["threads"]] = d
     return by_threads
 
@@ -394,7 +398,9 @@ def size_table(problem, results, bandwidth):
                 continue
             frac = ""
             if code == "peridyn" and r.get("bytes_per_bond") and bandwidth:
-                bound = bandwidth[cores]["best_GB_per_s"] * 1e9 / r["bytes_per_bond"]
+                # n cores can stream at least what fewer threads measured (matters when the machine is busy).
+                machine_GB_per_s = max(d["best_GB_per_s"] for t, d in bandwidth.items() if t <= cores)
+                bound = machine_GB_per_s * 1e9 / r["bytes_per_bond"]
                 r["bandwidth_bound_bond_evals_per_s"] = bound
                 r["fraction_of_bandwidth_bound"] = r["bond_evals_per_s"] / bound
                 frac = f"{100 * r['fraction_of_bandwidth_bound']:.0f}%"
@@ -599,11 +605,14 @@ def main():
     peridyn = Peridyn(args.peridyn) if args.peridyn and os.access(args.peridyn, os.X_OK) else None
 
     log("measuring memory bandwidth ...")
-    bandwidth = stream_bandwidth(args.stream, 512)
-    bw_lines = ["Memory bandwidth (bench/stream_bandwidth, 3 arrays of 512 MiB, best of 10; STREAM byte counts):"]
+    if args.wait_quiet > 0:
+        log(f"  (other load before the probe: {wait_for_quiet(args.wait_quiet):.2f} cores)")
+    bandwidth = stream_bandwidth(args.stream, 512, args.work)
+    bw_lines = ["Memory bandwidth (bench/stream_bandwidth, 3 arrays of 512 MiB, best of 10; STREAM byte counts; "
+                f"other load during the probe {last_other_load['cores']:.2f} cores):"]
     for t, d in sorted(bandwidth.items()):
         bw_lines.append(f"  {t} thread(s): triad {d['triad_GB_per_s']:.1f} GB/s, read-only sum {d['read_GB_per_s']:.1f} GB/s"
-                        f" -> bound uses {d['best_GB_per_s']:.1f} GB/s")
+                        f" -> bound on {t} core(s) uses {max(e['best_GB_per_s'] for u, e in bandwidth.items() if u <= t):.1f} GB/s")
 
     # Steps are chosen from the rate each code showed on the previous size so
     # each run's loop lasts about target_s; the first guesses only size the smallest run.

@@ -1,1 +1,18 @@
-# core tests
+# Physics tests of the core: each compares against an analytic value or an
+# invariant with a stated tolerance. One source file per unit of the core.
+
+set(core_test_sources
+    test_pmb_formulas.cpp
+    test_bond_family.cpp
+    test_pmb_force.cpp
+    test_explicit_dynamics.cpp
+    test_quasi_static.cpp
+    test_fracture_energy.cpp
+    test_output.cpp)
+
+add_executable(peridyn_core_tests ${core_test_sources})
+target_link_libraries(peridyn_core_tests PRIVATE peridyn::core GTest::gtest_main)
+# The tests reach into the solver's internals (body, bond family, kernel, state).
+target_include_directories(peridyn_core_tests PRIVATE ${CMAKE_SOURCE_DIR}/core/src ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(peridyn_core_tests PRIVATE ${PERIDYN_TEST_DEFINES})
+gtest_discover_tests(peridyn_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")

@@ -1,0 +1,121 @@
+// Case documents for the physics tests, built as JSON and loaded through
+// peridyn::load_case so every test exercises the real case format.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "peridyn/case.hpp"
+
+namespace peridyn::test {
+
+using nlohmann::json;
+
+// PVC foam of the study (model.md): E = 227 MPa, rho = 200 kg/m^3.
+inline constexpr double kFoamE = 227e6;
+inline constexpr double kFoamDensity = 200;
+
+// A box of nx x ny x nz lattice cells of spacing h, lower corner at the origin,
+// horizon 3h, partial volumes, no surface correction, bonds that cannot break
+// (s0 = 1), one explicit stage of `steps` steps. Tests edit what they need.
+inline json box_case(int nx, int ny, int nz, double h, std::int64_t steps = 1) {
+    return {
+        {"schema_version", 1},
+        {"name", "test-box"},
+        {"material",
+         {{"E", kFoamE},
+          {"density", kFoamDensity},
+          {"critical_stretch", {{"rule", "direct"}, {"s0", 1.0}}}}},
+        {"geometry",
+         {{"shape", "box"}, {"min", {0.0, 0.0, 0.0}}, {"max", {nx * h, ny * h, nz * h}}}},
+        {"discretization",
+         {{"spacing", h},
+          {"horizon_factor", 3},
+          {"thickness", {{"mode", "lattice"}}},
+          {"volume_correction", "partial"}}},
+        {"stages",
+         json::array({{{"name", "run"}, {"end", {{"type", "steps"}, {"steps", steps}}}}})},
+        {"solver", {{"type", "explicit"}, {"safety_factor", 0.5}}},
+        {"outputs",
+         {{"observables",
+           json::array({{{"name", "all_x"},
+                         {"force", {{"region", "all"}, {"component", "x"}}},
+                         {"displacement", {{"region", "all"}, {"component", "x"}}}}})},
+          {"curve_every", 1000000}}},
+    };
+}
+
+// Loads a document that must be valid; a failure lists every error.
+inline Case load_valid(const json& document, CaseSize* size = nullptr) {
+    const auto result = load_case(document);
+    std::string errors;
+    for (const auto& e : result.errors) errors += "\n  " + e.to_string();
+    EXPECT_TRUE(result.ok()) << "case rejected:" << errors;
+    if (!result.ok()) throw std::runtime_error("case rejected:" + errors);
+    if (size) *size = result.size;
+    return *result.value;
+}
+
+// The lattice offsets m (integer vectors, m != 0) with |m| <= factor: an
+// interior particle's family in units of the spacing, enumerated directly.
+template <class F>
+void for_each_lattice_offset(double factor, F&& f) {
+    const int r = static_cast<int>(std::ceil(factor));
+    for (int i = -r; i <= r; ++i)
+        for (int j = -r; j <= r; ++j)
+            for (int k = -r; k <= r; ++k) {
+                const int m2 = i * i + j * j + k * k;
+                if (m2 == 0 || m2 > factor * factor * (1 + 1e-9)) continue;
+                f(i, j, k, std::sqrt(double(m2)));
+            }
+}
+
+// LAMMPS's partial-volume rule in units of the spacing (the schema's "partial").
+inline double lattice_partial_fraction(double m, double factor) {
+    if (m <= factor - 0.5) return 1.0;
+    return std::fmin(1.0, std::fmax(0.0, factor + 0.5 - m));
+}
+
+// A small notched block pulled apart in x until it splits (like proto/cases/smoke.json,
+// a quarter of its size): 24h x 12h x 4h at h = 1 mm, the study's foam and
+// strength, a pre-crack at x = 12h from y = 0 to 6h, grips of 3 layers at both
+// ends moving apart at 0.5 m/s each until 0.4 mm (a strain of 3.3%, beyond s0).
+inline json notched_pull_case() {
+    const double h = 1e-3;
+    json doc = box_case(24, 12, 4, h);
+    doc["name"] = "notched-pull";
+    doc["material"]["critical_stretch"] = {{"rule", "strength"}, {"sigma_max", 5.36e6}};
+    doc["precracks"] = json::array({{{"corner", {12 * h, -h, -h}},
+                                     {"edge_a", {0.0, 7 * h, 0.0}},
+                                     {"edge_b", {0.0, 0.0, 6 * h}}}});
+    doc["regions"] = {
+        {"left", {{"type", "box"}, {"min", {-1.0, -1.0, -1.0}}, {"max", {3 * h, 1.0, 1.0}}}},
+        {"right", {{"type", "box"}, {"min", {21 * h, -1.0, -1.0}}, {"max", {1.0, 1.0, 1.0}}}}};
+    doc["stages"] = json::array(
+        {{{"name", "pull"},
+          {"drives",
+           json::array(
+               {{{"region", "left"}, {"component", "x"}, {"mode", "velocity"}, {"velocity", -0.5}},
+                {{"region", "right"},
+                 {"component", "x"},
+                 {"mode", "velocity"},
+                 {"velocity", 0.5}}})},
+          {"end",
+           {{"type", "displacement"}, {"region", "right"}, {"component", "x"}, {"value", 4e-4}}},
+          {"max_steps", 100000}}});
+    doc["solver"] = {{"type", "explicit"}, {"safety_factor", 0.8}};
+    doc["outputs"] = {
+        {"observables",
+         json::array({{{"name", "pull"},
+                       {"force", {{"region", "right"}, {"component", "x"}}},
+                       {"displacement", {{"region", "right"}, {"component", "x"}}}}})},
+        {"curve_every", 10},
+        {"snapshot_every", 200}};
+    return doc;
+}
+
+}  // namespace peridyn::test

@@ -52,9 +52,13 @@ void SseStream::start() {
     auto executor = stream_.get_executor();
     subscription_ = server_.hub().subscribe(topic_, [weak, executor](std::shared_ptr<const StoredEvent> e) {
         net::post(executor, [weak, e] {
-            if (auto self = weak.lock()) self->deliver(*e);
+            if (auto self = weak.lock()) self->on_live(*e);
         });
     });
+    if (topic_ != 0) {
+        auto job = server_.store().get_job(topic_);
+        finished_at_start_ = !job || job->terminal();
+    }
     enqueue(
         "HTTP/1.1 200 OK\r\n"
         "Server: peridynd\r\n"
@@ -64,28 +68,30 @@ void SseStream::start() {
         "Connection: close\r\n\r\n"
         "retry: 2000\n\n");
     watch_peer();
-
-    // Subscribed first, then replayed: a live event that overtakes the replay
-    // is dropped by its sequence number, none falls between.
-    bool finished = false;
-    if (topic_ != 0) {
-        auto job = server_.store().get_job(topic_);
-        finished = !job || job->terminal();
-    }
-    for (;;) {
-        auto page = topic_ != 0 ? server_.store().job_events_after(topic_, last_sent_, kReplayPage)
-                                : server_.store().list_events_after(last_sent_, kReplayPage);
-        for (const auto& e : page) deliver(e);
-        if (static_cast<int>(page.size()) < kReplayPage || ending_) break;
-    }
-    if (finished && !ending_) end("job finished");
-    if (server_.shutting_down() && !ending_) end("server shutting down");
     arm_heartbeat();
+    if (server_.shutting_down()) end("server shutting down");
+}
+
+// Subscribed before the replay starts, so nothing falls between the two:
+// while replaying, stored events are left to the replay (they are committed
+// before they are published, so a later page holds them) and the last page
+// read, on this strand, switches to live delivery.
+void SseStream::on_live(const StoredEvent& e) {
+    if (e.kind == "shutdown") return end("server shutting down");
+    if (replaying_) return;
+    deliver(e);
+}
+
+void SseStream::replay_page() {
+    auto page = topic_ != 0 ? server_.store().job_events_after(topic_, last_sent_, kReplayPage)
+                            : server_.store().list_events_after(last_sent_, kReplayPage);
+    if (static_cast<int>(page.size()) < kReplayPage) replaying_ = false;
+    for (const auto& e : page) deliver(e);
+    if (!replaying_ && finished_at_start_) end("job finished");
 }
 
 void SseStream::deliver(const StoredEvent& e) {
     if (ending_ || closed_) return;
-    if (e.kind == "shutdown") return end("server shutting down");
     if (e.seq > 0) {
         if (e.seq <= last_sent_) return;
         last_sent_ = e.seq;
@@ -108,6 +114,8 @@ void SseStream::enqueue(std::string frame) {
 }
 
 void SseStream::write_next() {
+    if (queue_.empty() && replaying_ && !ending_) replay_page();
+    if (writing_) return;  // the replay's frames started a write
     if (queue_.empty()) {
         if (ending_) close();
         return;

@@ -1,5 +1,5 @@
-// A Server-Sent Events response: replays the stored log after Last-Event-ID,
-// then forwards live events from the hub, with a heartbeat comment while
+// A Server-Sent Events response: replays the stored log after Last-Event-ID
+// page by page, then forwards live events from the hub, with a heartbeat comment while
 // quiet. A job's stream ends after the job's final state; the job-list stream
 // runs until the client or the server goes away. Everything happens on the
 // connection's strand, one write at a time from one outgoing queue.
@@ -26,7 +26,11 @@ public:
     void start();
 
 private:
+    void on_live(const StoredEvent& event);
     void deliver(const StoredEvent& event);
+    // The next page of the stored log, read when the queue has drained, so a
+    // long log never sits in memory at once.
+    void replay_page();
     void enqueue(std::string frame);
     void write_next();
     void on_write(boost::beast::error_code ec, std::size_t bytes);
@@ -43,6 +47,8 @@ private:
     std::deque<std::string> queue_;
     std::array<char, 512> peer_bytes_{};
     bool writing_ = false;
+    bool replaying_ = true;
+    bool finished_at_start_ = false;
     bool ending_ = false;
     bool closed_ = false;
     std::unique_ptr<EventHub::Subscription> subscription_;

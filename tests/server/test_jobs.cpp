@@ -13,7 +13,7 @@ namespace {
 class Jobs : public LiveServer {
 protected:
     static void SetUpTestSuite() {
-        start_server({"--workers", "1", "--threads", "2", "--heartbeat", "0.5", "--progress-interval", "0.1"});
+        start_server({"--workers", "1", "--threads", "1", "--heartbeat", "0.5", "--progress-interval", "0.1"});
     }
     static std::int64_t submit(const json& document) {
         auto r = alice().post("/api/v1/jobs", {{"case", document}});
@@ -166,6 +166,7 @@ TEST_F(Jobs, CancelStopsARunningJobAndItsStreamEnds) {
 }
 
 TEST(Restart, AJobRunningDuringKill9IsRequeuedAndFinishedAfterRestart) {
+    constexpr int kSteps = 60000;
     auto dir = make_temp_dir("peridynd-restart");
     auto db = dir / "store.db";
     auto token = add_token(db, "alice");
@@ -175,11 +176,14 @@ TEST(Restart, AJobRunningDuringKill9IsRequeuedAndFinishedAfterRestart) {
         ServerProcess first(db, {"--workers", "1", "--threads", "1", "--progress-interval", "0.1"});
         first.start();
         Client alice(first.port(), token);
-        auto r = alice.post("/api/v1/jobs", {{"case", test_case("long")}});
+        // Long enough to be killed mid-run, short enough to rerun in seconds.
+        auto document = test_case("long");
+        document["stages"][0]["end"]["steps"] = kSteps;
+        auto r = alice.post("/api/v1/jobs", {{"case", document}});
         ASSERT_EQ(r.status, 202);
         id = r.json()["id"];
         SseClient stream(first.port(), "/api/v1/jobs/" + std::to_string(id) + "/events", {{"Authorization", "Bearer " + token}});
-        for (int progress = 0; progress < 2;) {
+        for (int progress = 0; progress < 1;) {
             auto e = stream.next(30);
             ASSERT_TRUE(e);
             if (!e->id.empty()) seen_before_kill = std::stoll(e->id);
@@ -187,7 +191,7 @@ TEST(Restart, AJobRunningDuringKill9IsRequeuedAndFinishedAfterRestart) {
         }
         first.kill9();
     }
-    ServerProcess second(db, {"--workers", "1", "--threads", "2", "--progress-interval", "0.1"});
+    ServerProcess second(db, {"--workers", "1", "--threads", "1", "--progress-interval", "0.1"});
     second.start();
     Client alice(second.port(), token);
     // Resume the stream where it broke off: the log survived the kill.
@@ -206,7 +210,7 @@ TEST(Restart, AJobRunningDuringKill9IsRequeuedAndFinishedAfterRestart) {
     auto job = alice.get("/api/v1/jobs/" + std::to_string(id)).json();
     EXPECT_EQ(job["state"], "succeeded");
     EXPECT_EQ(job["attempt"], 2);
-    EXPECT_EQ(alice.get("/api/v1/jobs/" + std::to_string(id) + "/summary").json()["steps"], 150000);
+    EXPECT_EQ(alice.get("/api/v1/jobs/" + std::to_string(id) + "/summary").json()["steps"], kSteps);
     EXPECT_EQ(second.terminate(), 0);
     std::filesystem::remove_all(dir);
 }

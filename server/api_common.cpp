@@ -1,19 +1,10 @@
 #include "api_common.hpp"
 
-#include <charconv>
-
 namespace peridyn::server {
 
 using nlohmann::json;
 
 namespace {
-std::optional<std::int64_t> parse_int(const std::string& text) {
-    std::int64_t value = 0;
-    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-    if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
-    return value;
-}
-
 json parse_or_null(const std::optional<std::string>& text) {
     if (!text) return nullptr;
     return json::parse(*text, nullptr, false);
@@ -53,7 +44,7 @@ json parse_json_body(const RequestContext& ctx) {
 PageRequest page_request(const RequestContext& ctx) {
     PageRequest page;
     if (auto limit = ctx.query_value("limit")) {
-        auto value = parse_int(*limit);
+        auto value = parse_int64(*limit);
         if (!value || *value < 1 || *value > 200) {
             throw ProblemError{http::status::bad_request, "bad limit",
                                {{"limit", "must be an integer from 1 to 200, got `" + *limit + "`"}}};
@@ -61,7 +52,7 @@ PageRequest page_request(const RequestContext& ctx) {
         page.limit = static_cast<int>(*value);
     }
     if (auto cursor = ctx.query_value("cursor"); cursor && !cursor->empty()) {
-        auto value = parse_int(*cursor);
+        auto value = parse_int64(*cursor);
         if (!value || *value <= 0) {
             throw ProblemError{http::status::bad_request, "bad cursor",
                                {{"cursor", "must be a next_cursor value from an earlier page"}}};

@@ -1,6 +1,6 @@
 #include "api_jobs.hpp"
 
-#include <charconv>
+#include <algorithm>
 
 #include "api_common.hpp"
 #include "auth.hpp"
@@ -60,13 +60,12 @@ std::int64_t last_event_id(const RequestContext& ctx) {
     if (auto it = ctx.request.find("Last-Event-ID"); it != ctx.request.end()) text = std::string(it->value());
     else if (auto q = ctx.query_value("last_event_id")) text = *q;
     if (text.empty()) return 0;
-    std::int64_t value = 0;
-    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-    if (ec != std::errc() || end != text.data() + text.size() || value < 0) {
+    auto value = parse_int64(text);
+    if (!value || *value < 0) {
         throw ProblemError{http::status::bad_request, "bad Last-Event-ID",
                            {{"Last-Event-ID", "must be the id of an event this stream sent"}}};
     }
-    return value;
+    return *value;
 }
 
 }  // namespace

@@ -1,6 +1,5 @@
 #include "api_results.hpp"
 
-#include <charconv>
 #include <sstream>
 
 #include "api_common.hpp"
@@ -49,13 +48,12 @@ std::vector<Observable> observables_of(const std::string& document) {
 std::int64_t snapshot_index(const RequestContext& ctx) {
     const auto& text = ctx.params.at("index");
     if (text == "latest") return -1;
-    std::int64_t value = -1;
-    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-    if (ec != std::errc() || end != text.data() + text.size() || value < 0) {
+    auto value = parse_int64(text);
+    if (!value || *value < 0) {
         throw ProblemError{http::status::not_found, "no snapshot `" + text + "`",
                            {{"index", "must be a snapshot index (0, 1, ...) or `latest`"}}};
     }
-    return value;
+    return *value;
 }
 
 Response vtu_of(Server& server, const JobRecord& job, std::int64_t index) {

@@ -1,6 +1,7 @@
 // Every limit and time-out of the service, each with a command-line flag.
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -32,5 +33,10 @@ struct ServerConfig {
 
     bool log_requests = false;
 };
+
+// Flags give seconds as decimals; timers want the clock's duration.
+inline std::chrono::steady_clock::duration duration_of_seconds(double s) {
+    return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
 
 }  // namespace peridyn::server

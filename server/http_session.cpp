@@ -14,12 +14,6 @@ namespace beast = boost::beast;
 namespace net = boost::asio;
 using namespace std::chrono_literals;
 
-namespace {
-std::chrono::steady_clock::duration seconds(double s) {
-    return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
-}
-}  // namespace
-
 HttpSession::HttpSession(net::ip::tcp::socket&& socket, Server& server)
     : stream_(std::move(socket)), server_(server) {
     ++server_.open_connections;
@@ -47,7 +41,7 @@ void HttpSession::read_header() {
     parser_->header_limit(static_cast<std::uint32_t>(server_.config().max_header_bytes));
     parser_->body_limit(server_.config().max_body_bytes);
     const auto& cfg = server_.config();
-    stream_.expires_after(seconds(first_request_ ? cfg.read_timeout_s : cfg.idle_timeout_s));
+    stream_.expires_after(duration_of_seconds(first_request_ ? cfg.read_timeout_s : cfg.idle_timeout_s));
     http::async_read_header(stream_, buffer_, *parser_,
                             beast::bind_front_handler(&HttpSession::on_header, shared_from_this()));
 }
@@ -62,7 +56,7 @@ void HttpSession::on_header(beast::error_code ec, std::size_t) {
     if (beast::iequals(req[http::field::expect], "100-continue")) {
         // curl waits for this before sending a larger body.
         continue_ = std::make_shared<http::response<http::empty_body>>(http::status::continue_, req.version());
-        stream_.expires_after(seconds(server_.config().write_timeout_s));
+        stream_.expires_after(duration_of_seconds(server_.config().write_timeout_s));
         http::async_write(stream_, *continue_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
             if (ec) return self->stream_.close();
             self->read_body();
@@ -73,7 +67,7 @@ void HttpSession::on_header(beast::error_code ec, std::size_t) {
 }
 
 void HttpSession::read_body() {
-    stream_.expires_after(seconds(server_.config().read_timeout_s));
+    stream_.expires_after(duration_of_seconds(server_.config().read_timeout_s));
     http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_body, shared_from_this()));
 }
 
@@ -134,7 +128,7 @@ void HttpSession::send(Response&& response, bool close) {
         response.prepare_payload();
     }
     response_ = std::make_shared<Response>(std::move(response));
-    stream_.expires_after(seconds(server_.config().write_timeout_s));
+    stream_.expires_after(duration_of_seconds(server_.config().write_timeout_s));
     http::async_write(stream_, *response_, beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), close));
 }
 

@@ -3,6 +3,7 @@
 //   peridynd token add NAME [--admin] [--db PATH]   prints the new token on its last line
 //   peridynd token list [--db PATH]
 //   peridynd token revoke NAME [--db PATH]
+#include <csignal>
 #include <iostream>
 
 #include <CLI/CLI.hpp>
@@ -50,6 +51,8 @@ int token_revoke(const std::string& db, const std::string& name) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    // A peer that goes away is an error on its socket, not the end of the server.
+    std::signal(SIGPIPE, SIG_IGN);
     ServerConfig config;
     CLI::App app{"peridynd: peridynamics fracture simulations as a lab service"};
     app.add_option("--listen", config.listen, "HOST:PORT to listen on (port 0: any free port)")

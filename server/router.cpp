@@ -100,15 +100,21 @@ std::optional<std::map<std::string, std::string>> parse_query(std::string_view q
     return out;
 }
 
+std::optional<std::int64_t> parse_int64(std::string_view text) {
+    std::int64_t value = 0;
+    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+    return value;
+}
+
 std::int64_t id_param(const RequestContext& ctx, const std::string& name) {
     const auto& text = ctx.params.at(name);
-    std::int64_t id = 0;
-    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
-    if (ec != std::errc() || end != text.data() + text.size() || id <= 0) {
+    auto id = parse_int64(text);
+    if (!id || *id <= 0) {
         throw ProblemError{http::status::not_found, "no such resource: `" + text + "` is not an id",
                            {{name, "must be a positive integer id"}}};
     }
-    return id;
+    return *id;
 }
 
 }  // namespace peridyn::server

@@ -75,6 +75,9 @@ std::optional<std::string> percent_decode(std::string_view in, bool plus_is_spac
 // Splits "a=1&b=2"; nullopt when malformed.
 std::optional<std::map<std::string, std::string>> parse_query(std::string_view query);
 
+// A whole string as a decimal integer; nullopt on anything else.
+std::optional<std::int64_t> parse_int64(std::string_view text);
+
 // Path parameter {name} as a positive id; throws ProblemError(404) otherwise.
 std::int64_t id_param(const RequestContext& ctx, const std::string& name);
 

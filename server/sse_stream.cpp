@@ -121,8 +121,7 @@ void SseStream::write_next() {
         return;
     }
     writing_ = true;
-    stream_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(server_.config().write_timeout_s)));
+    stream_.expires_after(duration_of_seconds(server_.config().write_timeout_s));
     net::async_write(stream_, net::buffer(queue_.front()),
                      beast::bind_front_handler(&SseStream::on_write, shared_from_this()));
 }
@@ -146,8 +145,7 @@ void SseStream::watch_peer() {
 
 void SseStream::arm_heartbeat() {
     if (closed_) return;
-    heartbeat_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(server_.config().heartbeat_s)));
+    heartbeat_.expires_after(duration_of_seconds(server_.config().heartbeat_s));
     heartbeat_.async_wait([self = shared_from_this()](beast::error_code ec) {
         if (ec || self->closed_) return;
         if (self->queue_.empty() && !self->ending_) self->enqueue(": heartbeat\n\n");

@@ -224,7 +224,8 @@ paths:
       summary: The job's events as Server-Sent Events, replayed from Last-Event-ID then live.
       description: |
         Events: `state` (JobStateEvent), `progress` (Progress), `curve` ({"points": [CurvePoint]}),
-        `snapshot` ({"index","step","time_s","stage_index"}), `message` ({"message"}). Each has an
+        `snapshot` ({"index","step","time_s","stage_index"}), `message` ({"message"}), and
+        `deleted` (no id) when the job is deleted while followed. Each stored event has an
         `id`, increasing by one per job, kept across restarts. A comment line `: heartbeat` is sent
         while quiet. After the final state the server sends `end` and closes; `end` is also sent when
         the server shuts down.

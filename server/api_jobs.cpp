@@ -211,6 +211,8 @@ void register_jobs_routes(Server& server) {
             case Store::DeleteOutcome::deleted: break;
         }
         server.hub().publish(events);
+        // Streams following the job end now; its log went with it.
+        server.hub().publish(StoredEvent{job.id, 0, "deleted", nlohmann::json{{"id", job.id}}.dump()});
         return Response{http::status::no_content, 11};
     });
 

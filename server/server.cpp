@@ -146,7 +146,9 @@ int Server::run() {
     std::string host = local.address().is_v6() ? "[" + local.address().to_string() + "]" : local.address().to_string();
     std::cout << "peridynd listening on http://" << host << ":" << local.port() << std::endl;
     std::cerr << "peridynd: store " << config_.db_path << " (schema " << store_.schema_version() << "), "
-              << config_.workers << " worker(s) x " << config_.threads_per_job << " thread(s)"
+              << config_.workers << " worker(s) x "
+              << (config_.threads_per_job > 0 ? std::to_string(config_.threads_per_job) : std::string("default"))
+              << " solver thread(s)"
               << (config_.web_dir.empty() ? "" : ", web " + config_.web_dir) << std::endl;
     listener->run();
 

@@ -98,6 +98,7 @@ void SseStream::deliver(const StoredEvent& e) {
     }
     enqueue(sse_frame(e));
     if (topic_ != 0 && is_final_state(e)) end("job finished");
+    if (topic_ != 0 && e.kind == "deleted") end("job deleted");
 }
 
 void SseStream::end(const std::string& reason) {

@@ -21,6 +21,8 @@ add_library(peridyn_core
   src/adr.cpp
   src/surface_correction.cpp
   src/output.cpp
+  src/crack_path.cpp
+  src/checkpoint.cpp
   ${schema_cpp})
 add_library(peridyn::core ALIAS peridyn_core)
 target_include_directories(peridyn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

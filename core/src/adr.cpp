@@ -7,8 +7,10 @@
 //   c^n = 2 sqrt(u^T K1 u / u^T u),  K1_ii = -(F_i^n - F_i^{n-1}) / (lambda_ii dt v_i^{n-1/2})
 // Drives advance by a fixed displacement each increment (all drives of a stage
 // keep their relative rates), then the free degrees of freedom relax until the
-// residual force norm is below tolerance x the reaction force norm and no bond
-// broke in the last iterations.
+// residual force norm is below tolerance x the reaction force norm. Bonds do
+// not break during the fictitious motion (its overshoot would break them
+// early): at each equilibrium every bond beyond s0 breaks and the increment
+// relaxes again, until an equilibrium breaks nothing.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -59,10 +61,12 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
     // particle by 1e-9 spacings against one bond of stiffness c V^2 / delta.
     const double h = s.cs.discretization.spacing;
     const auto start = Clock::now();
-    auto last_report = start;
-    std::int64_t increment = 0;
+    auto last_report = start, last_checkpoint = start;
+    double last_fraction = 0;
+    auto& sp = s.progress;
 
-    for (int si = 0; si < int(stages.size()); ++si) {
+    for (; sp.stage < int(stages.size()); ++sp.stage, sp.started = false) {
+        const int si = sp.stage;
         const Stage& st = stages[si];
         s.begin_stage(st);
         // Per-increment displacement of each prescribed DOF: increment x v / max|v|.
@@ -72,40 +76,44 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
         std::vector<double> delta(ndof, 0.0);
         for (std::int64_t d = 0; d < ndof; ++d)
             if (s.prescribed[d] && vmax > 0) delta[d] = s.cs.solver.increment * s.prescribed_velocity[d] / vmax;
-        std::fill(s.velocity.begin(), s.velocity.end(), 0.0);
-
-        double start_disp = 0;
-        if (st.end.type == EndCondition::Type::displacement)
-            start_disp = s.mean_displacement(st.end.region, st.end.component);
+        if (!sp.started) {
+            sp.started = true;
+            std::fill(s.velocity.begin(), s.velocity.end(), 0.0);
+            sp.start_displacement = st.end.type == EndCondition::Type::displacement
+                                        ? s.mean_displacement(st.end.region, st.end.component)
+                                        : 0.0;
+            sp.peak_force = 0;
+            sp.max_reaction = 0;
+            sp.stage_increments = 0;
+        }
+        const double start_disp = sp.start_displacement;
         if (st.end.type == EndCondition::Type::displacement && vmax == 0 && start_disp != st.end.value) {
             summary.status = RunSummary::Status::failed;
             summary.error = "stage '" + st.name + "' waits for a displacement but drives nothing at a velocity";
             return;
         }
-        double peak = 0;
-        std::int64_t stage_increments = 0;
         bool done = false;
         while (!done) {
-            if (stage_increments >= st.max_steps) {
+            if (sp.stage_increments >= st.max_steps) {
                 summary.status = RunSummary::Status::failed;
                 summary.error = "stage '" + st.name + "' reached max_steps (" + std::to_string(st.max_steps) +
                                 " increments) before its end condition";
                 return;
             }
-            ++stage_increments;
-            ++increment;
+            ++sp.stage_increments;
+            ++sp.load_increment;
+            const std::int64_t increment = sp.load_increment;
             for (std::int64_t d = 0; d < ndof; ++d) {
                 if (!s.prescribed[d]) continue;
                 s.displacement[d] += delta[d];
                 s.position[d] = s.body.reference[d] + s.displacement[d];
             }
-            s.compute_forces();
+            s.compute_forces(false);
 
-            std::int64_t iterations = 0, quiet = 0;
+            std::int64_t iterations = 0;
             bool first = true;
             bool converged = false;
             while (iterations < s.cs.solver.max_iterations) {
-                const std::int64_t broken_before = s.broken_bonds;
                 // Damping from the local Rayleigh quotient of the diagonal stiffness.
                 double num = 0, den = 0;
                 if (!first) {
@@ -128,7 +136,7 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 }
                 first = false;
                 previous_force = s.force_density;
-                s.compute_forces();
+                s.compute_forces(false);  // bonds break only at equilibrium, below
                 ++iterations;
                 ++s.step;
 
@@ -140,11 +148,20 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 }
                 residual = std::sqrt(residual);
                 reaction = std::sqrt(reaction);
-                const double floor = 1e-9 * s.cs.material.E * h * h;
-                quiet = s.broken_bonds == broken_before ? quiet + 1 : 0;
-                if (residual <= tol * std::max(reaction, floor) && quiet >= 10) {
-                    converged = true;
-                    break;
+                // Once the body has separated, what the drives still hold can be ~0: judge
+                // against the largest reaction of the stage so far as well.
+                sp.max_reaction = std::max(sp.max_reaction, reaction);
+                const double floor = std::max(1e-9 * s.cs.material.E * h * h, 1e-3 * sp.max_reaction);
+                if (residual <= tol * std::max(reaction, floor)) {
+                    // Equilibrium: break what is over-stretched and relax again, until nothing breaks.
+                    const std::int64_t newly = s.force.break_overstretched(s.bonds, s.position);
+                    if (newly == 0) {
+                        converged = true;
+                        break;
+                    }
+                    s.broken_bonds += newly;
+                    s.compute_forces(false);
+                    first = true;
                 }
                 if ((iterations & 63) == 0) {
                     const auto now = Clock::now();
@@ -163,7 +180,7 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                             p.force_N = s.curve.back().force_N.at(0);
                             p.displacement_m = s.curve.back().displacement_m.at(0);
                         }
-                        p.fraction = si / double(stages.size());
+                        p.fraction = last_fraction;
                         observer.on_progress(p);
                         if (observer.cancel_requested()) {
                             summary.status = RunSummary::Status::cancelled;
@@ -172,7 +189,7 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                     }
                 }
             }
-            summary.iterations_per_increment.push_back(iterations);
+            s.iterations_per_increment.push_back(iterations);
             if (!converged)
                 observer.on_message("increment " + std::to_string(increment) + " of stage '" + st.name +
                                     "' did not relax within " + std::to_string(iterations) + " iterations");
@@ -180,8 +197,8 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
             double stage_fraction = 0;
             switch (st.end.type) {
                 case EndCondition::Type::steps:
-                    stage_fraction = double(stage_increments) / double(st.end.steps);
-                    done = stage_increments >= st.end.steps;
+                    stage_fraction = double(sp.stage_increments) / double(st.end.steps);
+                    done = sp.stage_increments >= st.end.steps;
                     break;
                 case EndCondition::Type::displacement: {
                     const double u = s.mean_displacement(st.end.region, st.end.component);
@@ -192,7 +209,7 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                     break;
                 }
                 case EndCondition::Type::force_drop:
-                    stage_fraction = double(stage_increments) / double(st.max_steps);
+                    stage_fraction = double(sp.stage_increments) / double(st.max_steps);
                     break;
             }
             auto p = s.curve_point(si);
@@ -201,8 +218,8 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 for (std::size_t k = 0; k < s.cs.outputs.observables.size(); ++k)
                     if (s.cs.outputs.observables[k].name == st.end.observable) o = k;
                 const double f = std::fabs(p.force_N[o]);
-                peak = std::max(peak, f);
-                if (peak > 0 && f < st.end.fraction * peak) done = true;
+                sp.peak_force = std::max(sp.peak_force, f);
+                if (sp.peak_force > 0 && f < st.end.fraction * sp.peak_force) done = true;
             }
             for (double f : p.force_N)
                 if (!std::isfinite(f)) {
@@ -221,6 +238,7 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
             pr.stage_name = st.name;
             pr.stage_count = int(stages.size());
             pr.fraction = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
+            last_fraction = pr.fraction;
             pr.elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
             pr.eta_s = pr.fraction > 1e-6 ? pr.elapsed_s * (1 - pr.fraction) / pr.fraction : -1;
             pr.force_N = p.force_N.at(0);
@@ -233,6 +251,17 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 summary.status = RunSummary::Status::cancelled;
                 return;
             }
+            const auto now = Clock::now();
+            if (s.options.checkpoint_interval_s > 0 && !done &&
+                std::chrono::duration<double>(now - last_checkpoint).count() >= s.options.checkpoint_interval_s) {
+                last_checkpoint = now;
+                observer.on_checkpoint(s.checkpoint());
+            }
+        }
+        if (si == s.options.stop_after_stage) {
+            ++sp.stage;
+            sp.started = false;
+            return;
         }
     }
 }

@@ -1,6 +1,7 @@
 #include "pmb_force.hpp"
 
 #include <cmath>
+#include <type_traits>
 
 #include <omp.h>
 
@@ -30,7 +31,7 @@ namespace {
 // scattered (j > i, so only this block's rows and later ones are touched).
 // s = (r - L) / L and f = c s w / r are folded into one division. (An
 // `omp simd` version with emulated gathers measured no faster on AVX-512.)
-template <bool UniformVolume>
+template <bool UniformVolume, bool Breaking>
 std::int64_t accumulate_rows(std::int64_t lo, std::int64_t hi, const std::int64_t* row, const std::int32_t* nbr,
                              const double* len0, float* weight, const double* pos, const double* vol, double c,
                              double s0, double* F) {
@@ -48,10 +49,10 @@ std::int64_t accumulate_rows(std::int64_t lo, std::int64_t hi, const std::int64_
             const double L = len0[b];
             const double stretch_num = r - L;  // s = stretch_num / L
             const float w_old = weight[b];
-            const bool breaks = stretch_num > s0 * L;  // mu: 1 -> 0 the first step s > s0, for good
+            const bool breaks = Breaking && stretch_num > s0 * L;  // mu: 1 -> 0 the first step s > s0, for good
             broken += (breaks && w_old != 0.0f) ? 1 : 0;
             const float w = breaks ? 0.0f : w_old;
-            weight[b] = w;
+            if (Breaking) weight[b] = w;
             const double k = cv * stretch_num * double(w) / (L * r);
             const double vj = UniformVolume ? 1.0 : vol[j];
             fx += k * vj * dx;
@@ -71,7 +72,8 @@ std::int64_t accumulate_rows(std::int64_t lo, std::int64_t hi, const std::int64_
 }  // namespace
 
 std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& position,
-                               const std::vector<double>& volume, std::vector<double>& force_density) {
+                               const std::vector<double>& volume, std::vector<double>& force_density,
+                               bool breaking) {
     const std::int64_t n = static_cast<std::int64_t>(volume.size());
     const std::int64_t* row = bonds.row_start.data();
     const std::int32_t* nbr = bonds.neighbour.data();
@@ -94,8 +96,14 @@ std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& pos
         // Thread t writes only to particles >= lo (j > i >= lo).
         double* F = t == 0 ? force_density.data() : scratch_[t - 1].data();
         for (std::int64_t k = 3 * lo; k < 3 * n; ++k) F[k] = 0.0;
-        broken += uniform ? accumulate_rows<true>(lo, hi, row, nbr, len0, weight, pos, vol, c_, s0_, F)
-                          : accumulate_rows<false>(lo, hi, row, nbr, len0, weight, pos, vol, c_, s0_, F);
+        auto rows = [&](auto uniform_volume, auto breaks) {
+            return accumulate_rows<decltype(uniform_volume)::value, decltype(breaks)::value>(
+                lo, hi, row, nbr, len0, weight, pos, vol, c_, s0_, F);
+        };
+        using yes = std::true_type;
+        using no = std::false_type;
+        if (uniform) broken += breaking ? rows(yes{}, yes{}) : rows(yes{}, no{});
+        else broken += breaking ? rows(no{}, yes{}) : rows(no{}, no{});
 #pragma omp barrier
         if (threads_ > 1) {
             // Fixed-order reduction of the private blocks: same result every run.
@@ -110,6 +118,28 @@ std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& pos
                 force_density[3 * p] += sx;
                 force_density[3 * p + 1] += sy;
                 force_density[3 * p + 2] += sz;
+            }
+        }
+    }
+    return broken;
+}
+
+std::int64_t PmbForce::break_overstretched(BondFamily& bonds, const std::vector<double>& position) const {
+    const std::int64_t n = static_cast<std::int64_t>(bonds.row_start.size()) - 1;
+    std::int64_t broken = 0;
+#pragma omp parallel for schedule(static) num_threads(threads_) reduction(+ : broken)
+    for (std::int64_t i = 0; i < n; ++i) {
+        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
+            if (bonds.weight[b] == 0.0f) continue;
+            const std::int64_t j = bonds.neighbour[b];
+            double r2 = 0;
+            for (int k = 0; k < 3; ++k) {
+                const double d = position[3 * j + k] - position[3 * i + k];
+                r2 += d * d;
+            }
+            if (std::sqrt(r2) - bonds.length0[b] > s0_ * bonds.length0[b]) {
+                bonds.weight[b] = 0.0f;
+                ++broken;
             }
         }
     }

@@ -22,8 +22,13 @@ public:
     // `position` (3 per particle). Bonds whose stretch exceeds s0 are broken
     // before their force is applied. Returns the number of bonds broken now.
     // Deterministic for a given thread count.
+    // With breaking = false no bond breaks (relaxation iterations of ADR).
     std::int64_t compute(BondFamily& bonds, const std::vector<double>& position,
-                         const std::vector<double>& volume, std::vector<double>& force_density);
+                         const std::vector<double>& volume, std::vector<double>& force_density,
+                         bool breaking = true);
+
+    // Breaks every intact bond stretched beyond s0 at `position`; returns how many.
+    std::int64_t break_overstretched(BondFamily& bonds, const std::vector<double>& position) const;
 
     int threads() const { return threads_; }
     double micromodulus() const { return c_; }

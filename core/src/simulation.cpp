@@ -116,8 +116,8 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
         for (std::int32_t i : regions.at(k.region)) velocity[3 * i + int(k.component)] = 0.0;
 }
 
-void SimulationState::compute_forces() {
-    broken_bonds += force.compute(bonds, position, body.volume, force_density);
+void SimulationState::compute_forces(bool breaking) {
+    broken_bonds += force.compute(bonds, position, body.volume, force_density, breaking);
     ++force_evaluations;
 }
 
@@ -275,7 +275,7 @@ ParticleState SimulationState::particle_state() const {
     return p;
 }
 
-// Runs the stages with the explicit integrator.
+// Runs the stages with the explicit integrator, from wherever s.progress stands.
 class ExplicitDriver {
 public:
     ExplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary) : s_(s), obs_(obs), sum_(summary) {}
@@ -283,18 +283,23 @@ public:
     void run() {
         const auto& stages = s_.cs.stages;
         const auto start = Clock::now();
-        auto last_report = start;
-        for (int si = 0; si < int(stages.size()); ++si) {
+        auto last_report = start, last_checkpoint = start;
+        auto& sp = s_.progress;
+        for (; sp.stage < int(stages.size()); ++sp.stage, sp.started = false) {
+            const int si = sp.stage;
             const Stage& st = stages[si];
             s_.begin_stage(st);
-            const std::int64_t stage_start = s_.step;
-            double start_disp = 0;
-            if (st.end.type == EndCondition::Type::displacement)
-                start_disp = s_.mean_displacement(st.end.region, st.end.component);
-            double peak = 0;
+            if (!sp.started) {
+                sp.started = true;
+                sp.stage_start_step = s_.step;
+                sp.start_displacement = st.end.type == EndCondition::Type::displacement
+                                            ? s_.mean_displacement(st.end.region, st.end.component)
+                                            : 0.0;
+                sp.peak_force = 0;
+            }
             bool done = false;
             while (!done) {
-                const std::int64_t k = s_.step - stage_start;
+                const std::int64_t k = s_.step - sp.stage_start_step;
                 if (k >= st.max_steps) {
                     fail("stage '" + st.name + "' reached max_steps (" + std::to_string(st.max_steps) +
                          ") before its end condition");
@@ -310,9 +315,9 @@ public:
                         break;
                     case EndCondition::Type::displacement: {
                         const double u = s_.mean_displacement(st.end.region, st.end.component);
-                        const double span = st.end.value - start_disp;
-                        stage_fraction = span != 0 ? std::clamp((u - start_disp) / span, 0.0, 1.0) : 1.0;
-                        done = span == 0 || (u - st.end.value) * (start_disp - st.end.value) <= 0;
+                        const double span = st.end.value - sp.start_displacement;
+                        stage_fraction = span != 0 ? std::clamp((u - sp.start_displacement) / span, 0.0, 1.0) : 1.0;
+                        done = span == 0 || (u - st.end.value) * (sp.start_displacement - st.end.value) <= 0;
                         break;
                     }
                     case EndCondition::Type::force_drop:
@@ -331,8 +336,8 @@ public:
                     }
                     if (st.end.type == EndCondition::Type::force_drop) {
                         const double f = std::fabs(p.force_N[observable_index(st.end.observable)]);
-                        peak = std::max(peak, f);
-                        if (peak > 0 && f < st.end.fraction * peak) done = true;
+                        sp.peak_force = std::max(sp.peak_force, f);
+                        if (sp.peak_force > 0 && f < st.end.fraction * sp.peak_force) done = true;
                     }
                     record(p);
                 }
@@ -350,7 +355,17 @@ public:
                             return;
                         }
                     }
+                    if (s_.options.checkpoint_interval_s > 0 && !done &&
+                        std::chrono::duration<double>(now - last_checkpoint).count() >= s_.options.checkpoint_interval_s) {
+                        last_checkpoint = now;
+                        obs_.on_checkpoint(s_.checkpoint());
+                    }
                 }
+            }
+            if (si == s_.options.stop_after_stage) {
+                ++sp.stage;
+                sp.started = false;
+                return;
             }
         }
     }
@@ -392,6 +407,51 @@ private:
     RunSummary& sum_;
 };
 
+Checkpoint SimulationState::checkpoint() const {
+    Checkpoint cp;
+    cp.particles = body.size();
+    cp.bonds = bonds.bond_count();
+    cp.step = step;
+    cp.time_s = time;
+    cp.broken_bonds = broken_bonds;
+    cp.progress = progress;
+    cp.displacement = displacement;
+    cp.velocity = velocity;
+    cp.bond_weight = bonds.weight;
+    cp.curve = curve;
+    cp.iterations_per_increment = iterations_per_increment;
+    return cp;
+}
+
+void SimulationState::restore(const Checkpoint& cp) {
+    if (cp.particles != body.size() || cp.bonds != bonds.bond_count() ||
+        cp.displacement.size() != displacement.size() || cp.velocity.size() != velocity.size() ||
+        cp.bond_weight.size() != bonds.weight.size())
+        throw std::invalid_argument("checkpoint of " + std::to_string(cp.particles) + " particles and " +
+                                    std::to_string(cp.bonds) + " bonds does not fit this body (" +
+                                    std::to_string(body.size()) + " particles, " +
+                                    std::to_string(bonds.bond_count()) + " bonds)");
+    if (cp.progress.stage < 0 || cp.progress.stage > int(cs.stages.size()))
+        throw std::invalid_argument("checkpoint stage " + std::to_string(cp.progress.stage) + " is beyond the case's " +
+                                    std::to_string(cs.stages.size()) + " stages");
+    for (const auto& p : cp.curve)
+        if (p.force_N.size() != cs.outputs.observables.size())
+            throw std::invalid_argument("checkpoint curve has " + std::to_string(p.force_N.size()) +
+                                        " observables, the case " + std::to_string(cs.outputs.observables.size()));
+    step = cp.step;
+    time = cp.time_s;
+    broken_bonds = cp.broken_bonds;
+    progress = cp.progress;
+    displacement = cp.displacement;
+    velocity = cp.velocity;
+    // Bonds broken in the checkpoint stay broken; the (surface-corrected) weights of intact ones are this body's.
+    for (std::size_t b = 0; b < bonds.weight.size(); ++b)
+        if (cp.bond_weight[b] == 0.0f) bonds.weight[b] = 0.0f;
+    curve = cp.curve;
+    iterations_per_increment = cp.iterations_per_increment;
+    for (std::size_t d = 0; d < position.size(); ++d) position[d] = body.reference[d] + displacement[d];
+}
+
 }  // namespace detail
 
 struct Simulation::Impl {
@@ -403,6 +463,11 @@ struct Simulation::Impl {
 };
 
 Simulation::Simulation(const Case& c, RunOptions options) : impl_(std::make_unique<Impl>(c, options)) {}
+Simulation::Simulation(const Case& c, RunOptions options, const Checkpoint& from)
+    : impl_(std::make_unique<Impl>(c, options)) {
+    impl_->state.restore(from);
+}
+Checkpoint Simulation::checkpoint() const { return impl_->state.checkpoint(); }
 Simulation::~Simulation() = default;
 
 RunSummary Simulation::run(RunObserver& observer) {
@@ -425,7 +490,8 @@ RunSummary Simulation::run(RunObserver& observer) {
     observer.on_body_ready(s.particle_state());
 
     const auto t0 = Clock::now();
-    s.compute_forces();  // forces of the initial configuration for the first half kick
+    const std::int64_t evaluations0 = s.force_evaluations;
+    s.compute_forces(s.cs.solver.type != Solver::Type::adr);  // forces of the initial configuration for the first half kick
     if (s.cs.solver.type == Solver::Type::adr) {
         detail::run_adr(s, observer, summary);
     } else {
@@ -433,10 +499,11 @@ RunSummary Simulation::run(RunObserver& observer) {
     }
     const double kernel_s = std::chrono::duration<double>(Clock::now() - t0).count();
     summary.kernel_s = kernel_s;
+    summary.iterations_per_increment = s.iterations_per_increment;
     summary.steps = s.step;
     summary.broken_bonds = s.broken_bonds;
     summary.bond_evaluations_per_s =
-        kernel_s > 0 ? double(s.force_evaluations) * double(summary.bonds) / kernel_s : 0;
+        kernel_s > 0 ? double(s.force_evaluations - evaluations0) * double(summary.bonds) / kernel_s : 0;
     summary.wall_s = kernel_s + s.bonds.neighbor_search_s + s.setup_s;
 
     for (std::size_t o = 0; o < s.cs.outputs.observables.size(); ++o) {

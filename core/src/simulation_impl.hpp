@@ -32,8 +32,10 @@ struct SimulationState {
     std::int64_t broken_bonds = 0;
     std::int64_t force_evaluations = 0;
     std::vector<CurvePoint> curve;
+    StageProgress progress;
+    std::vector<std::int64_t> iterations_per_increment;  // adr
 
-    void compute_forces();
+    void compute_forces(bool breaking = true);
     void begin_stage(const Stage& stage);
     void velocity_verlet_step();
     void apply_surface_correction();
@@ -44,6 +46,8 @@ struct SimulationState {
     DamageSnapshot snapshot(int stage_index) const;
     Energies energies() const;
     ParticleState particle_state() const;
+    Checkpoint checkpoint() const;
+    void restore(const Checkpoint& cp);
 };
 
 void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary);

@@ -42,6 +42,7 @@ struct DamageSnapshot {
 };
 
 struct ParticleState;
+struct Checkpoint;
 
 class RunObserver {
 public:
@@ -53,6 +54,8 @@ public:
     virtual void on_curve_point(const CurvePoint&) {}
     virtual void on_snapshot(const DamageSnapshot&) {}
     virtual void on_message(const std::string& /*warning*/) {}
+    // About every RunOptions::checkpoint_interval_s, at a step boundary.
+    virtual void on_checkpoint(const Checkpoint&) {}
     // Polled about every progress interval; true stops the run (status cancelled).
     virtual bool cancel_requested() { return false; }
 };

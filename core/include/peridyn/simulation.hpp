@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <iosfwd>
 #include <memory>
 #include <string>
 #include <vector>
@@ -16,6 +17,37 @@ namespace peridyn {
 struct RunOptions {
     int threads = 0;                  // 0: OpenMP default
     double progress_interval_s = 0.25;
+    int stop_after_stage = -1;        // >= 0: return (succeeded) once this stage has ended
+    double checkpoint_interval_s = 0; // > 0: RunObserver::on_checkpoint about this often
+};
+
+// Where a run stands within its stages (explicit steps or ADR increments).
+struct StageProgress {
+    int stage = 0;
+    bool started = false;              // the stage's start values below are set
+    std::int64_t stage_start_step = 0;
+    std::int64_t stage_increments = 0; // adr
+    double start_displacement = 0;     // for a displacement end condition
+    double peak_force = 0;             // for a force_drop end condition
+    double max_reaction = 0;           // adr
+    std::int64_t load_increment = 0;   // adr, over the whole run
+};
+
+// Everything needed to continue a run exactly where it stood: the solver
+// state, which bonds are broken, the stage bookkeeping and the curve so far.
+struct Checkpoint {
+    std::int64_t particles = 0, bonds = 0;
+    std::int64_t step = 0;
+    double time_s = 0;
+    std::int64_t broken_bonds = 0;
+    StageProgress progress;
+    std::vector<double> displacement, velocity;  // 3 per particle
+    std::vector<float> bond_weight;              // 0: broken
+    std::vector<CurvePoint> curve;
+    std::vector<std::int64_t> iterations_per_increment;
+
+    void write(std::ostream& out) const;  // compact binary, versioned
+    static Checkpoint read(std::istream& in);  // throws std::runtime_error on a bad file
 };
 
 struct ObservableSummary {
@@ -64,11 +96,16 @@ struct Energies {
 class Simulation {
 public:
     explicit Simulation(const Case& c, RunOptions options = {});
+    // Continue from a checkpoint of the same case (or of one whose stages up
+    // to the checkpoint's are the same); throws std::invalid_argument when the
+    // checkpoint does not fit the body.
+    Simulation(const Case& c, RunOptions options, const Checkpoint& from);
     ~Simulation();
     Simulation(const Simulation&) = delete;
     Simulation& operator=(const Simulation&) = delete;
 
     RunSummary run(RunObserver& observer);
+    Checkpoint checkpoint() const;
 
     std::int64_t particle_count() const;
     std::int64_t bond_count() const;

@@ -1,0 +1,111 @@
+// Checkpoint files: a magic word with a format version, then fixed-width
+// little-endian fields and length-prefixed arrays. Written by one version and
+// read by the same; anything else is refused with a clear error.
+#include <cstring>
+#include <istream>
+#include <ostream>
+#include <stdexcept>
+
+#include "peridyn/simulation.hpp"
+
+namespace peridyn {
+
+namespace {
+
+constexpr char magic[8] = {'P', 'D', 'Y', 'N', 'C', 'K', 'P', '1'};
+constexpr std::uint64_t max_array = 1ull << 34;  // refuse absurd lengths from a corrupt file
+
+template <class T>
+void put(std::ostream& out, const T& v) {
+    out.write(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <class T>
+void put_array(std::ostream& out, const std::vector<T>& v) {
+    put<std::uint64_t>(out, v.size());
+    out.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(T)));
+}
+template <class T>
+T get(std::istream& in) {
+    T v{};
+    if (!in.read(reinterpret_cast<char*>(&v), sizeof(T))) throw std::runtime_error("checkpoint is truncated");
+    return v;
+}
+template <class T>
+std::vector<T> get_array(std::istream& in) {
+    const auto n = get<std::uint64_t>(in);
+    if (n > max_array) throw std::runtime_error("checkpoint array length " + std::to_string(n) + " is implausible");
+    std::vector<T> v(n);
+    if (!in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T))))
+        throw std::runtime_error("checkpoint is truncated");
+    return v;
+}
+
+}  // namespace
+
+void Checkpoint::write(std::ostream& out) const {
+    out.write(magic, sizeof magic);
+    put(out, particles);
+    put(out, bonds);
+    put(out, step);
+    put(out, time_s);
+    put(out, broken_bonds);
+    put(out, progress.stage);
+    put<std::uint8_t>(out, progress.started ? 1 : 0);
+    put(out, progress.stage_start_step);
+    put(out, progress.stage_increments);
+    put(out, progress.start_displacement);
+    put(out, progress.peak_force);
+    put(out, progress.max_reaction);
+    put(out, progress.load_increment);
+    put_array(out, displacement);
+    put_array(out, velocity);
+    put_array(out, bond_weight);
+    put_array(out, iterations_per_increment);
+    put<std::uint64_t>(out, curve.size());
+    for (const auto& p : curve) {
+        put(out, p.step);
+        put(out, p.time_s);
+        put(out, p.stage_index);
+        put(out, p.broken_bonds);
+        put_array(out, p.displacement_m);
+        put_array(out, p.force_N);
+    }
+}
+
+Checkpoint Checkpoint::read(std::istream& in) {
+    char m[8];
+    if (!in.read(m, sizeof m) || std::memcmp(m, magic, sizeof m) != 0)
+        throw std::runtime_error("not a peridyn checkpoint (or another format version)");
+    Checkpoint cp;
+    cp.particles = get<std::int64_t>(in);
+    cp.bonds = get<std::int64_t>(in);
+    cp.step = get<std::int64_t>(in);
+    cp.time_s = get<double>(in);
+    cp.broken_bonds = get<std::int64_t>(in);
+    cp.progress.stage = get<int>(in);
+    cp.progress.started = get<std::uint8_t>(in) != 0;
+    cp.progress.stage_start_step = get<std::int64_t>(in);
+    cp.progress.stage_increments = get<std::int64_t>(in);
+    cp.progress.start_displacement = get<double>(in);
+    cp.progress.peak_force = get<double>(in);
+    cp.progress.max_reaction = get<double>(in);
+    cp.progress.load_increment = get<std::int64_t>(in);
+    cp.displacement = get_array<double>(in);
+    cp.velocity = get_array<double>(in);
+    cp.bond_weight = get_array<float>(in);
+    cp.iterations_per_increment = get_array<std::int64_t>(in);
+    const auto n = get<std::uint64_t>(in);
+    if (n > max_array) throw std::runtime_error("checkpoint curve length is implausible");
+    cp.curve.resize(n);
+    for (auto& p : cp.curve) {
+        p.step = get<std::int64_t>(in);
+        p.time_s = get<double>(in);
+        p.stage_index = get<int>(in);
+        p.broken_bonds = get<std::int64_t>(in);
+        p.displacement_m = get_array<double>(in);
+        p.force_N = get_array<double>(in);
+    }
+    return cp;
+}
+
+}  // namespace peridyn

@@ -1,0 +1,44 @@
+#include "peridyn/crack_path.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace peridyn {
+
+CrackPath trace_crack(const ParticleState& s, double y_start, double band, double threshold, double fit_length) {
+    CrackPath path;
+    double y_max = y_start;
+    for (double y : s.y) y_max = std::max(y_max, y);
+    const int bands = static_cast<int>(std::ceil((y_max - y_start) / band)) + 1;
+    std::vector<double> sum_x(bands, 0.0), sum_y(bands, 0.0);
+    std::vector<int> count(bands, 0);
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+        if (s.damage[i] < threshold || s.y[i] < y_start) continue;
+        const int k = static_cast<int>((s.y[i] - y_start) / band);
+        if (k < 0 || k >= bands) continue;
+        sum_x[k] += s.x[i];
+        sum_y[k] += s.y[i];
+        ++count[k];
+    }
+    for (int k = 0; k < bands; ++k) {
+        if (count[k] == 0) break;  // the crack is continuous from the start
+        CrackPoint p{sum_x[k] / count[k], sum_y[k] / count[k], count[k]};
+        path.points.push_back(p);
+        path.max_abs_x_m = std::max(path.max_abs_x_m, std::fabs(p.x_m));
+        path.top_y_m = p.y_m;
+    }
+    // Least squares x = a + b (y - y_start) over the first fit_length of the path.
+    double n = 0, sy = 0, sx = 0, syy = 0, sxy = 0;
+    for (const auto& p : path.points) {
+        if (p.y_m - y_start > fit_length) break;
+        const double dy = p.y_m - y_start;
+        n += 1, sy += dy, sx += p.x_m, syy += dy * dy, sxy += dy * p.x_m;
+    }
+    if (n >= 2 && n * syy - sy * sy > 0) {
+        const double slope = (n * sxy - sy * sx) / (n * syy - sy * sy);
+        path.angle_at_start_deg = std::atan(slope) * 180.0 / std::numbers::pi;
+    }
+    return path;
+}
+
+}  // namespace peridyn

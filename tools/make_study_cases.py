@@ -8,12 +8,16 @@ them consistent. Decisions (model.md) and their defaults:
   - grips: every particle within 2.5 spacings (3.125 mm) of the support or loading
     line, through the whole thickness.
   - mixed mode: left support at x = -15 mm.
+  - tearing, stage 2: the apex is held in x, y and z ("then held"); with it free in x the
+    anti-symmetric z drive is a rigid rotation about the y axis and nothing tears.
   - tearing: supports move apart in x (left -x, right +x); in z anti-symmetric
     (left +z, right -z).
   - surface correction: energy method. The layered body is ~3-4x too stiff in-plane
     without it (layer volume h*h*t/3 with layer_spacing h); the correction scales
     each bond so uniform-strain energy matches the classical value.
-  - loading rates: 2 mm/min (bending), 20 mm/min (tearing) times rate_scale.
+  - loading rates: 2 mm/min (bending), 20 mm/min (tearing) times rate_scale = 3000,
+    with light damping (500 1/s); dt = 0.8 x the stable bound (the study's 0.15 us is
+    also stable but 5x more steps).
 """
 import json, os, sys
 
@@ -22,14 +26,16 @@ R, T, NOTCH = 0.08, 0.02, 0.04
 GRIP = 2.5 * H
 BEND_RATE = 2e-3 / 60      # m/s
 TEAR_RATE = 20e-3 / 60     # m/s
-RATE_SCALE = 6000          # bending 0.2 m/s, tearing 2 m/s: >> quasi-static wave transit (75 us)
+RATE_SCALE = 3000          # bending 0.1 m/s, tearing 1 m/s (see proto/cases/README.md)
+DAMPING = 500              # 1/s, light mass-proportional damping of the loading oscillations
 
 MATERIAL = {"model": "pmb", "E": 227e6, "density": 200,
             "critical_stretch": {"rule": "strength", "sigma_max": 5.36e6}}
 DISC = {"spacing": H, "horizon_factor": 3,
         "thickness": {"mode": "layers", "layers": 3, "layer_spacing": H},
         "volume_correction": "partial", "surface_correction": "energy"}
-SOLVER = {"type": "explicit", "dt": 1.5e-7, "on_unstable": "error", "rate_scale": RATE_SCALE}
+SOLVER = {"type": "explicit", "safety_factor": 0.8, "on_unstable": "error", "rate_scale": RATE_SCALE,
+          "damping": DAMPING}
 
 def line(x, y):
     return {"type": "near_line", "point": [x, y, 0.0], "direction": [0.0, 0.0, 1.0], "radius": GRIP}
@@ -60,7 +66,7 @@ def outputs(observables, curve_every=200, snapshot_every=5000):
 
 def bending_case(name, description, left_x):
     c = base(name, description, left_x)
-    c["stages"] = [bend_stage(0.0015)]
+    c["stages"] = [bend_stage(0.003)]
     c["solver"] = SOLVER
     c["outputs"] = outputs([obs("apex_Fy", "apex", "y")])
     return c
@@ -70,13 +76,15 @@ def tear_case(name, dy, direction, confined=False):
              + (", every particle held at u_x = 0 (confined)" if confined else "")
              + ". Stage 1 bends at 2 mm/min; stage 2 drives the supports at 20 mm/min ("
              + ("apart: left -x, right +x" if direction == "x" else "anti-symmetric: left +z, right -z")
-             + ") with u_y = 0 there and the apex held.")
+             + ") with u_y = 0 there and the apex held in x, y and z.")
     stages = []
     if dy > 0:
         stages.append(bend_stage(dy, "pre-bend"))
     sign_left, sign_right = (-1, 1) if direction == "x" else (1, -1)
     tear = {"name": "tear",
-            "drives": [{"region": "apex", "component": "y", "mode": "hold"},
+            "drives": [{"region": "apex", "component": "x", "mode": "hold"},
+                       {"region": "apex", "component": "y", "mode": "hold"},
+                       {"region": "apex", "component": "z", "mode": "hold"},
                        {"region": "left_support", "component": "y", "mode": "hold"},
                        {"region": "right_support", "component": "y", "mode": "hold"},
                        {"region": "left_support", "component": direction, "mode": "velocity", "velocity": sign_left * TEAR_RATE},
@@ -93,10 +101,10 @@ def tear_case(name, dy, direction, confined=False):
     if confined:
         c["constraints"] = [{"region": "all", "component": "x"}]
     c["solver"] = SOLVER
-    comp = direction
-    c["outputs"] = outputs([obs(f"right_support_F{comp}", "right_support", comp),
-                            obs("apex_Fy", "apex", "y"),
-                            obs(f"left_support_F{comp}", "left_support", comp)])
+    # The same observables for x and z tearing, so one pre-bend serves both.
+    c["outputs"] = outputs([obs("right_support_Fx", "right_support", "x"),
+                            obs("right_support_Fz", "right_support", "z"),
+                            obs("apex_Fy", "apex", "y")])
     return c
 
 def main(out_dir):

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace peridyn::cli {
 
@@ -21,6 +22,17 @@ struct RunCommandOptions {
     std::int64_t max_particles = 5'000'000;
 };
 int run_command(const RunCommandOptions& o);
+
+struct ReproduceOptions {
+    std::string out_dir;
+    std::string cases_dir;
+    bool quick = false;
+    int threads = 0;
+    double rate_scale = 0;  // > 0: override every case's rate scale
+    bool auto_dt = false;   // use 0.8 x the stable step instead of the cases' dt
+    std::vector<std::string> only;
+};
+int reproduce_command(const ReproduceOptions& o);
 
 // Exit codes: 0 success, 1 the run failed or was cancelled, 2 the case is invalid, 3 I/O error.
 enum ExitCode : int { ok = 0, run_failed = 1, invalid_case = 2, io_error = 3 };

@@ -22,6 +22,17 @@ int main(int argc, char** argv) {
     run->add_flag("--quiet", ro.quiet, "No progress output");
     run->add_option("--max-particles", ro.max_particles, "Reject cases with more particles")->capture_default_str();
 
+    ReproduceOptions po;
+    po.cases_dir = PERIDYN_DEFAULT_CASES_DIR;
+    auto* reproduce = app.add_subcommand("reproduce", "Run every study case; write tables, curves, plots and a report");
+    reproduce->add_option("--out", po.out_dir, "Output directory")->required();
+    reproduce->add_flag("--quick", po.quick, "Twice the study's spacing (for CI; about 8x faster)");
+    reproduce->add_option("--threads", po.threads, "OpenMP threads (0: all cores)")->capture_default_str();
+    reproduce->add_option("--cases", po.cases_dir, "Folder of the study's case files")->capture_default_str();
+    reproduce->add_option("--rate-scale", po.rate_scale, "Override every case's loading-rate scale");
+    reproduce->add_flag("--auto-dt", po.auto_dt, "Use 0.8 x the stable time step instead of the cases' dt");
+    reproduce->add_option("--only", po.only, "Run only these cases (names)")->delimiter(',');
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -29,5 +40,6 @@ int main(int argc, char** argv) {
     }
     if (*validate) return validate_command(vo);
     if (*run) return run_command(ro);
+    if (*reproduce) return reproduce_command(po);
     return 64;
 }

@@ -1,0 +1,469 @@
+// peridyn reproduce: runs every study case and writes the tables, curves,
+// plots and the report that compare them with the study (model.md).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <numbers>
+#include <sstream>
+
+#include "commands.hpp"
+#include "peridyn/case.hpp"
+#include "peridyn/crack_path.hpp"
+#include "peridyn/output.hpp"
+#include "peridyn/pmb.hpp"
+#include "peridyn/simulation.hpp"
+#include "progress_bar.hpp"
+
+namespace peridyn::cli {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+// The study's Table 1 (model.md).
+struct StudyRow {
+    int dy_mm;
+    double dx_stage1_mm, dx_at_max_mm, max_fx_N;
+};
+constexpr StudyRow study_table1[] = {{0, 0.00, 3.36, 827}, {1, 0.59, 3.44, 811}, {2, 1.43, 3.57, 754}, {3, 2.26, 4.36, 689}};
+
+struct CaseRun {
+    std::string name;
+    json document;
+    Case c;
+    RunSummary summary;
+    std::vector<CurvePoint> curve;
+    ParticleState final_state;
+    double wall_s = 0;
+};
+
+// Coarsens a study case by `factor` in spacing; grips keep 2.5 spacings, layers stay 3.
+json coarsen(json doc, double factor) {
+    auto& d = doc["discretization"];
+    const double h = d["spacing"].get<double>() * factor;
+    d["spacing"] = h;
+    if (d.contains("thickness") && d["thickness"].contains("layer_spacing"))
+        d["thickness"]["layer_spacing"] = d["thickness"]["layer_spacing"].get<double>() * factor;
+    for (auto& [name, r] : doc["regions"].items())
+        if (r.contains("radius")) r["radius"] = r["radius"].get<double>() * factor;
+    if (doc["solver"].contains("dt")) doc["solver"].erase("dt");  // the coarse body's own stable step
+    return doc;
+}
+
+class ReproduceObserver : public RunObserver {
+public:
+    ReproduceObserver(ProgressBar& bar, int index, int total, std::string name)
+        : bar_(bar), index_(index), total_(total), name_(std::move(name)) {}
+    void on_progress(const Progress& p) override {
+        Progress q = p;
+        q.fraction = (index_ + p.fraction) / total_;
+        q.stage_name = name_ + ":" + p.stage_name;
+        bar_.update(q);
+    }
+    void on_message(const std::string& m) override { messages.push_back(m); }
+    std::vector<std::string> messages;
+
+private:
+    ProgressBar& bar_;
+    int index_, total_;
+    std::string name_;
+};
+
+std::size_t observable_index(const Case& c, const std::string& name) {
+    for (std::size_t k = 0; k < c.outputs.observables.size(); ++k)
+        if (c.outputs.observables[k].name == name) return k;
+    throw std::runtime_error("case " + c.name + " has no observable " + name);
+}
+
+struct Peak {
+    double force_N = 0, displacement_m = 0;
+    std::size_t index = 0;
+};
+
+// Largest |force| among curve points of stage `stage` (or all, stage < 0).
+Peak peak_of(const std::vector<CurvePoint>& curve, std::size_t o, int stage) {
+    Peak p;
+    for (std::size_t k = 0; k < curve.size(); ++k) {
+        if (stage >= 0 && curve[k].stage_index != stage) continue;
+        if (std::fabs(curve[k].force_N[o]) > std::fabs(p.force_N)) {
+            p.force_N = curve[k].force_N[o];
+            p.displacement_m = curve[k].displacement_m[o];
+            p.index = k;
+        }
+    }
+    return p;
+}
+
+// Linear interpolation of |force| at |displacement| = target within a stage; NaN if not reached.
+double force_at(const std::vector<CurvePoint>& curve, std::size_t o, int stage, double target) {
+    for (std::size_t k = 1; k < curve.size(); ++k) {
+        if (curve[k].stage_index != stage || curve[k - 1].stage_index != stage) continue;
+        const double a = std::fabs(curve[k - 1].displacement_m[o]), b = std::fabs(curve[k].displacement_m[o]);
+        if ((a - target) * (b - target) <= 0 && a != b) {
+            const double t = (target - a) / (b - a);
+            return std::fabs(curve[k - 1].force_N[o]) * (1 - t) + std::fabs(curve[k].force_N[o]) * t;
+        }
+    }
+    return std::nan("");
+}
+
+std::string num(double v, int precision = 4) {
+    if (!std::isfinite(v)) return "n/a";
+    std::ostringstream os;
+    os.precision(precision);
+    os << v;
+    return os.str();
+}
+
+std::string fixed(double v, int decimals) {
+    if (!std::isfinite(v)) return "n/a";
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+    return buf;
+}
+
+void write_curve(const fs::path& path, const CaseRun& r) {
+    std::ofstream out(path);
+    write_curve_csv(out, r.c.outputs.observables, r.curve);
+}
+
+void write_damage_vtu(const fs::path& path, const ParticleState& s) {
+    std::vector<float> damage(s.damage.begin(), s.damage.end()), u(3 * s.x.size());
+    for (std::size_t i = 0; i < s.x.size(); ++i) u[3 * i] = s.ux[i], u[3 * i + 1] = s.uy[i], u[3 * i + 2] = s.uz[i];
+    std::ofstream out(path, std::ios::binary);
+    write_vtu(out, s.x, s.y, s.z, damage, u);
+}
+
+// Damage of the middle layer (z closest to 0) as x y damage rows, for the damage maps.
+void write_damage_xy(const fs::path& path, const ParticleState& s) {
+    double zmid = 1e300;
+    for (double z : s.z) zmid = std::fabs(z) < std::fabs(zmid) ? z : zmid;
+    std::ofstream out(path);
+    out << "# x_mm y_mm damage (layer z = " << zmid << " m)\n";
+    for (std::size_t i = 0; i < s.x.size(); ++i)
+        if (std::fabs(s.z[i] - zmid) < 1e-9) out << s.x[i] * 1e3 << ' ' << s.y[i] * 1e3 << ' ' << s.damage[i] << '\n';
+}
+
+bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
+
+void run_gnuplot(const fs::path& dir, const std::string& script) {
+    const fs::path file = dir / "plots.gp";
+    {
+        std::ofstream out(file);
+        out << script;
+    }
+    const std::string cmd = "cd '" + dir.string() + "' && gnuplot plots.gp 2> gnuplot.log";
+    if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "warning: gnuplot failed, see %s\n", (dir / "gnuplot.log").c_str());
+}
+
+}  // namespace
+
+int reproduce_command(const ReproduceOptions& o) {
+    const fs::path out(o.out_dir);
+    std::error_code ec;
+    fs::create_directories(out / "curves", ec);
+    fs::create_directories(out / "damage", ec);
+    if (ec) {
+        std::fprintf(stderr, "cannot create %s: %s\n", o.out_dir.c_str(), ec.message().c_str());
+        return io_error;
+    }
+    const std::vector<std::string> names = {"scb-mode1",  "scb-mixed",  "tear-x-dy0", "tear-x-dy1",
+                                            "tear-x-dy2", "tear-x-dy3", "tear-z-dy0", "tear-z-dy1",
+                                            "tear-z-dy2", "tear-z-dy3", "tear-z-confined"};
+    const double factor = o.quick ? 2.0 : 1.0;
+
+    // Load and transform every case first, so a bad file stops the run before any work.
+    std::vector<CaseRun> runs;
+    for (const auto& name : names) {
+        if (!o.only.empty() && std::find(o.only.begin(), o.only.end(), name) == o.only.end()) continue;
+        const fs::path file = fs::path(o.cases_dir) / (name + ".json");
+        std::ifstream in(file);
+        if (!in) {
+            std::fprintf(stderr, "cannot open %s\n", file.c_str());
+            return io_error;
+        }
+        json doc = json::parse(in, nullptr, false);
+        if (doc.is_discarded()) {
+            std::fprintf(stderr, "%s: not valid JSON\n", file.c_str());
+            return invalid_case;
+        }
+        if (factor != 1.0) doc = coarsen(doc, factor);
+        if (o.rate_scale > 0) {
+            doc["solver"]["rate_scale"] = o.rate_scale;
+            doc["solver"].erase("dt");
+        }
+        if (o.auto_dt) doc["solver"].erase("dt");
+        doc["outputs"]["snapshot_every"] = 0;
+        auto loaded = load_case(doc);
+        if (!loaded.ok()) {
+            for (const auto& e : loaded.errors) std::fprintf(stderr, "%s: %s\n", file.c_str(), e.to_string().c_str());
+            return invalid_case;
+        }
+        runs.push_back({name, doc, *loaded.value, {}, {}, {}, 0});
+    }
+
+    ProgressBar bar(stderr, false);
+    const auto t_all = std::chrono::steady_clock::now();
+    // The pre-bend stage of tear-x-dyN and tear-z-dyN is the same problem: run it once.
+    std::map<char, Checkpoint> prebend;
+    for (std::size_t k = 0; k < runs.size(); ++k) {
+        auto& r = runs[k];
+        const auto t0 = std::chrono::steady_clock::now();
+        ReproduceObserver obs(bar, int(k), int(runs.size()), r.name);
+        const bool tearing = r.name.rfind("tear-", 0) == 0 && r.c.stages.size() == 2;
+        const char dy = r.name.back();
+        std::unique_ptr<Simulation> sim;
+        if (tearing && prebend.count(dy)) {
+            sim = std::make_unique<Simulation>(r.c, RunOptions{o.threads, 0.5}, prebend.at(dy));
+            r.summary = sim->run(obs);
+        } else if (tearing) {
+            RunOptions first{o.threads, 0.5};
+            first.stop_after_stage = 0;
+            Simulation bend(r.c, first);
+            const RunSummary s1 = bend.run(obs);
+            if (s1.status != RunSummary::Status::succeeded) {
+                r.summary = s1;
+            } else {
+                prebend[dy] = bend.checkpoint();
+                sim = std::make_unique<Simulation>(r.c, RunOptions{o.threads, 0.5}, prebend.at(dy));
+                r.summary = sim->run(obs);
+            }
+        } else {
+            sim = std::make_unique<Simulation>(r.c, RunOptions{o.threads, 0.5});
+            r.summary = sim->run(obs);
+        }
+        if (sim) {
+            r.curve = sim->curve();
+            r.final_state = sim->state();
+        }
+        r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        bar.finish();
+        std::fprintf(stderr, "%-16s %s  %lld particles  %lld steps  %.1f s\n", r.name.c_str(),
+                     r.summary.to_json()["status"].get<std::string>().c_str(),
+                     static_cast<long long>(r.summary.particles), static_cast<long long>(r.summary.steps), r.wall_s);
+        for (const auto& m : obs.messages) std::fprintf(stderr, "  warning: %s\n", m.c_str());
+        if (r.summary.status != RunSummary::Status::succeeded) {
+            std::fprintf(stderr, "%s failed: %s\n", r.name.c_str(), r.summary.error.c_str());
+            return run_failed;
+        }
+        write_curve(out / "curves" / (r.name + ".csv"), r);
+        write_damage_vtu(out / "damage" / (r.name + "-final.vtu"), r.final_state);
+        write_damage_xy(out / "damage" / (r.name + "-final.xyd"), r.final_state);
+        std::ofstream(out / "curves" / (r.name + ".summary.json")) << r.summary.to_json().dump(2) << '\n';
+    }
+    const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count();
+
+    auto find = [&](const std::string& name) -> CaseRun* {
+        for (auto& r : runs)
+            if (r.name == name) return &r;
+        return nullptr;
+    };
+
+    json validation;
+    std::ostringstream report;
+    const Case* any = runs.empty() ? nullptr : &runs.front().c;
+    if (!any) {
+        std::fprintf(stderr, "no case selected\n");
+        return invalid_case;
+    }
+    const double h = any->discretization.spacing, delta = any->discretization.horizon;
+    const double E = any->material.E;
+    const double s0 = critical_stretch(*any), cmicro = micromodulus(*any);
+    const double G0 = pmb::energy_release_rate(cmicro, s0, delta);
+    const double R = any->geometry.radius, t = any->geometry.thickness, a = any->geometry.notch_length;
+
+    // Mode I and mixed mode: peaks, crack paths, LEFM.
+    std::ostringstream bending_md;
+    for (const std::string name : {"scb-mode1", "scb-mixed"}) {
+        CaseRun* r = find(name);
+        if (!r) continue;
+        const auto o = observable_index(r->c, "apex_Fy");
+        const Peak p = peak_of(r->curve, o, -1);
+        const CrackPath path = trace_crack(r->final_state, a, h, 0.35, 6 * h);
+        const std::string key = name == "scb-mode1" ? "mode1" : "mixed";
+        validation[key]["peak_N"] = std::fabs(p.force_N);
+        validation[key]["displacement_at_peak_mm"] = std::fabs(p.displacement_m) * 1e3;
+        validation[key]["crack_angle_deg"] = path.angle_at_start_deg;
+        validation[key]["crack_top_y_mm"] = path.top_y_m * 1e3;
+        validation[key]["crack_max_abs_x_mm"] = path.max_abs_x_m * 1e3;
+        json pts = json::array();
+        for (const auto& q : path.points) pts.push_back({q.x_m * 1e3, q.y_m * 1e3});
+        validation[key]["crack_path_mm"] = pts;
+        std::ofstream cp(out / "curves" / (name + "-crack-path.csv"));
+        cp << "x_mm,y_mm,particles\n";
+        for (const auto& q : path.points) cp << q.x_m * 1e3 << ',' << q.y_m * 1e3 << ',' << q.particles << '\n';
+        bending_md << "| " << name << " | " << fixed(std::fabs(p.force_N), 0) << " | "
+                   << fixed(std::fabs(p.displacement_m) * 1e3, 3) << " | " << fixed(path.angle_at_start_deg, 1)
+                   << " | " << fixed(path.top_y_m * 1e3, 1) << " | " << fixed(path.max_abs_x_m * 1e3, 1) << " |\n";
+    }
+    // LEFM: K_Ic = Y P sqrt(pi a) / (2 R t), K_Ic = sqrt(E G0), Y = 6.1 for a/R = 0.5, S/R = 0.75.
+    const double Y = 6.1;
+    const double K_Ic = std::sqrt(E * G0);
+    const double P_lefm = K_Ic * 2 * R * t / (Y * std::sqrt(std::numbers::pi * a));
+    validation["mode1"]["lefm_peak_N"] = P_lefm;
+    validation["model"] = {{"G0_J_m2", G0},        {"K_Ic_Pa_sqrt_m", K_Ic}, {"critical_stretch", s0},
+                           {"micromodulus", cmicro}, {"horizon_m", delta},    {"spacing_m", h}};
+
+    // Table 1: in-plane tearing.
+    std::ofstream t1csv(out / "table1.csv");
+    t1csv << "delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_stage1_mm,study_delta_x_at_max_mm,"
+             "study_max_fx_N,rel_diff\n";
+    std::ostringstream t1md;
+    t1md << "| Delta_y (mm) | Delta_x stage 1 (mm) | study | total Delta_x at max F_x (mm) | study | max F_x (N) | study | rel. diff |\n"
+         << "|---|---|---|---|---|---|---|---|\n";
+    std::vector<double> max_fx;
+    for (const auto& row : study_table1) {
+        CaseRun* r = find("tear-x-dy" + std::to_string(row.dy_mm));
+        if (!r) continue;
+        const auto o = observable_index(r->c, "right_support_Fx");
+        const int tear_stage = int(r->c.stages.size()) - 1;
+        double dx1 = 0;
+        for (const auto& p : r->curve)
+            if (p.stage_index == tear_stage - 1) dx1 = p.displacement_m[o];
+        const Peak p = peak_of(r->curve, o, tear_stage);
+        const double rel = (std::fabs(p.force_N) - row.max_fx_N) / row.max_fx_N;
+        max_fx.push_back(std::fabs(p.force_N));
+        t1csv << row.dy_mm << ',' << dx1 * 1e3 << ',' << p.displacement_m * 1e3 << ',' << std::fabs(p.force_N) << ','
+              << row.dx_stage1_mm << ',' << row.dx_at_max_mm << ',' << row.max_fx_N << ',' << rel << '\n';
+        t1md << "| " << row.dy_mm << " | " << fixed(dx1 * 1e3, 2) << " | " << fixed(row.dx_stage1_mm, 2) << " | "
+             << fixed(p.displacement_m * 1e3, 2) << " | " << fixed(row.dx_at_max_mm, 2) << " | "
+             << fixed(std::fabs(p.force_N), 0) << " | " << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% |\n";
+    }
+    std::ofstream(out / "table1.md") << t1md.str();
+
+    // Through-thickness tearing.
+    std::ofstream tz(out / "tear-z.csv");
+    tz << "delta_y_mm,confined,max_fz_N,delta_z_at_max_mm,fz_at_20mm_N,first_break_dz_mm,separation_dz_mm\n";
+    std::ostringstream tzmd;
+    tzmd << "| case | Delta_y (mm) | confined | max F_z (N) | Delta_z at max (mm) | F_z at Delta_z = 20 mm (N) | first broken bond at Delta_z (mm) | separation at Delta_z (mm) |\n"
+         << "|---|---|---|---|---|---|---|---|\n";
+    for (const std::string name : {"tear-z-dy0", "tear-z-dy1", "tear-z-dy2", "tear-z-dy3", "tear-z-confined"}) {
+        CaseRun* r = find(name);
+        if (!r) continue;
+        const bool confined = name == "tear-z-confined";
+        const int dy = confined ? 0 : name.back() - '0';
+        const auto o = observable_index(r->c, "right_support_Fz");
+        const int tear_stage = int(r->c.stages.size()) - 1;
+        const Peak p = peak_of(r->curve, o, tear_stage);
+        const double f20 = force_at(r->curve, o, tear_stage, 0.020);
+        // Zones from the damage history: the first bond broken in the tearing stage,
+        // and complete separation once the force stays below 2% of its peak.
+        std::int64_t broken_at_start = -1;
+        double first_break = std::nan(""), separation = std::nan("");
+        for (std::size_t k = 0; k < r->curve.size(); ++k) {
+            const auto& q = r->curve[k];
+            if (q.stage_index != tear_stage) continue;
+            if (broken_at_start < 0) broken_at_start = k > 0 ? r->curve[k - 1].broken_bonds : 0;
+            if (std::isnan(first_break) && q.broken_bonds > broken_at_start) first_break = std::fabs(q.displacement_m[o]);
+            if (k > p.index && std::isnan(separation) && std::fabs(q.force_N[o]) < 0.02 * std::fabs(p.force_N))
+                separation = std::fabs(q.displacement_m[o]);
+            if (!std::isnan(separation) && std::fabs(q.force_N[o]) >= 0.02 * std::fabs(p.force_N)) separation = std::nan("");
+        }
+        tz << dy << ',' << (confined ? 1 : 0) << ',' << std::fabs(p.force_N) << ',' << std::fabs(p.displacement_m) * 1e3 << ','
+           << f20 << ',' << first_break * 1e3 << ',' << separation * 1e3 << '\n';
+        tzmd << "| " << name << " | " << dy << " | " << (confined ? "yes" : "no") << " | " << fixed(std::fabs(p.force_N), 0)
+             << " | " << fixed(std::fabs(p.displacement_m) * 1e3, 2) << " | " << fixed(f20, 1) << " | "
+             << fixed(first_break * 1e3, 2) << " | " << fixed(separation * 1e3, 2) << " |\n";
+        validation[name]["max_fz_N"] = std::fabs(p.force_N);
+        validation[name]["fz_at_20mm_N"] = std::isfinite(f20) ? json(f20) : json(nullptr);
+    }
+    std::ofstream(out / "tear-z.md") << tzmd.str();
+    std::ofstream(out / "validation.json") << validation.dump(2) << '\n';
+
+    // Plots.
+    if (have_gnuplot()) {
+        std::ostringstream gp;
+        gp << "set terminal pngcairo size 900,600 noenhanced\nset datafile separator ','\nset key autotitle columnhead\n"
+           << "set grid\n";
+        auto plot = [&](const std::string& png, const std::string& title, const std::string& xl,
+                        const std::vector<std::pair<std::string, std::string>>& series, const std::string& xcol,
+                        const std::string& ycol, double xsign) {
+            gp << "set output '" << png << "'\nset title '" << title << "'\nset xlabel '" << xl
+               << "'\nset ylabel 'force (N)'\nplot ";
+            bool first = true;
+            for (const auto& [file, label] : series) {
+                if (!fs::exists(out / "curves" / file)) continue;
+                gp << (first ? "" : ", ") << "'curves/" << file << "' using (" << xsign << "*1000*column('" << xcol
+                   << "')):(abs(column('" << ycol << "'))) with lines lw 2 title '" << label << "'";
+                first = false;
+            }
+            gp << "\n";
+        };
+        plot("mode1-mixed.png", "SCB bending: apex force vs apex displacement", "apex displacement -Delta_y (mm)",
+             {{"scb-mode1.csv", "mode I"}, {"scb-mixed.csv", "mixed mode"}}, "apex_Fy_displacement_m", "apex_Fy_force_N", -1);
+        std::vector<std::pair<std::string, std::string>> tx, tzs;
+        for (int dy = 0; dy < 4; ++dy) {
+            tx.push_back({"tear-x-dy" + std::to_string(dy) + ".csv", "Delta_y = " + std::to_string(dy) + " mm"});
+            tzs.push_back({"tear-z-dy" + std::to_string(dy) + ".csv", "Delta_y = " + std::to_string(dy) + " mm"});
+        }
+        tzs.push_back({"tear-z-confined.csv", "confined (u_x = 0)"});
+        plot("tear-x.png", "In-plane tearing: F_x at the right support vs Delta_x", "Delta_x (mm)", tx,
+             "right_support_Fx_displacement_m", "right_support_Fx_force_N", 1);
+        plot("tear-z.png", "Through-thickness tearing: F_z vs Delta_z", "Delta_z (mm)", tzs,
+             "right_support_Fz_displacement_m", "right_support_Fz_force_N", -1);
+        gp << "set datafile separator whitespace\nunset key\nset size ratio -1\nset palette defined (0 '#2040a0', 0.5 '#f0e040', 1 '#c01010')\n"
+           << "set cbrange [0:1]\nset xlabel 'x (mm)'\nset ylabel 'y (mm)'\n";
+        for (const auto& r : runs)
+            gp << "set output 'damage/" << r.name << "-final.png'\nset title 'damage, " << r.name
+               << ", middle layer, final state'\nplot 'damage/" << r.name
+               << "-final.xyd' using 1:2:3 with points pt 7 ps 0.6 lc palette\n";
+        run_gnuplot(out, gp.str());
+    }
+
+    // The report.
+    const auto& d = any->discretization;
+    report << "# peridyn reproduction of the PVC-foam SCB study\n\n"
+           << "Generated by `peridyn reproduce" << (o.quick ? " --quick" : "") << "` in " << fixed(total_s, 0)
+           << " s with " << (runs.front().summary.threads) << " thread(s).\n\n"
+           << "## Discretization and decisions\n\n"
+           << "- spacing h = " << h * 1e3 << " mm" << (o.quick ? " (quick: twice the study's 1.25 mm)" : " (the study's)")
+           << ", horizon delta = " << delta * 1e3 << " mm (3 h), " << runs.front().summary.particles << " particles, "
+           << runs.front().summary.bonds << " bonds.\n"
+           << "- thickness: " << runs.front().summary.thickness_treatment << ".\n"
+           << "- volume correction: " << (d.partial_volume ? "partial (LAMMPS linear rule)" : "none")
+           << "; surface correction: " << (d.surface_correction ? "energy method" : "none") << ".\n"
+           << "- material: E = " << E / 1e6 << " MPa, rho = " << any->material.density << " kg/m^3, s0 = sigma_max/E = "
+           << num(s0, 5) << "; micromodulus c = 12E/(pi delta^4) = " << num(cmicro, 5) << "; implied G0 = pi c s0^2 delta^5/10 = "
+           << num(G0, 4) << " J/m^2.\n"
+           << "- solver: " << runs.front().summary.integrator << ", rate scale "
+           << num(runs.front().c.solver.rate_scale) << " (bending " << num(2.0 * runs.front().c.solver.rate_scale, 4)
+           << " mm/min, tearing " << num(20.0 * runs.front().c.solver.rate_scale, 4) << " mm/min), dt = "
+           << num(runs.front().summary.dt, 4) << " s (stable bound " << num(runs.front().summary.stable_dt, 4) << " s).\n"
+           << "- grips: every particle within " << num(runs.front().c.regions.at("apex").radius * 1e3, 4)
+           << " mm (2.5 spacings) of the loading or support line, through the thickness; mixed-mode left support at x = -15 mm;\n"
+           << "  in-plane tearing moves the supports apart (left -x, right +x), through-thickness tearing left +z, right -z;\n"
+           << "  Delta_x and Delta_z are the right support's mean displacement, F its reaction force.\n\n"
+           << "## Mode I and mixed mode\n\n"
+           << "| case | peak force (N) | apex displacement at peak (mm) | crack angle at notch tip (deg from +y) | crack reaches y (mm) | max |x| of crack line (mm) |\n"
+           << "|---|---|---|---|---|---|\n"
+           << bending_md.str() << "\n"
+           << "LEFM estimate of the mode-I peak from the model's own G0: K_Ic = sqrt(E G0) = " << num(K_Ic, 4)
+           << " Pa m^0.5, P = K_Ic 2 R t / (Y sqrt(pi a)) with Y = 6.1: **" << fixed(P_lefm, 0) << " N**";
+    if (validation.contains("mode1") && validation["mode1"].contains("peak_N"))
+        report << " vs the model's " << fixed(validation["mode1"]["peak_N"].get<double>(), 0) << " N ("
+               << fixed(100 * (validation["mode1"]["peak_N"].get<double>() - P_lefm) / P_lefm, 1) << "%)";
+    report << ".\n\n![bending](mode1-mixed.png)\n\n"
+           << "## In-plane tearing (Table 1)\n\n" << t1md.str() << "\n![tear-x](tear-x.png)\n\n";
+    if (max_fx.size() == 4)
+        report << "Pre-bending to Delta_y = 3 mm changes max F_x by " << fixed(100 * (max_fx[3] - max_fx[0]) / max_fx[0], 1)
+               << "% (study: -16.7%).\n\n";
+    report << "## Through-thickness tearing\n\n" << tzmd.str() << "\n![tear-z](tear-z.png)\n\n"
+           << "Zones: no crack until the first broken bond of the tearing stage; crack propagation until complete "
+              "separation, taken as the force staying below 2% of its peak.\n\n"
+           << "## Run log\n\n| case | steps | wall (s) | broken bonds |\n|---|---|---|---|\n";
+    for (const auto& r : runs)
+        report << "| " << r.name << " | " << r.summary.steps << " | " << fixed(r.wall_s, 1) << " | "
+               << r.summary.broken_bonds << " |\n";
+    report << "\nCurves: `curves/*.csv`; final damage fields: `damage/*-final.vtu` (ParaView) and `damage/*-final.png`.\n";
+    std::ofstream(out / "report.md") << report.str();
+    std::fprintf(stderr, "wrote %s (total %.0f s)\n", (out / "report.md").c_str(), total_s);
+    return ok;
+}
+
+}  // namespace peridyn::cli

@@ -1,0 +1,895 @@
+// The peridynd page: submit a case, follow the job list and one job live, read the results.
+import { api, auth, ApiError, ResumableStream } from './api.js';
+import { CurvePlot } from './curve.js';
+import { parseVtuPositions, parseSnapshot, latticeOf, projectDamage, drawDamage, DAMAGE_GRADIENT_CSS } from './damage.js';
+import { jsonValueRanges, nearestExisting, lineOf, renderForm, setByPointer, showFormErrors } from './case-editor.js';
+
+const $ = (id) => document.getElementById(id);
+const TERMINAL = new Set(['succeeded', 'failed', 'cancelled']);
+const escapeHtml = (s) => String(s ?? '').replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]);
+
+const state = {
+  me: null,
+  jobs: new Map(), // id -> Job (with a local `_rate` for the ETA estimate)
+  listStream: null,
+  view: null, // JobView
+  presets: [],
+  errors: [], // the last submission's [{path, message}]
+  editorView: 'json',
+  streams: {}, // name -> 'live' | 'reconnecting' | 'closed'
+};
+
+// ---------- formatting ----------
+
+function fmtDuration(s) {
+  if (s == null || !Number.isFinite(s) || s < 0) return '–';
+  if (s < 1) return '< 1 s';
+  if (s < 90) return `${Math.round(s)} s`;
+  if (s < 5400) return `${Math.floor(s / 60)} min ${String(Math.round(s % 60)).padStart(2, '0')} s`;
+  return `${Math.floor(s / 3600)} h ${String(Math.round((s % 3600) / 60)).padStart(2, '0')} min`;
+}
+const fmtNum = (v, digits = 4) => (v == null || !Number.isFinite(v) ? '–' : Number(v).toPrecision(digits).replace(/\.?0+(e|$)/, '$1'));
+const fmtInt = (v) => (v == null ? '–' : Number(v).toLocaleString('en-US'));
+const fmtMm = (m) => (m == null ? '–' : `${fmtNum(m * 1e3)} mm`);
+const fmtPct = (f) => `${(100 * (f ?? 0)).toFixed(f > 0 && f < 0.1 ? 1 : 0)} %`;
+const fmtTime = (iso) => (iso ? new Date(iso).toLocaleString() : '–');
+
+// ---------- connection status ----------
+
+function setStreamStatus(name, status) {
+  state.streams[name] = status;
+  const values = Object.values(state.streams).filter((s) => s !== 'closed');
+  const pill = $('connection');
+  const banner = $('banner');
+  if (values.includes('reconnecting')) {
+    pill.className = 'pill pill-warn';
+    pill.textContent = 'reconnecting…';
+    banner.hidden = false;
+    banner.textContent = 'Lost the connection to the server. Reconnecting by itself; nothing you submitted is lost.';
+  } else if (values.includes('live')) {
+    pill.className = 'pill pill-ok';
+    pill.textContent = 'live';
+    banner.hidden = true;
+  } else {
+    pill.className = 'pill pill-idle';
+    pill.textContent = 'not connected';
+  }
+}
+
+// ---------- sign-in ----------
+
+async function signIn() {
+  $('token-error').hidden = true;
+  if (!auth.token) return showTokenPanel();
+  try {
+    state.me = await api('GET', '/api/v1/me');
+  } catch (e) {
+    if (e.status === 401) {
+      auth.token = '';
+      return showTokenPanel('The server does not recognise that token (mistyped or revoked).');
+    }
+    showTokenPanel(`Cannot reach the server: ${e.message}. Retrying…`);
+    setTimeout(signIn, 2000);
+    return;
+  }
+  $('token-panel').hidden = true;
+  $('app').hidden = false;
+  $('who').hidden = false;
+  $('who').textContent = `signed in as ${state.me.name}${state.me.admin ? ' (admin)' : ''}`;
+  $('sign-out').hidden = false;
+  await startJobList();
+  routeFromHash();
+}
+
+function showTokenPanel(message) {
+  $('token-panel').hidden = false;
+  $('app').hidden = true;
+  $('who').hidden = true;
+  $('sign-out').hidden = true;
+  if (message) {
+    $('token-error').hidden = false;
+    $('token-error').textContent = message;
+  }
+  $('token-input').focus();
+}
+
+$('token-form').addEventListener('submit', (e) => {
+  e.preventDefault();
+  auth.token = $('token-input').value.trim();
+  $('token-input').value = '';
+  signIn();
+});
+$('sign-out').addEventListener('click', () => {
+  state.listStream?.close();
+  state.view?.close();
+  state.view = null;
+  auth.token = '';
+  showTokenPanel();
+});
+
+// ---------- job list ----------
+
+async function refreshJobs() {
+  const page = await api('GET', '/api/v1/jobs?limit=50');
+  const seen = new Set();
+  for (const job of page.items) {
+    seen.add(job.id);
+    const old = state.jobs.get(job.id);
+    state.jobs.set(job.id, { ...job, _rate: old?.attempt === job.attempt ? old._rate : null });
+  }
+  // Anything older than the page that was loaded before stays; deleted ones go by event.
+  renderJobs();
+}
+
+async function startJobList() {
+  state.listStream?.close();
+  try {
+    await refreshJobs();
+  } catch (e) {
+    showBanner(`Could not load the job list: ${e.message}`);
+  }
+  // The list stream replays every stored state change, then goes live; applying them
+  // in order leaves each job in its current state.
+  state.listStream = new ResumableStream(
+    '/api/v1/events',
+    {
+      state: (e) => {
+        const job = state.jobs.get(e.id) ?? { id: e.id, progress: null, created_at: e.at };
+        const restarted = e.attempt !== job.attempt;
+        Object.assign(job, { state: e.state, attempt: e.attempt, owner: e.owner ?? job.owner, case_name: e.case_name ?? job.case_name, cancel_requested: e.cancel_requested ?? false });
+        if (e.error) job.error = e.error;
+        if (restarted || e.state === 'queued') {
+          job._rate = null;
+          if (e.state !== 'succeeded') job.progress = null;
+        }
+        if (e.state === 'running' && restarted) job.started_at = e.at;
+        if (e.state === 'succeeded') job.progress = { ...(job.progress ?? {}), fraction: 1 };
+        state.jobs.set(e.id, job);
+        scheduleJobsRender();
+      },
+      deleted: (e) => {
+        state.jobs.delete(e.id);
+        scheduleJobsRender();
+      },
+      progress: (e) => {
+        const job = state.jobs.get(e.id);
+        if (!job) return;
+        job.state = 'running';
+        job.progress = { ...(job.progress ?? {}), fraction: e.fraction, step: e.step, broken_bonds: e.broken_bonds };
+        noteRate(job, e.fraction);
+        scheduleJobsRender();
+      },
+    },
+    {
+      onStatus: (s) => setStreamStatus('list', s),
+      onReopen: () => refreshJobs().catch(() => {}),
+    },
+  );
+}
+
+// ETA from how fast the fraction moves here, since the list's progress events carry no ETA.
+function noteRate(job, fraction) {
+  const now = performance.now() / 1000;
+  if (!job._rate || fraction < job._rate.f0) job._rate = { t0: now, f0: fraction, eta: null };
+  const dt = now - job._rate.t0;
+  const df = fraction - job._rate.f0;
+  if (dt > 0.5 && df > 0) job._rate.eta = ((1 - fraction) * dt) / df;
+}
+
+function etaOf(job) {
+  // The open job's own stream carries the solver's estimate; prefer it while it is fresh.
+  if (job._detail && performance.now() - job._detail.at < 3000) return job._detail.eta_s;
+  if (job._rate?.eta != null) return job._rate.eta;
+  return job.progress?.eta_s ?? null;
+}
+
+let jobsRenderPending = false;
+function scheduleJobsRender() {
+  if (jobsRenderPending) return;
+  jobsRenderPending = true;
+  setTimeout(() => {
+    jobsRenderPending = false;
+    renderJobs();
+  }, 150);
+}
+
+function mayCancel(job) {
+  return !TERMINAL.has(job.state) && !job.cancel_requested && (job.owner === state.me?.name || state.me?.admin);
+}
+
+function progressCell(job) {
+  const f = job.state === 'succeeded' ? 1 : job.progress?.fraction ?? 0;
+  let text;
+  if (job.state === 'running') text = `${fmtPct(f)} · ETA ${fmtDuration(etaOf(job))}`;
+  else if (job.state === 'queued') text = job.attempt > 0 ? 'waiting to resume' : 'waiting for a worker';
+  else if (job.state === 'succeeded') text = 'done';
+  else text = job.state;
+  return `<div class="bar"><div class="bar-fill state-${job.state}" style="width:${(100 * f).toFixed(1)}%"></div><span class="bar-text">${escapeHtml(text)}</span></div>`;
+}
+
+function renderJobs() {
+  const mine = $('mine-only').checked;
+  const jobs = [...state.jobs.values()]
+    .filter((j) => !mine || j.owner === state.me?.name)
+    .sort((a, b) => b.id - a.id)
+    .slice(0, 50);
+  $('jobs-empty').hidden = jobs.length > 0;
+  const selected = state.view?.id;
+  $('job-rows').innerHTML = jobs
+    .map(
+      (j) => `<tr data-job="${j.id}" class="${j.id === selected ? 'selected' : ''}" tabindex="0" title="open job ${j.id}">
+        <td>${j.id}</td>
+        <td class="case-name">${escapeHtml(j.case_name)}</td>
+        <td>${escapeHtml(j.owner)}</td>
+        <td><span class="badge state-${j.state}">${escapeHtml(j.cancel_requested && !TERMINAL.has(j.state) ? 'cancelling' : j.state)}</span></td>
+        <td class="progress-col">${progressCell(j)}</td>
+        <td class="row-actions">
+          ${mayCancel(j) ? `<button data-cancel="${j.id}" title="stop this job">Cancel</button>` : ''}
+          ${TERMINAL.has(j.state) ? `<button data-rerun="${j.id}" title="queue a new job with the same case">Re-run</button>` : ''}
+        </td>
+      </tr>`,
+    )
+    .join('');
+  state.view?.syncFromList();
+}
+
+$('job-rows').addEventListener('click', (e) => {
+  const cancel = e.target.closest('[data-cancel]');
+  const rerun = e.target.closest('[data-rerun]');
+  if (cancel) return cancelJob(Number(cancel.dataset.cancel));
+  if (rerun) return rerunJob(Number(rerun.dataset.rerun));
+  const row = e.target.closest('tr[data-job]');
+  if (row) location.hash = `#job=${row.dataset.job}`;
+});
+$('job-rows').addEventListener('keydown', (e) => {
+  const row = e.target.closest('tr[data-job]');
+  if (row && e.key === 'Enter') location.hash = `#job=${row.dataset.job}`;
+});
+$('mine-only').addEventListener('change', renderJobs);
+
+async function cancelJob(id) {
+  try {
+    const job = await api('POST', `/api/v1/jobs/${id}/cancel`);
+    mergeJob(job);
+  } catch (e) {
+    showBanner(`Cancel job ${id}: ${e.message}`);
+  }
+}
+
+async function rerunJob(id) {
+  try {
+    const job = await api('POST', `/api/v1/jobs/${id}/rerun`, { headers: { 'Idempotency-Key': randomKey() } });
+    mergeJob(job);
+    location.hash = `#job=${job.id}`;
+  } catch (e) {
+    showBanner(`Re-run job ${id}: ${e.message}`);
+  }
+}
+
+function mergeJob(job) {
+  const old = state.jobs.get(job.id);
+  state.jobs.set(job.id, { ...old, ...job });
+  renderJobs();
+}
+
+function randomKey() {
+  const bytes = crypto.getRandomValues(new Uint8Array(16));
+  return Array.from(bytes, (b) => b.toString(16).padStart(2, '0')).join('');
+}
+
+let bannerTimer = null;
+function showBanner(text) {
+  const banner = $('banner');
+  banner.hidden = false;
+  banner.textContent = text;
+  clearTimeout(bannerTimer);
+  bannerTimer = setTimeout(() => {
+    if (!Object.values(state.streams).includes('reconnecting')) banner.hidden = true;
+  }, 6000);
+}
+
+// ---------- submit ----------
+
+async function loadPresets() {
+  try {
+    const index = await fetch('presets/index.json').then((r) => (r.ok ? r.json() : Promise.reject(new Error(r.statusText))));
+    state.presets = index.presets;
+  } catch (e) {
+    $('preset-description').textContent = `The study's cases are not installed (run npm ci in web/): ${e.message}`;
+  }
+  $('preset').innerHTML =
+    state.presets.map((p) => `<option value="${escapeHtml(p.file)}">${escapeHtml(p.name)} — ${escapeHtml(p.shape)}, ${escapeHtml(p.solver)}</option>`).join('') +
+    '<option value="">(my own case: paste it below)</option>';
+  if (state.presets.length) await loadPreset(state.presets[0].file);
+}
+
+async function loadPreset(file) {
+  const preset = state.presets.find((p) => p.file === file);
+  $('preset-description').textContent = preset?.description ?? 'Paste or write a case document (JSON) below.';
+  if (!preset) return;
+  const text = await fetch(`presets/${file}`).then((r) => r.text());
+  setEditorText(text);
+  clearErrors();
+}
+
+$('preset').addEventListener('change', (e) => {
+  if (e.target.value) loadPreset(e.target.value);
+  else {
+    $('preset-description').textContent = 'Paste or write a case document (JSON) below.';
+    setEditorText('');
+    clearErrors();
+  }
+});
+
+function setEditorText(text) {
+  $('case-text').value = text;
+  onEditorInput();
+  if (state.editorView === 'form') showForm();
+}
+
+function onEditorInput() {
+  const text = $('case-text').value;
+  const status = $('editor-status');
+  if (!text.trim()) {
+    status.textContent = '';
+    status.className = 'hint editor-status';
+  } else {
+    try {
+      jsonValueRanges(text);
+      status.textContent = `valid JSON · ${text.split('\n').length} lines`;
+      status.className = 'hint editor-status ok';
+    } catch (e) {
+      status.textContent = `not JSON yet: ${e.message}`;
+      status.className = 'hint editor-status bad';
+    }
+  }
+  paintBackdrop();
+}
+
+// Error highlights behind the (transparent) textarea, at the values the errors point to.
+function paintBackdrop() {
+  const text = $('case-text').value;
+  const backdrop = $('editor-backdrop');
+  let ranges = null;
+  try {
+    ranges = jsonValueRanges(text);
+  } catch {}
+  const marks = [];
+  if (ranges) {
+    for (const err of state.errors) {
+      const path = nearestExisting(err.path, (p) => ranges.has(p));
+      const r = ranges.get(path);
+      if (r && path !== '') marks.push(r);
+    }
+  }
+  marks.sort((a, b) => a[0] - b[0]);
+  let html = '';
+  let at = 0;
+  for (const [s, e] of marks) {
+    if (s < at) continue; // nested in one already marked
+    html += escapeHtml(text.slice(at, s)) + `<mark>${escapeHtml(text.slice(s, e))}</mark>`;
+    at = e;
+  }
+  backdrop.innerHTML = html + escapeHtml(text.slice(at)) + '\n';
+  backdrop.scrollTop = $('case-text').scrollTop;
+}
+
+$('case-text').addEventListener('input', onEditorInput);
+$('case-text').addEventListener('scroll', () => {
+  $('editor-backdrop').scrollTop = $('case-text').scrollTop;
+  $('editor-backdrop').scrollLeft = $('case-text').scrollLeft;
+});
+
+for (const tab of document.querySelectorAll('.tabs [role=tab]')) {
+  tab.addEventListener('click', () => switchEditorView(tab.dataset.view));
+}
+
+function switchEditorView(view) {
+  state.editorView = view;
+  $('tab-json').setAttribute('aria-selected', String(view === 'json'));
+  $('tab-form').setAttribute('aria-selected', String(view === 'form'));
+  $('json-view').hidden = view !== 'json';
+  $('form-view').hidden = view !== 'form';
+  if (view === 'form') showForm();
+  else onEditorInput();
+}
+
+function showForm() {
+  let doc = null;
+  try {
+    doc = JSON.parse($('case-text').value);
+  } catch (e) {
+    $('form-view').innerHTML = `<p class="error-text">The JSON does not parse (${escapeHtml(e.message)}); fix it in the JSON tab first.</p>`;
+    return;
+  }
+  renderForm($('form-view'), doc, (pointer, value) => {
+    setByPointer(doc, pointer, value);
+    $('case-text').value = JSON.stringify(doc, null, 2);
+    onEditorInput();
+  });
+  showFormErrors($('form-view'), state.errors);
+}
+
+function clearErrors() {
+  state.errors = [];
+  $('submit-errors').hidden = true;
+  $('submit-error-list').innerHTML = '';
+  showFormErrors($('form-view'), []);
+  paintBackdrop();
+}
+
+function showErrors(title, errors) {
+  // Job submissions wrap the case as {"case": ...}; point into the case itself.
+  state.errors = errors.map((e) => ({ ...e, path: e.path === '/case' ? '' : e.path.replace(/^\/case(?=\/)/, '') }));
+  $('submit-errors').hidden = false;
+  $('submit-errors-title').textContent = title;
+  const text = $('case-text').value;
+  let ranges = null;
+  try {
+    ranges = jsonValueRanges(text);
+  } catch {}
+  $('submit-error-list').innerHTML = state.errors
+    .map((e, k) => {
+      const path = ranges ? nearestExisting(e.path, (p) => ranges.has(p)) : null;
+      const line = ranges && ranges.has(path) ? `line ${lineOf(text, ranges.get(path)[0])}` : '';
+      return `<li><button class="err-path" data-k="${k}" title="show it in the editor"><code>${escapeHtml(e.path || '/')}</code></button>
+        <span class="hint">${line}</span> ${escapeHtml(e.message)}</li>`;
+    })
+    .join('');
+  showFormErrors($('form-view'), state.errors);
+  paintBackdrop();
+  // Bring the first marked value into view without taking the focus.
+  const first = state.errors[0];
+  if (ranges && first) {
+    const r = ranges.get(nearestExisting(first.path, (p) => ranges.has(p)));
+    const textarea = $('case-text');
+    const lineHeight = parseFloat(getComputedStyle(textarea).lineHeight) || 18;
+    if (r) textarea.scrollTop = Math.max(0, (lineOf(text, r[0]) - 4) * lineHeight);
+    $('editor-backdrop').scrollTop = textarea.scrollTop;
+  }
+}
+
+$('submit-error-list').addEventListener('click', (e) => {
+  const button = e.target.closest('.err-path');
+  if (!button) return;
+  const err = state.errors[Number(button.dataset.k)];
+  if (state.editorView === 'form') {
+    const rows = [...$('form-view').querySelectorAll('.has-error')];
+    const row = rows.find((r) => err.path.startsWith(r.dataset.path)) ?? rows[0];
+    row?.scrollIntoView({ block: 'center' });
+    row?.querySelector('input, textarea')?.focus();
+    return;
+  }
+  const textarea = $('case-text');
+  try {
+    const ranges = jsonValueRanges(textarea.value);
+    const r = ranges.get(nearestExisting(err.path, (p) => ranges.has(p)));
+    textarea.focus();
+    textarea.setSelectionRange(r[0], r[1]);
+    const lineHeight = parseFloat(getComputedStyle(textarea).lineHeight) || 18;
+    textarea.scrollTop = Math.max(0, (lineOf(textarea.value, r[0]) - 4) * lineHeight);
+  } catch {}
+});
+
+$('submit').addEventListener('click', submitCase);
+
+async function submitCase() {
+  const text = $('case-text').value;
+  let doc;
+  try {
+    jsonValueRanges(text);
+    doc = JSON.parse(text);
+  } catch (e) {
+    showErrors('The case is not valid JSON yet.', [{ path: '', message: e.message }]);
+    return;
+  }
+  clearErrors();
+  const button = $('submit');
+  button.disabled = true;
+  $('submit-note').textContent = 'submitting…';
+  try {
+    const job = await api('POST', '/api/v1/jobs', { body: { case: doc }, headers: { 'Idempotency-Key': randomKey() } });
+    $('submit-note').textContent = `Job ${job.id} queued — follow it on the right.`;
+    mergeJob(job);
+    location.hash = `#job=${job.id}`;
+  } catch (e) {
+    $('submit-note').textContent = '';
+    if (e.status === 401) return showTokenPanel('Your token was refused; enter it again.');
+    const errors = e.errors.length ? e.errors : [{ path: '', message: e.message }];
+    showErrors(`The server refused the case (${e.status || 'no answer'}): ${e.message}`, errors);
+  } finally {
+    button.disabled = false;
+  }
+}
+
+// ---------- one job ----------
+
+window.addEventListener('hashchange', routeFromHash);
+function routeFromHash() {
+  const id = Number(/job=(\d+)/.exec(location.hash)?.[1]);
+  if (!id) return;
+  if (state.view?.id === id) return;
+  state.view?.close();
+  state.view = new JobView(id);
+  state.view.open();
+  renderJobs();
+}
+
+class JobView {
+  constructor(id) {
+    this.id = id;
+    this.job = null;
+    this.caseDoc = null;
+    this.stream = null;
+    this.snapshots = new Map(); // index -> SnapshotInfo
+    this.damage = new Map(); // index -> Float32Array
+    this.lattice = null;
+    this.positionsFor = null; // attempt the positions belong to
+    this.shown = -1;
+    this.drawToken = 0;
+    this.log = [];
+    this.closed = false;
+    this.curve = new CurvePlot($('curve'));
+  }
+
+  async open() {
+    $('job-placeholder').hidden = true;
+    $('job-detail').hidden = false;
+    $('job-title').textContent = `Job ${this.id}`;
+    $('job-log').innerHTML = '';
+    $('summary').innerHTML = '<p class="hint">Available when the run has finished.</p>';
+    $('damage-empty').hidden = false;
+    $('damage').hidden = true;
+    $('snapshot-label').textContent = '';
+    $('damage-axes').textContent = '';
+    $('damage-readout').textContent = '';
+    try {
+      this.job = await api('GET', `/api/v1/jobs/${this.id}`);
+      this.caseDoc = await api('GET', `/api/v1/jobs/${this.id}/case`);
+      const curve = await api('GET', `/api/v1/jobs/${this.id}/curve`);
+      this.curve.reset(curve.observables);
+      this.curve.add(curve.points);
+      this.drawCurve();
+      const snaps = await api('GET', `/api/v1/jobs/${this.id}/snapshots`);
+      for (const s of snaps.items) this.snapshots.set(s.index, s);
+    } catch (e) {
+      if (this.closed) return;
+      $('job-title').textContent = `Job ${this.id}`;
+      $('job-meta').textContent = e.status === 404 ? 'No such job (it may have been deleted).' : `Could not load the job: ${e.message}`;
+      return;
+    }
+    if (this.closed) return;
+    this.positionsFor = this.job.attempt;
+    this.render();
+    this.updateSnapshots();
+    this.stream = new ResumableStream(
+      `/api/v1/jobs/${this.id}/events`,
+      {
+        state: (e) => this.onState(e),
+        progress: (p) => {
+          this.job.progress = p;
+          if (this.job.state !== 'running') {
+            this.job.state = 'running';
+            this.renderHeader();
+          }
+          const listed = state.jobs.get(this.id);
+          if (listed) listed._detail = { eta_s: p.eta_s, at: performance.now() };
+          this.renderProgress();
+        },
+        curve: (c) => {
+          this.curve.add(c.points);
+          this.scheduleCurve();
+        },
+        snapshot: (s) => {
+          this.snapshots.set(s.index, s);
+          this.updateSnapshots();
+        },
+        message: (m) => this.addLog(m.message),
+        deleted: () => {
+          this.addLog('the job was deleted');
+          $('job-meta').textContent = 'This job was deleted.';
+        },
+        end: () => this.refresh(),
+      },
+      {
+        lastEventId: this.job.last_event_id,
+        onStatus: (s) => setStreamStatus('job', s),
+        onReopen: () => {
+          this.addLog('reconnected to the server');
+          this.refresh();
+        },
+      },
+    );
+  }
+
+  close() {
+    this.closed = true;
+    this.stream?.close();
+    setStreamStatus('job', 'closed');
+  }
+
+  async refresh() {
+    try {
+      const job = await api('GET', `/api/v1/jobs/${this.id}`);
+      if (this.closed) return;
+      this.job = { ...this.job, ...job };
+      mergeJob(job);
+      this.render();
+    } catch {}
+  }
+
+  onState(e) {
+    if (e.attempt !== this.job.attempt && e.state === 'running') {
+      // A new attempt starts its results from nothing (after a restart or a re-queue).
+      this.curve.reset(this.curve.observables);
+      this.snapshots.clear();
+      this.damage.clear();
+      this.lattice = null;
+      this.positionsFor = e.attempt;
+      this.shown = -1;
+      $('damage-axes').textContent = '';
+      $('damage-readout').textContent = '';
+      this.updateSnapshots();
+      this.drawCurve();
+    }
+    const words = { queued: 'queued', running: 'started', succeeded: 'finished', failed: 'failed', cancelled: 'cancelled' };
+    this.addLog(`${words[e.state] ?? e.state}${e.attempt > 1 && e.state === 'running' ? ` (attempt ${e.attempt})` : ''}${e.reason ? ` — ${e.reason}` : ''}${e.error ? ` — ${e.error}` : ''}`, e.at);
+    Object.assign(this.job, { state: e.state, attempt: e.attempt, cancel_requested: e.cancel_requested ?? false });
+    this.render();
+    if (TERMINAL.has(e.state)) {
+      this.refresh(); // the summary and the final snapshot
+      api('GET', `/api/v1/jobs/${this.id}/snapshots`)
+        .then((s) => {
+          for (const item of s.items) this.snapshots.set(item.index, item);
+          this.updateSnapshots();
+        })
+        .catch(() => {});
+    }
+  }
+
+  // The list may know more recent state (e.g. a cancel from the row's button).
+  syncFromList() {
+    const listed = state.jobs.get(this.id);
+    if (!listed || !this.job) return;
+    if (listed.cancel_requested !== this.job.cancel_requested && !TERMINAL.has(this.job.state)) {
+      this.job.cancel_requested = listed.cancel_requested;
+      this.renderHeader();
+    }
+  }
+
+  addLog(text, at) {
+    const li = document.createElement('li');
+    li.innerHTML = `<span class="hint">${escapeHtml(new Date(at ?? Date.now()).toLocaleTimeString())}</span> ${escapeHtml(text)}`;
+    $('job-log').prepend(li);
+  }
+
+  render() {
+    this.renderHeader();
+    this.renderProgress();
+    this.renderSummary();
+  }
+
+  renderHeader() {
+    const j = this.job;
+    const label = j.cancel_requested && !TERMINAL.has(j.state) ? 'cancelling' : j.state;
+    $('job-title').innerHTML = `Job ${j.id} · ${escapeHtml(j.case_name)} <span class="badge state-${j.state}">${escapeHtml(label)}</span>`;
+    const parts = [`owner ${escapeHtml(j.owner)}`, `${fmtInt(j.particles)} particles`, `submitted ${fmtTime(j.created_at)}`];
+    if (j.attempt > 1) parts.push(`attempt ${j.attempt}`);
+    if (j.rerun_of) parts.push(`re-run of <a href="#job=${j.rerun_of}">job ${j.rerun_of}</a>`);
+    $('job-meta').innerHTML = parts.join(' · ');
+    $('job-error').hidden = !j.error;
+    $('job-error').textContent = j.error ? `Error: ${j.error}` : '';
+    const own = j.owner === state.me?.name || state.me?.admin;
+    $('job-cancel').hidden = !(own && !TERMINAL.has(j.state) && !j.cancel_requested);
+    $('job-rerun').hidden = !TERMINAL.has(j.state);
+  }
+
+  renderProgress() {
+    const j = this.job;
+    const p = j.progress ?? {};
+    const f = j.state === 'succeeded' ? 1 : p.fraction ?? 0;
+    $('job-bar').style.width = `${(100 * f).toFixed(1)}%`;
+    $('job-bar').className = `bar-fill state-${j.state}`;
+    let text;
+    if (j.state === 'queued') {
+      const ahead = [...state.jobs.values()].filter((o) => o.state === 'queued' && o.id < j.id).length;
+      text = `queued — waiting for a free worker${ahead ? ` (${ahead} queued ahead)` : ''}`;
+    } else if (j.state === 'running') text = `${fmtPct(f)} done · ETA ${fmtDuration(p.eta_s)}`;
+    else if (j.state === 'succeeded') text = `finished in ${fmtDuration(j.summary?.wall_s ?? p.elapsed_s)}`;
+    else text = `${j.state} at ${fmtPct(f)}`;
+    $('job-bar-text').textContent = text;
+    const stage = p.stage ? `${p.stage} (${(p.stage_index ?? 0) + 1} of ${p.stage_count ?? '?'})` : '–';
+    const rows = [
+      ['stage', stage],
+      ['step', fmtInt(p.step)],
+      ['done', fmtPct(f)],
+      ['elapsed', fmtDuration(p.elapsed_s)],
+      ['ETA', j.state === 'running' ? fmtDuration(p.eta_s) : '–'],
+      ['force', p.force_N == null ? '–' : `${fmtNum(p.force_N)} N`],
+      ['displacement', fmtMm(p.displacement_m)],
+      ['broken bonds', fmtInt(p.broken_bonds)],
+      ['speed', p.steps_per_s ? `${fmtInt(Math.round(p.steps_per_s))} steps/s` : '–'],
+    ];
+    if (p.load_increment) rows.splice(2, 0, ['load increment', `${p.load_increment} (${fmtInt(p.iterations_in_increment)} iterations)`]);
+    $('job-stats').innerHTML = rows.map(([k, v]) => `<div><dt>${k}</dt><dd data-stat="${k}">${escapeHtml(v)}</dd></div>`).join('');
+  }
+
+  renderSummary() {
+    const s = this.job.summary;
+    if (!s) return;
+    const obs = (s.observables ?? [])
+      .map(
+        (o) => `<tr><td>${escapeHtml(o.name)}</td><td data-summary="max_force_N">${fmtNum(o.max_force_N)} N</td>
+          <td data-summary="displacement_at_max_m">${fmtMm(o.displacement_at_max_m)}</td>
+          <td>${fmtNum(o.final_force_N)} N</td><td>${fmtMm(o.final_displacement_m)}</td></tr>`,
+      )
+      .join('');
+    $('summary').innerHTML = `<table class="summary">
+        <thead><tr><th>observable</th><th>max force</th><th>displacement at max</th><th>final force</th><th>final displacement</th></tr></thead>
+        <tbody>${obs}</tbody></table>
+      <p class="hint">${escapeHtml(s.status)} · ${fmtInt(s.steps)} steps of ${fmtNum(s.dt_s, 3)} s · ${fmtInt(s.particles)} particles,
+        ${fmtInt(s.bonds)} bonds, ${fmtInt(s.broken_bonds)} broken · ${fmtDuration(s.wall_s)} wall time on ${s.threads} thread(s) · ${escapeHtml(s.integrator ?? '')}</p>`;
+  }
+
+  scheduleCurve() {
+    if (this.curveTimer) return;
+    this.curveTimer = setTimeout(() => {
+      this.curveTimer = null;
+      this.drawCurve();
+    }, 120);
+  }
+
+  drawCurve() {
+    if (this.closed) return;
+    this.curve.draw();
+    $('curve-count').textContent = `(${fmtInt(this.curve.size)} points${this.curve.flip ? '; signs flipped: the load pushes in −' + (this.caseDoc?.outputs?.observables?.[0]?.displacement?.component ?? '') : ''})`;
+    $('curve').dataset.points = String(this.curve.size);
+  }
+
+  // ----- damage picture -----
+
+  updateSnapshots() {
+    const slider = $('snapshot-slider');
+    const n = this.snapshots.size;
+    slider.disabled = n === 0;
+    slider.max = String(Math.max(0, n - 1));
+    $('damage').dataset.snapshots = String(n);
+    if (n === 0) {
+      $('damage-empty').hidden = false;
+      $('damage').hidden = true;
+      $('snapshot-label').textContent = 'none stored yet';
+      return;
+    }
+    if ($('follow-latest').checked || this.shown < 0) {
+      slider.value = String(n - 1);
+      this.show(n - 1);
+    } else this.labelSnapshot(Number(slider.value));
+  }
+
+  sortedSnapshots() {
+    return [...this.snapshots.values()].sort((a, b) => a.index - b.index);
+  }
+
+  labelSnapshot(k) {
+    const list = this.sortedSnapshots();
+    const s = list[k];
+    if (!s) return;
+    const final = TERMINAL.has(this.job.state) && k === list.length - 1 ? ' (final state)' : '';
+    $('snapshot-label').textContent = `${k + 1} of ${list.length} · step ${fmtInt(s.step)} · t = ${fmtNum(s.time_s * 1e3)} ms${final}`;
+  }
+
+  async ensureLattice(index) {
+    if (this.lattice) return this.lattice;
+    const buffer = await api('GET', `/api/v1/jobs/${this.id}/snapshots/${index}/vtu`, { as: 'buffer' });
+    const { xyz } = parseVtuPositions(buffer);
+    this.lattice = latticeOf(xyz, this.caseDoc?.discretization?.spacing);
+    const mode = $('damage-mode');
+    const keep = mode.value;
+    mode.innerHTML =
+      '<option value="max">max through the thickness</option><option value="mean">mean through the thickness</option>' +
+      this.lattice.layers.map((z, k) => `<option value="layer:${k}">layer ${k + 1} of ${this.lattice.layers.length} (z = ${fmtNum(z * 1e3, 3)} mm)</option>`).join('');
+    mode.value = [...mode.options].some((o) => o.value === keep) ? keep : 'max';
+    const L = this.lattice;
+    $('damage-axes').textContent = `x from ${fmtNum(L.xmin * 1e3)} to ${fmtNum(L.xmax * 1e3)} mm (left to right), y from ${fmtNum(L.ymin * 1e3)} to ${fmtNum(L.ymax * 1e3)} mm (bottom to top); ${fmtInt(L.n)} particles, spacing ${fmtNum(L.h * 1e3)} mm, ${L.layers.length} layer(s) through z.`;
+    return this.lattice;
+  }
+
+  async show(k) {
+    const s = this.sortedSnapshots()[k];
+    if (!s) return;
+    const token = ++this.drawToken;
+    this.labelSnapshot(k);
+    try {
+      const lattice = await this.ensureLattice(s.index);
+      let damage = this.damage.get(s.index);
+      if (!damage) {
+        const snap = parseSnapshot(await api('GET', `/api/v1/jobs/${this.id}/snapshots/${s.index}`, { as: 'buffer' }));
+        damage = snap.damage;
+        this.damage.set(s.index, damage);
+      }
+      if (token !== this.drawToken || this.closed) return;
+      if (damage.length !== lattice.n) throw new Error('the snapshot and the positions disagree on the particle count');
+      this.cells = projectDamage(lattice, damage, $('damage-mode').value);
+      const canvas = $('damage');
+      canvas.hidden = false;
+      $('damage-empty').hidden = true;
+      this.scale = drawDamage(canvas, lattice, this.cells);
+      this.shown = k;
+      let max = 0, broken = 0;
+      for (const d of damage) {
+        if (d > max) max = d;
+        if (d >= 0.5) ++broken;
+      }
+      canvas.dataset.index = String(s.index);
+      canvas.dataset.maxDamage = max.toFixed(4);
+      $('damage-readout').textContent = `max damage ${max.toFixed(2)} · ${fmtInt(broken)} particles ≥ 0.5`;
+    } catch (e) {
+      if (token === this.drawToken) $('damage-readout').textContent = `Could not draw the snapshot: ${e.message}`;
+    }
+  }
+
+  readout(event) {
+    if (!this.lattice || !this.cells) return;
+    const rect = $('damage').getBoundingClientRect();
+    const i = Math.floor(((event.clientX - rect.left) / rect.width) * this.lattice.nx);
+    const row = Math.floor(((event.clientY - rect.top) / rect.height) * this.lattice.ny);
+    const d = this.cells[row * this.lattice.nx + i];
+    const x = this.lattice.xmin + i * this.lattice.h;
+    const y = this.lattice.ymin + (this.lattice.ny - 1 - row) * this.lattice.h;
+    $('damage-readout').textContent = Number.isNaN(d) || d === undefined ? `x = ${fmtNum(x * 1e3, 3)} mm, y = ${fmtNum(y * 1e3, 3)} mm: outside the specimen` : `x = ${fmtNum(x * 1e3, 3)} mm, y = ${fmtNum(y * 1e3, 3)} mm: damage ${d.toFixed(2)}`;
+  }
+
+  // ----- downloads -----
+
+  async download(kind) {
+    const base = `/api/v1/jobs/${this.id}`;
+    const shown = this.sortedSnapshots()[this.shown];
+    const targets = {
+      'curve-csv': [`${base}/curve?format=csv`, `job-${this.id}-curve.csv`],
+      'curve-json': [`${base}/curve`, `job-${this.id}-curve.json`],
+      'snapshot-vtu': shown ? [`${base}/snapshots/${shown.index}/vtu`, `job-${this.id}-${shown.index}.vtu`] : null,
+      'final-vtu': [`${base}/vtu`, `job-${this.id}-latest.vtu`],
+      case: [`${base}/case`, `${this.job.case_name}.json`],
+    };
+    const target = targets[kind];
+    if (!target) return showBanner('No snapshot is shown yet.');
+    try {
+      const { blob, disposition } = await api('GET', target[0], { as: 'blob' });
+      const name = /filename="([^"]+)"/.exec(disposition ?? '')?.[1] ?? target[1];
+      const a = document.createElement('a');
+      a.href = URL.createObjectURL(blob);
+      a.download = name;
+      document.body.append(a);
+      a.click();
+      a.remove();
+      setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+    } catch (e) {
+      showBanner(`Download failed: ${e.message}`);
+    }
+  }
+}
+
+$('snapshot-slider').addEventListener('input', (e) => {
+  const k = Number(e.target.value);
+  $('follow-latest').checked = k === Number(e.target.max);
+  state.view?.show(k);
+});
+$('damage-mode').addEventListener('change', () => state.view && state.view.shown >= 0 && state.view.show(state.view.shown));
+$('follow-latest').addEventListener('change', (e) => e.target.checked && state.view?.updateSnapshots());
+$('damage').addEventListener('mousemove', (e) => state.view?.readout(e));
+$('downloads').addEventListener('click', (e) => {
+  const button = e.target.closest('[data-download]');
+  if (button) state.view?.download(button.dataset.download);
+});
+$('job-cancel').addEventListener('click', () => state.view && cancelJob(state.view.id));
+$('job-rerun').addEventListener('click', () => state.view && rerunJob(state.view.id));
+window.addEventListener('resize', () => state.view && state.view.shown >= 0 && state.view.show(state.view.shown));
+
+// Keeps ETAs and "elapsed" ticking between events.
+setInterval(() => {
+  if ([...state.jobs.values()].some((j) => j.state === 'running')) scheduleJobsRender();
+}, 1000);
+
+$('colour-bar').style.background = DAMAGE_GRADIENT_CSS;
+loadPresets();
+signIn();

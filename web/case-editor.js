@@ -1,0 +1,202 @@
+// The case editor: raw JSON text, or a form of every value in the document.
+// Server errors name a JSON Pointer; both views show them where they point.
+
+// Where each value of a JSON text starts and ends, by JSON Pointer.
+// Throws SyntaxError with the line and column of the first problem.
+export function jsonValueRanges(text) {
+  const ranges = new Map();
+  let i = 0;
+  const fail = (what) => {
+    const before = text.slice(0, i);
+    const line = before.split('\n').length;
+    const column = i - before.lastIndexOf('\n');
+    throw new SyntaxError(`${what} at line ${line}, column ${column}`);
+  };
+  const ws = () => {
+    while (i < text.length && ' \t\n\r'.includes(text[i])) ++i;
+  };
+  const string = () => {
+    const start = i++;
+    while (i < text.length && text[i] !== '"') i += text[i] === '\\' ? 2 : 1;
+    if (i >= text.length) fail('unterminated string');
+    ++i;
+    return JSON.parse(text.slice(start, i));
+  };
+  const escape = (key) => String(key).replace(/~/g, '~0').replace(/\//g, '~1');
+  const value = (pointer) => {
+    ws();
+    const start = i;
+    const c = text[i];
+    if (c === '{') {
+      ++i;
+      ws();
+      if (text[i] === '}') ++i;
+      else
+        for (;;) {
+          ws();
+          if (text[i] !== '"') fail('expected a "key"');
+          const key = string();
+          ws();
+          if (text[i] !== ':') fail('expected ":"');
+          ++i;
+          value(`${pointer}/${escape(key)}`);
+          ws();
+          if (text[i] === ',') ++i;
+          else if (text[i] === '}') {
+            ++i;
+            break;
+          } else fail('expected "," or "}"');
+        }
+    } else if (c === '[') {
+      ++i;
+      ws();
+      if (text[i] === ']') ++i;
+      else
+        for (let k = 0; ; ++k) {
+          value(`${pointer}/${k}`);
+          ws();
+          if (text[i] === ',') ++i;
+          else if (text[i] === ']') {
+            ++i;
+            break;
+          } else fail('expected "," or "]"');
+        }
+    } else if (c === '"') string();
+    else {
+      const m = /^(-?\d+(\.\d+)?([eE][+-]?\d+)?|true|false|null)/.exec(text.slice(i, i + 64));
+      if (!m) fail('unexpected character');
+      i += m[0].length;
+    }
+    ranges.set(pointer, [start, i]);
+  };
+  value('');
+  ws();
+  if (i < text.length) fail('text after the document');
+  return ranges;
+}
+
+// The deepest pointer of the document that exists, on the way to `pointer`
+// (a missing key is reported at its parent object).
+export function nearestExisting(pointer, has) {
+  let p = pointer;
+  while (p && !has(p)) p = p.slice(0, p.lastIndexOf('/'));
+  return p;
+}
+
+export function lineOf(text, offset) {
+  return text.slice(0, offset).split('\n').length;
+}
+
+// Units of the values a case holds, by key (SI, as proto/schemas/case.schema.json says).
+const UNITS = {
+  E: 'Pa', sigma_max: 'Pa', G0: 'J/m²', density: 'kg/m³', s0: '–',
+  spacing: 'm', horizon: 'm', horizon_factor: '× spacing', layer_spacing: 'm', thickness: 'm',
+  radius: 'm', length: 'm', width: 'm', min: 'm', max: 'm', corner: 'm', edge_a: 'm', edge_b: 'm',
+  base: 'm', center: 'm', point: 'm', origin: 'm', velocity: 'm/s', value: 'm', increment: 'm',
+  dt: 's', damping: '1/s', steps: 'steps', max_steps: 'steps', curve_every: 'steps', snapshot_every: 'steps',
+};
+
+const escapeHtml = (s) => String(s).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]);
+
+// A form with one row per scalar (or vec3) of the document, grouped by section.
+// onChange(pointer, newValue) is called as the user edits.
+export function renderForm(container, doc, onChange) {
+  container.innerHTML = '';
+  if (!doc || typeof doc !== 'object') {
+    container.textContent = 'The form needs a JSON object; fix the JSON first.';
+    return;
+  }
+  for (const [key, value] of Object.entries(doc)) {
+    const section = document.createElement('fieldset');
+    section.className = 'form-section';
+    section.dataset.path = `/${key}`;
+    section.innerHTML = `<legend>${escapeHtml(key)}</legend><div class="field-error" hidden></div>`;
+    addRows(section, `/${key}`, key, value, [], onChange);
+    container.append(section);
+  }
+}
+
+function isVec3(v) {
+  return Array.isArray(v) && v.length === 3 && v.every((x) => typeof x === 'number');
+}
+
+function addRows(parent, pointer, key, value, trail, onChange) {
+  if (value !== null && typeof value === 'object' && !isVec3(value)) {
+    const group = document.createElement('div');
+    group.className = 'form-group';
+    if (trail.length) group.dataset.path = pointer; // else the section's fieldset holds it
+    if (trail.length) group.innerHTML = `<div class="form-group-title">${escapeHtml(trail.join(' › '))}</div><div class="field-error" hidden></div>`;
+    const entries = Array.isArray(value) ? value.map((v, k) => [k, v]) : Object.entries(value);
+    for (const [k, v] of entries) {
+      const label = Array.isArray(value) ? `${key}[${k}]` : String(k);
+      addRows(group, `${pointer}/${k}`, label, v, [...trail, label], onChange);
+    }
+    parent.append(group);
+    return;
+  }
+  const row = document.createElement('div');
+  row.className = 'form-row';
+  row.dataset.path = pointer;
+  const name = String(key).replace(/\[\d+\]$/, '');
+  const unit = UNITS[name] ?? '';
+  const id = `f${pointer.replace(/[^A-Za-z0-9]/g, '_')}`;
+  const label = `<label for="${id}" title="${escapeHtml(pointer)}">${escapeHtml(key)}</label>`;
+  const unitHtml = `<span class="unit">${escapeHtml(unit)}</span>`;
+  if (isVec3(value)) {
+    row.innerHTML = `${label}<span class="vec3">${value
+      .map((x, k) => `<input id="${k === 0 ? id : id + k}" data-k="${k}" value="${escapeHtml(x)}" aria-label="${escapeHtml(key)} ${'xyz'[k]}">`)
+      .join('')}</span>${unitHtml}`;
+    row.querySelectorAll('input').forEach((input) =>
+      input.addEventListener('change', () => {
+        const next = [...row.querySelectorAll('input')].map((el) => parseNumber(el.value));
+        onChange(pointer, next);
+      }),
+    );
+  } else if (typeof value === 'boolean') {
+    row.innerHTML = `${label}<input id="${id}" type="checkbox" ${value ? 'checked' : ''}>${unitHtml}`;
+    row.querySelector('input').addEventListener('change', (e) => onChange(pointer, e.target.checked));
+  } else {
+    const long = typeof value === 'string' && value.length > 40;
+    row.innerHTML = long
+      ? `${label}<textarea id="${id}" rows="2">${escapeHtml(value)}</textarea>${unitHtml}`
+      : `${label}<input id="${id}" value="${escapeHtml(value ?? '')}">${unitHtml}`;
+    const input = row.querySelector('input, textarea');
+    input.addEventListener('change', () => onChange(pointer, typeof value === 'number' ? parseNumber(input.value) : input.value));
+  }
+  row.insertAdjacentHTML('beforeend', '<div class="field-error" hidden></div>');
+  parent.append(row);
+}
+
+// A number when the text is one; otherwise the text itself, so the server names the field.
+function parseNumber(text) {
+  const t = text.trim();
+  return t !== '' && Number.isFinite(Number(t)) ? Number(t) : t;
+}
+
+export function setByPointer(doc, pointer, value) {
+  const keys = pointer.split('/').slice(1).map((k) => k.replace(/~1/g, '/').replace(/~0/g, '~'));
+  let target = doc;
+  for (const k of keys.slice(0, -1)) target = target[k];
+  target[keys[keys.length - 1]] = value;
+}
+
+// Marks the form rows the errors point at (or their nearest existing ancestor).
+export function showFormErrors(container, errors) {
+  container.querySelectorAll('.has-error').forEach((el) => el.classList.remove('has-error'));
+  container.querySelectorAll('.field-error').forEach((el) => {
+    el.hidden = true;
+    el.textContent = '';
+  });
+  const byPath = new Map([...container.querySelectorAll('[data-path]')].map((el) => [el.dataset.path, el]));
+  for (const e of errors) {
+    const path = nearestExisting(e.path, (p) => byPath.has(p));
+    const el = byPath.get(path);
+    if (!el) continue;
+    el.classList.add('has-error');
+    const box = el.querySelector(':scope > .field-error');
+    if (!box) continue;
+    box.hidden = false;
+    const where = path === e.path ? '' : `${e.path}: `;
+    box.textContent = box.textContent ? `${box.textContent}; ${where}${e.message}` : `${where}${e.message}`;
+  }
+}

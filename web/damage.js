@@ -1,0 +1,147 @@
+// The damage field as a face-on (x-y) picture of the specimen: one lattice cell
+// per pixel of an ImageData, scaled up without smoothing.
+
+// Reference positions from a snapshot's VTU (VTK XML, appended raw, UInt64 headers,
+// written by core/src/output.cpp): the Points array is Float64 x y z interleaved.
+export function parseVtuPositions(buffer) {
+  const bytes = new Uint8Array(buffer);
+  const headLength = Math.min(bytes.length, 8192);
+  const head = new TextDecoder('latin1').decode(bytes.subarray(0, headLength));
+  const n = Number(/NumberOfPoints="(\d+)"/.exec(head)?.[1]);
+  const points = /<Points>\s*<DataArray[^>]*offset="(\d+)"/.exec(head);
+  const appended = head.indexOf('<AppendedData');
+  if (!Number.isFinite(n) || !points || appended < 0) throw new Error('not a VTU file this page can read');
+  const base = head.indexOf('_', appended) + 1;
+  const start = base + Number(points[1]);
+  const view = new DataView(buffer);
+  const count = Number(view.getBigUint64(start, true));
+  if (count !== n * 24) throw new Error(`VTU points hold ${count} bytes, expected ${n * 24}`);
+  const xyz = new Float64Array(buffer.slice(start + 8, start + 8 + count));
+  return { n, xyz };
+}
+
+// PDSNAP01 (proto/openapi.yaml): magic, u64 n, i64 step, f64 time_s, i32 stage, u32 0,
+// f32 damage[n], f32 displacement[3n].
+export function parseSnapshot(buffer) {
+  const magic = new TextDecoder('latin1').decode(new Uint8Array(buffer, 0, 8));
+  if (magic !== 'PDSNAP01') throw new Error(`unknown snapshot format ${JSON.stringify(magic)}`);
+  const view = new DataView(buffer);
+  const n = Number(view.getBigUint64(8, true));
+  return {
+    n,
+    step: Number(view.getBigInt64(16, true)),
+    time_s: view.getFloat64(24, true),
+    stage_index: view.getInt32(32, true),
+    damage: new Float32Array(buffer, 40, n),
+  };
+}
+
+// The lattice the particles sit on: integer cell (i, j) per particle and its z layer.
+export function latticeOf(xyz, spacing_m) {
+  const n = xyz.length / 3;
+  let xmin = Infinity, xmax = -Infinity, ymin = Infinity, ymax = -Infinity;
+  for (let p = 0; p < n; ++p) {
+    const x = xyz[3 * p], y = xyz[3 * p + 1];
+    if (x < xmin) xmin = x;
+    if (x > xmax) xmax = x;
+    if (y < ymin) ymin = y;
+    if (y > ymax) ymax = y;
+  }
+  const h = spacing_m > 0 ? spacing_m : inferSpacing(xyz);
+  const nx = Math.round((xmax - xmin) / h) + 1;
+  const ny = Math.round((ymax - ymin) / h) + 1;
+  const zs = [];
+  const layerOf = new Int32Array(n);
+  const cell = new Int32Array(n);
+  for (let p = 0; p < n; ++p) {
+    const i = Math.round((xyz[3 * p] - xmin) / h);
+    const j = Math.round((xyz[3 * p + 1] - ymin) / h);
+    cell[p] = (ny - 1 - j) * nx + i; // image rows run top-down, y up
+    const z = xyz[3 * p + 2];
+    let k = zs.findIndex((zk) => Math.abs(zk - z) < 1e-3 * h);
+    if (k < 0) {
+      zs.push(z);
+      k = zs.length - 1;
+    }
+    layerOf[p] = k;
+  }
+  // Layers numbered from the lowest z.
+  const order = zs.map((z, k) => [z, k]).sort((a, b) => a[0] - b[0]);
+  const rank = new Int32Array(zs.length);
+  order.forEach(([, k], r) => (rank[k] = r));
+  for (let p = 0; p < n; ++p) layerOf[p] = rank[layerOf[p]];
+  return { n, nx, ny, h, xmin, xmax, ymin, ymax, layers: order.map(([z]) => z), layerOf, cell };
+}
+
+function inferSpacing(xyz) {
+  const xs = [...new Set(Array.from({ length: xyz.length / 3 }, (_, p) => xyz[3 * p]))].sort((a, b) => a - b);
+  let h = Infinity;
+  for (let i = 1; i < xs.length; ++i) if (xs[i] - xs[i - 1] > 1e-12) h = Math.min(h, xs[i] - xs[i - 1]);
+  return Number.isFinite(h) ? h : 1;
+}
+
+// Blue (intact) -> yellow -> red (fully broken).
+const STOPS = [
+  [0.0, [49, 84, 200]],
+  [0.5, [247, 215, 70]],
+  [1.0, [200, 30, 35]],
+];
+export function damageColour(d) {
+  const t = Math.min(1, Math.max(0, d));
+  for (let s = 1; s < STOPS.length; ++s) {
+    const [t1, c1] = STOPS[s];
+    const [t0, c0] = STOPS[s - 1];
+    if (t <= t1) {
+      const f = (t - t0) / (t1 - t0);
+      return c0.map((c, k) => Math.round(c + f * (c1[k] - c)));
+    }
+  }
+  return STOPS[STOPS.length - 1][1];
+}
+export const DAMAGE_GRADIENT_CSS = `linear-gradient(to right, ${STOPS.map(([t, c]) => `rgb(${c}) ${t * 100}%`).join(', ')})`;
+
+// Per cell: the damage of one layer, or the max / mean through the thickness.
+// Returns the cell values (NaN where no particle) for drawing and read-outs.
+export function projectDamage(lattice, damage, mode) {
+  const { nx, ny, n, cell, layerOf } = lattice;
+  const value = new Float32Array(nx * ny).fill(NaN);
+  const count = mode === 'mean' ? new Uint16Array(nx * ny) : null;
+  const layer = mode.startsWith('layer:') ? Number(mode.slice(6)) : -1;
+  for (let p = 0; p < n; ++p) {
+    if (layer >= 0 && layerOf[p] !== layer) continue;
+    const c = cell[p];
+    const d = damage[p];
+    if (Number.isNaN(value[c])) value[c] = mode === 'mean' ? 0 : d;
+    if (mode === 'mean') {
+      value[c] += d;
+      count[c] += 1;
+    } else if (d > value[c]) value[c] = d;
+  }
+  if (count) for (let c = 0; c < value.length; ++c) if (count[c]) value[c] /= count[c];
+  return value;
+}
+
+export function drawDamage(canvas, lattice, cells) {
+  const { nx, ny } = lattice;
+  const cssWidth = canvas.parentElement.clientWidth || 600;
+  const scale = Math.max(1, Math.min(cssWidth / nx, 420 / ny));
+  const dpr = window.devicePixelRatio || 1;
+  canvas.style.width = `${Math.round(nx * scale)}px`;
+  canvas.style.height = `${Math.round(ny * scale)}px`;
+  canvas.width = Math.round(nx * scale * dpr);
+  canvas.height = Math.round(ny * scale * dpr);
+  const image = new ImageData(nx, ny);
+  for (let c = 0; c < cells.length; ++c) {
+    const d = cells[c];
+    if (Number.isNaN(d)) continue; // outside the specimen: transparent
+    const [r, g, b] = damageColour(d);
+    image.data.set([r, g, b, 255], 4 * c);
+  }
+  const tile = new OffscreenCanvas(nx, ny);
+  tile.getContext('2d').putImageData(image, 0, 0);
+  const ctx = canvas.getContext('2d');
+  ctx.imageSmoothingEnabled = false;
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  ctx.drawImage(tile, 0, 0, canvas.width, canvas.height);
+  return scale;
+}

@@ -189,7 +189,11 @@ void JobWorkers::run_job(const JobRecord& job, RunningJob& running) {
         auto loaded = load_case(json::parse(job.document), CaseLimits{config_.max_particles});
         if (!loaded.ok()) {
             std::string message = "the case no longer validates:";
-            for (const auto& e : loaded.errors) message += " " + e.to_string() + ";";
+            for (const auto& e : loaded.errors) {
+                message += ' ';
+                message += e.to_string();
+                message += ';';
+            }
             throw std::runtime_error(message);
         }
         Simulation simulation(*loaded.value, RunOptions{config_.threads_per_job, config_.progress_interval_s});

@@ -1,7 +1,7 @@
 // The peridynd page: submit a case, follow the job list and one job live, read the results.
 import { api, auth, ApiError, ResumableStream } from './api.js';
 import { CurvePlot } from './curve.js';
-import { parseVtuPositions, parseSnapshot, latticeOf, projectDamage, drawDamage, DAMAGE_GRADIENT_CSS } from './damage.js';
+import { parseVtuPositions, parseSnapshot, latticeOf, projectDamage, drawDamage, drawCracks, DAMAGE_GRADIENT_CSS } from './damage.js';
 import { jsonValueRanges, nearestExisting, lineOf, renderForm, setByPointer, showFormErrors } from './case-editor.js';
 
 const $ = (id) => document.getElementById(id);
@@ -814,6 +814,8 @@ class JobView {
       canvas.hidden = false;
       $('damage-empty').hidden = true;
       this.scale = drawDamage(canvas, lattice, this.cells);
+      const cracks = drawCracks(canvas, lattice, this.caseDoc);
+      $('crack-key').hidden = cracks === 0;
       this.shown = k;
       let max = 0, broken = 0;
       for (const d of damage) {

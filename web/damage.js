@@ -145,3 +145,33 @@ export function drawDamage(canvas, lattice, cells) {
   ctx.drawImage(tile, 0, 0, canvas.width, canvas.height);
   return scale;
 }
+
+// The case's pre-cracks (and an SCB notch) as dashed lines over the picture: their bonds
+// were removed before the run, so damage does not show them.
+export function drawCracks(canvas, lattice, caseDoc) {
+  const segments = [];
+  for (const c of caseDoc?.precracks ?? []) {
+    const [x0, y0] = c.corner, [ax, ay] = c.edge_a, [bx, by] = c.edge_b;
+    const corners = [[x0, y0], [x0 + ax, y0 + ay], [x0 + ax + bx, y0 + ay + by], [x0 + bx, y0 + by]];
+    for (let k = 0; k < 4; ++k) segments.push([corners[k], corners[(k + 1) % 4]]);
+  }
+  const notch = caseDoc?.geometry?.shape === 'scb' ? caseDoc.geometry.notch : null;
+  if (notch?.length) segments.push([[0, 0], [0, notch.length]]);
+  if (!segments.length) return 0;
+  const { h, xmin, ymin, ny } = lattice;
+  const sx = canvas.width / lattice.nx, sy = canvas.height / ny;
+  const px = ([x, y]) => [((x - xmin) / h + 0.5) * sx, (ny - 0.5 - (y - ymin) / h) * sy];
+  const ctx = canvas.getContext('2d');
+  ctx.save();
+  ctx.strokeStyle = '#111';
+  ctx.lineWidth = Math.max(1.5, sx / 6);
+  ctx.setLineDash([sx / 2, sx / 3]);
+  for (const [a, b] of segments) {
+    ctx.beginPath();
+    ctx.moveTo(...px(a));
+    ctx.lineTo(...px(b));
+    ctx.stroke();
+  }
+  ctx.restore();
+  return segments.length;
+}

@@ -1,0 +1,78 @@
+// Checkpoint and resume: a run continued from a checkpoint (through the binary
+// file format) ends with the same curve as the uninterrupted run.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "case_builder.hpp"
+#include "peridyn/simulation.hpp"
+
+namespace peridyn::test {
+namespace {
+
+json smoke() {
+    std::ifstream in(std::string(PERIDYN_PROTO_DIR) + "/cases/smoke.json");
+    json doc = json::parse(in);
+    doc["outputs"]["snapshot_every"] = 0;
+    return doc;
+}
+
+class Recorder : public RunObserver {
+public:
+    explicit Recorder(int keep) : keep_(keep) {}
+    void on_checkpoint(const Checkpoint& cp) override {
+        if (++seen_ == keep_) kept = cp;
+    }
+    Checkpoint kept;
+
+private:
+    int keep_, seen_ = 0;
+};
+
+TEST(Checkpoint, ResumedRunMatchesUninterruptedRunThroughFracture) {
+    const Case c = load_valid(smoke());
+    RunOptions options{1, 10.0};
+    options.checkpoint_interval_s = 1e-9;  // every 16 steps
+
+    Simulation full(c, options);
+    Recorder recorder(40);  // step 640 of ~1600: loaded, before the crack runs
+    ASSERT_EQ(full.run(recorder).status, RunSummary::Status::succeeded);
+    ASSERT_GT(recorder.kept.step, 0);
+    const auto& reference = full.curve();
+
+    std::stringstream file;
+    recorder.kept.write(file);
+    const Checkpoint restored = Checkpoint::read(file);
+    EXPECT_EQ(restored.step, recorder.kept.step);
+
+    Simulation resumed(c, RunOptions{1, 10.0}, restored);
+    RunObserver quiet;
+    const auto summary = resumed.run(quiet);
+    ASSERT_EQ(summary.status, RunSummary::Status::succeeded);
+    const auto& curve = resumed.curve();
+    ASSERT_EQ(curve.size(), reference.size());
+    double worst = 0;
+    for (std::size_t k = 0; k < curve.size(); ++k) {
+        ASSERT_EQ(curve[k].step, reference[k].step);
+        EXPECT_EQ(curve[k].broken_bonds, reference[k].broken_bonds) << "point " << k;
+        const double f0 = reference[k].force_N[0], f1 = curve[k].force_N[0];
+        worst = std::max(worst, std::fabs(f1 - f0) / std::max(std::fabs(f0), 1e-30));
+    }
+    EXPECT_LT(worst, 1e-9);
+    EXPECT_GT(reference.back().broken_bonds, 1000) << "the run must reach fracture for the check to mean much";
+}
+
+TEST(Checkpoint, RefusesACheckpointOfAnotherBody) {
+    const Case c = load_valid(smoke());
+    Checkpoint cp;
+    cp.particles = 7;
+    cp.bonds = 9;
+    EXPECT_THROW(Simulation(c, RunOptions{1, 10.0}, cp), std::invalid_argument);
+    std::stringstream garbage("not a checkpoint at all");
+    EXPECT_THROW(Checkpoint::read(garbage), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace peridyn::test

@@ -1,0 +1,90 @@
+// Quasi-static limit: on a coarse version of the study's mode-I SCB case, the
+// explicit solver at two loading-rate scales and adaptive dynamic relaxation
+// give the same force-displacement curve up to the peak (curves are reported
+// against imposed displacement, so the rate drops out once it is slow enough).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "case_builder.hpp"
+#include "peridyn/simulation.hpp"
+
+namespace peridyn::test {
+namespace {
+
+json coarse_mode1(double factor) {
+    std::ifstream in(std::string(PERIDYN_PROTO_DIR) + "/cases/scb-mode1.json");
+    json doc = json::parse(in);
+    auto& d = doc["discretization"];
+    d["spacing"] = d["spacing"].get<double>() * factor;
+    d["thickness"]["layer_spacing"] = d["thickness"]["layer_spacing"].get<double>() * factor;
+    for (auto& [name, r] : doc["regions"].items()) r["radius"] = r["radius"].get<double>() * factor;
+    doc["outputs"]["snapshot_every"] = 0;
+    doc["outputs"]["curve_every"] = 20;
+    return doc;
+}
+
+struct Curve {
+    std::vector<double> u, f;  // |apex displacement|, |apex force|
+    double peak_f = 0, peak_u = 0;
+};
+
+Curve run(const json& doc) {
+    const Case c = load_valid(doc);
+    Simulation sim(c, RunOptions{1, 10.0});
+    RunObserver quiet;
+    const auto summary = sim.run(quiet);
+    EXPECT_EQ(summary.status, RunSummary::Status::succeeded) << summary.error;
+    Curve out;
+    for (const auto& p : sim.curve()) {
+        out.u.push_back(std::fabs(p.displacement_m[0]));
+        out.f.push_back(std::fabs(p.force_N[0]));
+        if (out.f.back() > out.peak_f) out.peak_f = out.f.back(), out.peak_u = out.u.back();
+    }
+    return out;
+}
+
+double force_at(const Curve& c, double u) {
+    for (std::size_t k = 1; k < c.u.size(); ++k)
+        if (c.u[k - 1] <= u && u <= c.u[k] && c.u[k] > c.u[k - 1])
+            return c.f[k - 1] + (c.f[k] - c.f[k - 1]) * (u - c.u[k - 1]) / (c.u[k] - c.u[k - 1]);
+    return std::nan("");
+}
+
+TEST(RateIndependence, ExplicitAtTwoRatesAndAdrAgreeUpToThePeak) {
+    // 4x the study's spacing (5 mm): about 1,200 particles, same layers, grips of 2.5 spacings.
+    json doc = coarse_mode1(4.0);
+    doc["stages"][0]["end"]["value"] = -0.006;
+
+    json adr = doc;
+    adr["solver"] = {{"type", "adr"}, {"increment", 5e-5}, {"tolerance", 1e-5}, {"max_iterations", 100000}};
+    const Curve qs = run(adr);
+    ASSERT_GT(qs.peak_f, 0);
+    ASSERT_LT(qs.peak_u, 0.0059) << "the ADR curve must pass its peak within the imposed 6 mm";
+
+    for (double rate_scale : {375.0, 750.0}) {
+        json ex = doc;
+        ex["solver"]["rate_scale"] = rate_scale;
+        const Curve dyn = run(ex);
+        // Compare from a quarter of the peak displacement to the peak: below that the
+        // force is small and the start-up transient of the explicit run dominates.
+        double worst = 0;
+        for (double s = 0.25; s <= 1.0001; s += 0.05) {
+            const double u = s * qs.peak_u;
+            const double fq = force_at(qs, u), fd = force_at(dyn, u);
+            ASSERT_TRUE(std::isfinite(fq) && std::isfinite(fd)) << "u = " << u;
+            worst = std::max(worst, std::fabs(fd - fq) / qs.peak_f);
+        }
+        const double peak_diff = std::fabs(dyn.peak_f - qs.peak_f) / qs.peak_f;
+        RecordProperty("rate_scale_" + std::to_string(int(rate_scale)) + "_worst_rel", std::to_string(worst));
+        std::printf("rate_scale %.0f: worst |F_explicit - F_adr| / F_peak = %.4f, peak %.1f N vs ADR %.1f N (%.2f%%)\n",
+                    rate_scale, worst, dyn.peak_f, qs.peak_f, 100 * peak_diff);
+        // The criterion: the same curve within 5% up to the peak.
+        EXPECT_LT(worst, 0.05) << "rate_scale " << rate_scale;
+        EXPECT_LT(peak_diff, 0.05) << "rate_scale " << rate_scale;
+    }
+}
+
+}  // namespace
+}  // namespace peridyn::test

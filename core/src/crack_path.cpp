@@ -20,8 +20,15 @@ CrackPath trace_crack(const ParticleState& s, double y_start, double band, doubl
         sum_y[k] += s.y[i];
         ++count[k];
     }
+    // The line may start a couple of bands above y_start (the first row above a
+    // notch tip loses only part of its family) and ends at the first gap of two bands.
+    int gap = 0;
     for (int k = 0; k < bands; ++k) {
-        if (count[k] == 0) break;  // the crack is continuous from the start
+        if (count[k] == 0) {
+            if (path.points.empty() ? k >= 2 : ++gap >= 2) break;
+            continue;
+        }
+        gap = 0;
         CrackPoint p{sum_x[k] / count[k], sum_y[k] / count[k], count[k]};
         path.points.push_back(p);
         path.max_abs_x_m = std::max(path.max_abs_x_m, std::fabs(p.x_m));

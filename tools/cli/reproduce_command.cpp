@@ -285,7 +285,7 @@ int reproduce_command(const ReproduceOptions& o) {
         if (!r) continue;
         const auto o = observable_index(r->c, "apex_Fy");
         const Peak p = peak_of(r->curve, o, -1);
-        const CrackPath path = trace_crack(r->final_state, a, h, 0.35, 6 * h);
+        const CrackPath path = trace_crack(r->final_state, a, h, 0.25, 6 * h);
         const std::string key = name == "scb-mode1" ? "mode1" : "mixed";
         validation[key]["peak_N"] = std::fabs(p.force_N);
         validation[key]["displacement_at_peak_mm"] = std::fabs(p.displacement_m) * 1e3;
@@ -312,6 +312,7 @@ int reproduce_command(const ReproduceOptions& o) {
 
     // Table 1: in-plane tearing.
     std::ofstream t1csv(out / "table1.csv");
+    t1csv.precision(10);
     t1csv << "delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_stage1_mm,study_delta_x_at_max_mm,"
              "study_max_fx_N,rel_diff\n";
     std::ostringstream t1md;
@@ -339,6 +340,7 @@ int reproduce_command(const ReproduceOptions& o) {
 
     // Through-thickness tearing.
     std::ofstream tz(out / "tear-z.csv");
+    tz.precision(10);
     tz << "delta_y_mm,confined,max_fz_N,delta_z_at_max_mm,fz_at_20mm_N,first_break_dz_mm,separation_dz_mm\n";
     std::ostringstream tzmd;
     tzmd << "| case | Delta_y (mm) | confined | max F_z (N) | Delta_z at max (mm) | F_z at Delta_z = 20 mm (N) | first broken bond at Delta_z (mm) | separation at Delta_z (mm) |\n"
@@ -384,6 +386,9 @@ int reproduce_command(const ReproduceOptions& o) {
         auto plot = [&](const std::string& png, const std::string& title, const std::string& xl,
                         const std::vector<std::pair<std::string, std::string>>& series, const std::string& xcol,
                         const std::string& ycol, double xsign) {
+            bool any_series = false;
+            for (const auto& [file, label] : series) any_series |= fs::exists(out / "curves" / file);
+            if (!any_series) return;
             gp << "set output '" << png << "'\nset title '" << title << "'\nset xlabel '" << xl
                << "'\nset ylabel 'force (N)'\nplot ";
             bool first = true;

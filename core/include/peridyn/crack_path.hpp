@@ -22,7 +22,8 @@ struct CrackPath {
 };
 
 // Bands of height `band` from y_start upward; a particle counts as cracked when
-// its damage is at least `threshold`. Bands with no cracked particle end the line.
+// its damage is at least `threshold`. The line starts within the first three
+// bands and ends at the first two consecutive bands with no cracked particle.
 CrackPath trace_crack(const ParticleState& state, double y_start, double band, double threshold,
                       double fit_length);
 

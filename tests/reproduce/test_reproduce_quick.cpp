@@ -1,0 +1,101 @@
+// Reads what `peridyn reproduce --quick` wrote (2.5 mm spacing, 3 layers) and
+// checks the validation properties of the study that the model reproduces.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+const std::string out = REPRODUCE_OUT;
+
+std::vector<std::map<std::string, std::string>> read_csv(const std::string& path) {
+    std::ifstream in(path);
+    EXPECT_TRUE(in) << path;
+    std::string line;
+    std::getline(in, line);
+    std::vector<std::string> header;
+    std::stringstream hs(line);
+    for (std::string cell; std::getline(hs, cell, ',');) header.push_back(cell);
+    std::vector<std::map<std::string, std::string>> rows;
+    while (std::getline(in, line)) {
+        std::stringstream ls(line);
+        std::map<std::string, std::string> row;
+        std::size_t k = 0;
+        for (std::string cell; std::getline(ls, cell, ',') && k < header.size(); ++k) row[header[k]] = cell;
+        rows.push_back(row);
+    }
+    return rows;
+}
+
+nlohmann::json validation() {
+    std::ifstream in(out + "/validation.json");
+    return nlohmann::json::parse(in);
+}
+
+TEST(ReproduceQuick, Table1HasTheDocumentedColumnsAndTheStudysRows) {
+    const auto rows = read_csv(out + "/table1.csv");
+    ASSERT_EQ(rows.size(), 4u);
+    for (const char* col : {"delta_y_mm", "delta_x_stage1_mm", "delta_x_at_max_mm", "max_fx_N", "study_max_fx_N", "rel_diff"})
+        EXPECT_TRUE(rows[0].count(col)) << col;
+    const double study[] = {827, 811, 754, 689};
+    for (int k = 0; k < 4; ++k) {
+        EXPECT_DOUBLE_EQ(std::stod(rows[k].at("delta_y_mm")), k);
+        EXPECT_DOUBLE_EQ(std::stod(rows[k].at("study_max_fx_N")), study[k]);
+        const double fx = std::stod(rows[k].at("max_fx_N"));
+        EXPECT_NEAR(std::stod(rows[k].at("rel_diff")), (fx - study[k]) / study[k], 1e-9);
+    }
+}
+
+TEST(ReproduceQuick, PreBendingLowersTheInPlaneTearingStrength) {
+    // The study's conclusion: max F_x falls as Delta_y grows.
+    const auto rows = read_csv(out + "/table1.csv");
+    ASSERT_EQ(rows.size(), 4u);
+    for (int k = 1; k < 4; ++k)
+        EXPECT_LT(std::stod(rows[k].at("max_fx_N")), std::stod(rows[k - 1].at("max_fx_N"))) << "Delta_y = " << k;
+    // Stage 1 slides the rollers outward: Delta_x from stage 1 grows with Delta_y.
+    for (int k = 1; k < 4; ++k)
+        EXPECT_GT(std::stod(rows[k].at("delta_x_stage1_mm")), std::stod(rows[k - 1].at("delta_x_stage1_mm")));
+}
+
+TEST(ReproduceQuick, ModeICrackRunsFromTheNotchTipToTheApexAlongTheCentreLine) {
+    const auto v = validation();
+    const double h = v["model"]["spacing_m"].get<double>() * 1e3;  // mm
+    const auto& path = v["mode1"]["crack_path_mm"];
+    ASSERT_GE(path.size(), 3u) << "no crack line above the notch tip";
+    // It starts at the notch tip (y = 40 mm) ...
+    EXPECT_LT(path[0][1].get<double>(), 40.0 + 3 * h);
+    // ... stays within a band of 3 spacings about x = 0 ...
+    for (const auto& p : path) EXPECT_LE(std::fabs(p[0].get<double>()), 3 * h) << "at y = " << p[1];
+    // ... and reaches the loading zone (grip radius 2.5 h below the apex at 80 mm), give or take a band.
+    EXPECT_GE(v["mode1"]["crack_top_y_mm"].get<double>(), 80.0 - 2.5 * h - 2 * h);
+}
+
+TEST(ReproduceQuick, ModeIPeakIsNearTheLefmEstimateFromTheModelsOwnG0) {
+    // K_Ic = sqrt(E G0) with the SCB factor Y = 6.1 is an estimate for a sharp crack in a
+    // continuum; a horizon of 7.5 mm against a 40 mm ligament blunts the tip, so allow 30%.
+    const auto v = validation();
+    const double peak = v["mode1"]["peak_N"], lefm = v["mode1"]["lefm_peak_N"];
+    EXPECT_GT(peak, 0);
+    EXPECT_NEAR(peak / lefm, 1.0, 0.30) << "peak " << peak << " N, LEFM " << lefm << " N";
+}
+
+TEST(ReproduceQuick, ReportAndPlotsAreWritten) {
+    for (const char* f : {"report.md", "table1.md", "validation.json", "curves/scb-mode1.csv", "damage/scb-mode1-final.vtu"}) {
+        std::ifstream in(out + "/" + f);
+        EXPECT_TRUE(in.good()) << f;
+    }
+    std::ifstream report(out + "/report.md");
+    std::stringstream ss;
+    ss << report.rdbuf();
+    EXPECT_NE(ss.str().find("thickness"), std::string::npos);
+    EXPECT_NE(ss.str().find("LEFM"), std::string::npos);
+}
+
+}  // namespace

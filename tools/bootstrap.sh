@@ -19,7 +19,7 @@ debian_packages=(
   gnuplot-nox sqlite3 curl
 )
 if [[ "$mode" == test ]]; then
-  debian_packages+=(nodejs npm chromium)
+  debian_packages+=(nodejs npm chromium systemd nginx-light)
 fi
 
 missing=()

@@ -1,0 +1,8 @@
+# deploy/: systemd-analyze verify on the unit, nginx -t and a live nginx in front of
+# peridynd, install.sh --dry-run (check_deploy.sh). Needs systemd, nginx and curl.
+if(NOT TARGET peridynd)
+  return()
+endif()
+add_test(NAME deploy_files
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_deploy.sh ${CMAKE_SOURCE_DIR} $<TARGET_FILE:peridynd>)
+set_tests_properties(deploy_files PROPERTIES TIMEOUT 120)

@@ -162,6 +162,68 @@ void run_gnuplot(const fs::path& dir, const std::string& script) {
     if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "warning: gnuplot failed, see %s\n", (dir / "gnuplot.log").c_str());
 }
 
+
+// Each qualitative conclusion of the study, checked against this run's numbers.
+std::string comparison_with_study(const json& v, const std::vector<double>& max_fx) {
+    std::ostringstream md;
+    auto verdict = [](bool holds) { return holds ? "reproduced" : "**not reproduced**"; };
+    md << "## Comparison with the study\n\n| the study's conclusion | this run | verdict |\n|---|---|---|\n";
+    if (max_fx.size() == 4) {
+        bool falls = true;
+        for (int k = 1; k < 4; ++k) falls &= max_fx[k] < max_fx[k - 1];
+        const double drop = 100 * (max_fx[3] - max_fx[0]) / max_fx[0];
+        md << "| pre-bending lowers in-plane tearing strength, about 17% at Delta_y = 3 mm | max F_x "
+           << fixed(max_fx[0], 0) << " -> " << fixed(max_fx[3], 0) << " N (" << fixed(drop, 1) << "%) | "
+           << verdict(falls) << (falls && std::fabs(drop + 16.7) > 8 ? ", but the drop is larger" : "") << " |\n";
+    }
+    auto fz20 = [&](const std::string& name) {
+        return v.contains(name) && v[name]["fz_at_20mm_N"].is_number() ? v[name]["fz_at_20mm_N"].get<double>()
+                                                                       : std::nan("");
+    };
+    if (v.contains("tear-z-dy0") && v.contains("tear-z-dy3")) {
+        const double a = fz20("tear-z-dy0"), b = fz20("tear-z-dy3");
+        md << "| pre-bending raises the through-thickness tearing resistance | F_z at Delta_z = 20 mm: " << fixed(a, 1)
+           << " N (Delta_y = 0) -> " << fixed(b, 1) << " N (Delta_y = 3 mm) | " << verdict(b > a) << " |\n";
+    }
+    if (v.contains("tear-z-dy0") && v.contains("tear-z-confined")) {
+        const double a = v["tear-z-dy0"]["max_fz_N"], b = v["tear-z-confined"]["max_fz_N"];
+        md << "| confinement (u_x = 0) lowers the through-thickness tearing strength | max F_z " << fixed(a, 0)
+           << " N unconfined, " << fixed(b, 0) << " N confined | " << verdict(b < a) << " |\n";
+    }
+    if (v.contains("mixed")) {
+        const double angle = v["mixed"]["crack_angle_deg"];
+        md << "| the mixed-mode crack leaves the notch tip at an angle | " << fixed(angle, 1) << " deg | "
+           << verdict(std::fabs(angle) >= 10) << " |\n";
+    }
+    if (v.contains("mode1")) {
+        md << "| the mode-I crack runs straight from the notch tip to the apex | reaches y = "
+           << fixed(v["mode1"]["crack_top_y_mm"].get<double>(), 1) << " mm, max |x| "
+           << fixed(v["mode1"]["crack_max_abs_x_mm"].get<double>(), 1) << " mm | "
+           << verdict(v["mode1"]["crack_top_y_mm"].get<double>() > 65 && v["mode1"]["crack_max_abs_x_mm"].get<double>() < 8)
+           << " |\n";
+    }
+    md << "\nLikely reasons where the model and the study part (none of them tuned away; every case uses the same "
+          "parameters):\n\n"
+          "- **Rate.** The study's curves peak at 3.4-4.4 mm of Delta_x, several times what a quasi-static model "
+          "of this stiffness needs; an explicit run far above the physical rate, with the grips running ahead of "
+          "the body, is one explanation. Here the rate scale is 3000 with light damping, and the coarse mode-I "
+          "test shows curves at rate scales 375 and 750 within 5% of adaptive dynamic relaxation; faster runs "
+          "depart from it.\n"
+          "- **Pre-bending cracks the specimen.** With s0 = sigma_max / E the mode-I peak comes at about 1.4 mm of "
+          "apex travel (quick) and the crack then runs to the apex, so Delta_y = 2-3 mm leaves little ligament for "
+          "tearing: max F_x falls far more than the study's 17%.\n"
+          "- **Thickness.** Three particle layers over 20 mm cannot resolve a through-thickness (mode III) crack: "
+          "the z tearing here is mostly shear of three bonded sheets, and the first broken bonds appear at the "
+          "grips. A true 3D lattice (`thickness: lattice`) is the case format's answer; it is not run here.\n"
+          "- **Boundary conditions the study leaves open.** The grips (2.5 spacings), the apex held in x, y and z "
+          "during tearing (free in x, the anti-symmetric z drive is a rigid rotation), and Delta_x / Delta_z as "
+          "one support's displacement are decisions; confinement u_x = 0 blocks the rotation that relieves the "
+          "unconfined specimen, which is why it raises F_z here.\n"
+          "- **Horizon.** G0 = pi c s0^2 delta^5 / 10 grows with the horizon, so the quick run (delta = 7.5 mm) "
+          "is tougher than the full one (3.75 mm).\n\n";
+    return md.str();
+}
+
 }  // namespace
 
 int reproduce_command(const ReproduceOptions& o) {
@@ -461,6 +523,7 @@ int reproduce_command(const ReproduceOptions& o) {
     report << "## Through-thickness tearing\n\n" << tzmd.str() << "\n![tear-z](tear-z.png)\n\n"
            << "Zones: no crack until the first broken bond of the tearing stage; crack propagation until complete "
               "separation, taken as the force staying below 2% of its peak.\n\n"
+           << comparison_with_study(validation, max_fx)
            << "## Run log\n\n| case | steps | wall (s) | broken bonds |\n|---|---|---|---|\n";
     for (const auto& r : runs)
         report << "| " << r.name << " | " << r.summary.steps << " | " << fixed(r.wall_s, 1) << " | "

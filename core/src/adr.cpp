@@ -86,8 +86,7 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
             sp.max_reaction = 0;
             sp.stage_increments = 0;
         }
-        const double start_disp = sp.start_displacement;
-        if (st.end.type == EndCondition::Type::displacement && vmax == 0 && start_disp != st.end.value) {
+        if (st.end.type == EndCondition::Type::displacement && vmax == 0 && sp.start_displacement != st.end.value) {
             summary.status = RunSummary::Status::failed;
             summary.error = "stage '" + st.name + "' waits for a displacement but drives nothing at a velocity";
             return;
@@ -167,20 +166,9 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                     const auto now = Clock::now();
                     if (std::chrono::duration<double>(now - last_report).count() >= s.options.progress_interval_s) {
                         last_report = now;
-                        Progress p;
-                        p.step = s.step;
-                        p.stage_index = si;
-                        p.stage_name = st.name;
-                        p.stage_count = int(stages.size());
-                        p.elapsed_s = std::chrono::duration<double>(now - start).count();
-                        p.broken_bonds = s.broken_bonds;
-                        p.load_increment = increment;
+                        Progress p = s.progress_report(si, last_fraction,
+                                                       std::chrono::duration<double>(now - start).count());
                         p.iterations_in_increment = iterations;
-                        if (!s.curve.empty()) {
-                            p.force_N = s.curve.back().force_N.at(0);
-                            p.displacement_m = s.curve.back().displacement_m.at(0);
-                        }
-                        p.fraction = last_fraction;
                         observer.on_progress(p);
                         if (observer.cancel_requested()) {
                             summary.status = RunSummary::Status::cancelled;
@@ -194,33 +182,9 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 observer.on_message("increment " + std::to_string(increment) + " of stage '" + st.name +
                                     "' did not relax within " + std::to_string(iterations) + " iterations");
 
-            double stage_fraction = 0;
-            switch (st.end.type) {
-                case EndCondition::Type::steps:
-                    stage_fraction = double(sp.stage_increments) / double(st.end.steps);
-                    done = sp.stage_increments >= st.end.steps;
-                    break;
-                case EndCondition::Type::displacement: {
-                    const double u = s.mean_displacement(st.end.region, st.end.component);
-                    const double span = st.end.value - start_disp;
-                    stage_fraction = span != 0 ? std::clamp((u - start_disp) / span, 0.0, 1.0) : 1.0;
-                    done = span == 0 || (u - st.end.value) * (start_disp - st.end.value) <= 0 ||
-                           std::fabs(u - st.end.value) < 1e-9 * std::fabs(span);
-                    break;
-                }
-                case EndCondition::Type::force_drop:
-                    stage_fraction = double(sp.stage_increments) / double(st.max_steps);
-                    break;
-            }
+            const double stage_fraction = s.stage_fraction(st, sp.stage_increments, done);
             auto p = s.curve_point(si);
-            if (st.end.type == EndCondition::Type::force_drop) {
-                std::size_t o = 0;
-                for (std::size_t k = 0; k < s.cs.outputs.observables.size(); ++k)
-                    if (s.cs.outputs.observables[k].name == st.end.observable) o = k;
-                const double f = std::fabs(p.force_N[o]);
-                sp.peak_force = std::max(sp.peak_force, f);
-                if (sp.peak_force > 0 && f < st.end.fraction * sp.peak_force) done = true;
-            }
+            done |= s.force_dropped(st, p);
             for (double f : p.force_N)
                 if (!std::isfinite(f)) {
                     summary.status = RunSummary::Status::failed;
@@ -232,19 +196,9 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
             if (s.cs.outputs.snapshot_every > 0 && increment % s.cs.outputs.snapshot_every == 0)
                 observer.on_snapshot(s.snapshot(si));
 
-            Progress pr;
-            pr.step = s.step;
-            pr.stage_index = si;
-            pr.stage_name = st.name;
-            pr.stage_count = int(stages.size());
-            pr.fraction = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
-            last_fraction = pr.fraction;
-            pr.elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
-            pr.eta_s = pr.fraction > 1e-6 ? pr.elapsed_s * (1 - pr.fraction) / pr.fraction : -1;
-            pr.force_N = p.force_N.at(0);
-            pr.displacement_m = p.displacement_m.at(0);
-            pr.broken_bonds = s.broken_bonds;
-            pr.load_increment = increment;
+            last_fraction = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
+            Progress pr = s.progress_report(si, last_fraction,
+                                            std::chrono::duration<double>(Clock::now() - start).count());
             pr.iterations_in_increment = iterations;
             observer.on_progress(pr);
             if (observer.cancel_requested()) {

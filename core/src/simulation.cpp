@@ -307,23 +307,7 @@ public:
                 }
                 s_.velocity_verlet_step();
                 const std::int64_t ks = k + 1;
-                double stage_fraction = 0;
-                switch (st.end.type) {
-                    case EndCondition::Type::steps:
-                        stage_fraction = double(ks) / double(st.end.steps);
-                        done = ks >= st.end.steps;
-                        break;
-                    case EndCondition::Type::displacement: {
-                        const double u = s_.mean_displacement(st.end.region, st.end.component);
-                        const double span = st.end.value - sp.start_displacement;
-                        stage_fraction = span != 0 ? std::clamp((u - sp.start_displacement) / span, 0.0, 1.0) : 1.0;
-                        done = span == 0 || (u - st.end.value) * (sp.start_displacement - st.end.value) <= 0;
-                        break;
-                    }
-                    case EndCondition::Type::force_drop:
-                        stage_fraction = double(ks) / double(st.max_steps);
-                        break;
-                }
+                const double stage_fraction = s_.stage_fraction(st, ks, done);
                 const bool curve_due = ks % s_.cs.outputs.curve_every == 0 || done;
                 if (curve_due) {
                     auto p = s_.curve_point(si);
@@ -334,11 +318,7 @@ public:
                             return;
                         }
                     }
-                    if (st.end.type == EndCondition::Type::force_drop) {
-                        const double f = std::fabs(p.force_N[observable_index(st.end.observable)]);
-                        sp.peak_force = std::max(sp.peak_force, f);
-                        if (sp.peak_force > 0 && f < st.end.fraction * sp.peak_force) done = true;
-                    }
+                    done |= s_.force_dropped(st, p);
                     record(p);
                 }
                 if (s_.cs.outputs.snapshot_every > 0 && s_.step % s_.cs.outputs.snapshot_every == 0)
@@ -348,8 +328,8 @@ public:
                     if (std::chrono::duration<double>(now - last_report).count() >= s_.options.progress_interval_s ||
                         done) {
                         last_report = now;
-                        report(si, (si + std::min(stage_fraction, 1.0)) / stages.size(),
-                               std::chrono::duration<double>(now - start).count());
+                        obs_.on_progress(s_.progress_report(si, (si + std::min(stage_fraction, 1.0)) / stages.size(),
+                                                            std::chrono::duration<double>(now - start).count()));
                         if (obs_.cancel_requested()) {
                             sum_.status = RunSummary::Status::cancelled;
                             return;
@@ -371,31 +351,9 @@ public:
     }
 
 private:
-    std::size_t observable_index(const std::string& name) const {
-        const auto& obs = s_.cs.outputs.observables;
-        for (std::size_t k = 0; k < obs.size(); ++k)
-            if (obs[k].name == name) return k;
-        return 0;
-    }
     void record(const CurvePoint& p) {
         s_.curve.push_back(p);
         obs_.on_curve_point(p);
-    }
-    void report(int si, double fraction, double elapsed) {
-        Progress pr;
-        pr.step = s_.step;
-        pr.stage_index = si;
-        pr.stage_name = s_.cs.stages[si].name;
-        pr.stage_count = int(s_.cs.stages.size());
-        pr.fraction = fraction;
-        pr.elapsed_s = elapsed;
-        pr.eta_s = fraction > 1e-6 ? elapsed * (1 - fraction) / fraction : -1;
-        if (!s_.curve.empty()) {
-            pr.force_N = s_.curve.back().force_N.at(0);
-            pr.displacement_m = s_.curve.back().displacement_m.at(0);
-        }
-        pr.broken_bonds = s_.broken_bonds;
-        obs_.on_progress(pr);
     }
     void fail(const std::string& why) {
         sum_.status = RunSummary::Status::failed;
@@ -406,6 +364,56 @@ private:
     RunObserver& obs_;
     RunSummary& sum_;
 };
+
+double SimulationState::stage_fraction(const Stage& st, std::int64_t count, bool& done) const {
+    switch (st.end.type) {
+        case EndCondition::Type::steps:
+            done = count >= st.end.steps;
+            return double(count) / double(st.end.steps);
+        case EndCondition::Type::displacement: {
+            const double u = mean_displacement(st.end.region, st.end.component);
+            const double u0 = progress.start_displacement, span = st.end.value - u0;
+            done = span == 0 || (u - st.end.value) * (u0 - st.end.value) <= 0 ||
+                   std::fabs(u - st.end.value) < 1e-9 * std::fabs(span);
+            return span != 0 ? std::clamp((u - u0) / span, 0.0, 1.0) : 1.0;
+        }
+        case EndCondition::Type::force_drop:
+            return double(count) / double(st.max_steps);  // unknown in advance: the cap bounds it
+    }
+    return 0;
+}
+
+bool SimulationState::force_dropped(const Stage& st, const CurvePoint& p) {
+    if (st.end.type != EndCondition::Type::force_drop) return false;
+    const double f = std::fabs(p.force_N[observable_index(st.end.observable)]);
+    progress.peak_force = std::max(progress.peak_force, f);
+    return progress.peak_force > 0 && f < st.end.fraction * progress.peak_force;
+}
+
+std::size_t SimulationState::observable_index(const std::string& name) const {
+    const auto& obs = cs.outputs.observables;
+    for (std::size_t k = 0; k < obs.size(); ++k)
+        if (obs[k].name == name) return k;
+    throw std::logic_error("no observable '" + name + "' (the case loader checks this)");
+}
+
+Progress SimulationState::progress_report(int stage_index, double fraction, double elapsed_s) const {
+    Progress p;
+    p.step = step;
+    p.stage_index = stage_index;
+    p.stage_name = cs.stages[stage_index].name;
+    p.stage_count = int(cs.stages.size());
+    p.fraction = fraction;
+    p.elapsed_s = elapsed_s;
+    p.eta_s = fraction > 1e-6 ? elapsed_s * (1 - fraction) / fraction : -1;
+    if (!curve.empty()) {
+        p.force_N = curve.back().force_N.at(0);
+        p.displacement_m = curve.back().displacement_m.at(0);
+    }
+    p.broken_bonds = broken_bonds;
+    p.load_increment = progress.load_increment;
+    return p;
+}
 
 Checkpoint SimulationState::checkpoint() const {
     Checkpoint cp;

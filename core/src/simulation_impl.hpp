@@ -48,6 +48,14 @@ struct SimulationState {
     ParticleState particle_state() const;
     Checkpoint checkpoint() const;
     void restore(const Checkpoint& cp);
+
+    // Stage bookkeeping shared by both drivers. `count` is the stage's steps (explicit)
+    // or load increments (adr) so far; `done` is set for steps and displacement ends.
+    double stage_fraction(const Stage& st, std::int64_t count, bool& done) const;
+    // Records a new curve point against a force_drop end; true when the force has dropped.
+    bool force_dropped(const Stage& st, const CurvePoint& p);
+    std::size_t observable_index(const std::string& name) const;
+    Progress progress_report(int stage_index, double fraction, double elapsed_s) const;
 };
 
 void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary);

@@ -19,13 +19,17 @@ debian_packages=(
   gnuplot-nox sqlite3 curl
 )
 if [[ "$mode" == test ]]; then
-  debian_packages+=(nodejs npm chromium systemd nginx-light)
+  debian_packages+=(chromium systemd nginx-light)
 fi
 
 missing=()
 for p in "${debian_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+# Node.js and npm: a machine may carry a Node.js build that bundles npm (and
+# conflicts with Debian's npm package), so look for the commands themselves.
+command -v node >/dev/null 2>&1 || missing+=(nodejs)
+command -v npm >/dev/null 2>&1 || missing+=(npm)
 if ((${#missing[@]})); then
   echo "installing: ${missing[*]}"
   sudo_cmd=""; [[ $(id -u) -ne 0 ]] && sudo_cmd="sudo"

@@ -438,6 +438,10 @@ components:
         summary: {type: [object, "null"]}
         error: {type: [string, "null"]}
         last_event_id: {type: integer}
+        threads: {type: [integer, "null"], description: Solver threads, fixed when the job first starts so that a resumed run computes exactly what an uninterrupted one would.}
+        checkpoint_step: {type: [integer, "null"], description: Step of the job's stored checkpoint (taken every --checkpoint-interval seconds while it runs; dropped when it finishes).}
+        checkpoint_at: {type: [string, "null"], format: date-time}
+        resumed_from_step: {type: [integer, "null"], description: This attempt continued from the checkpoint at this step after a restart; null when it ran from the start.}
         links: {type: object, additionalProperties: {type: string}}
     JobStateEvent:
       type: object

@@ -26,6 +26,7 @@ struct ServerConfig {
 
     double heartbeat_s = 15;           // SSE comment line while nothing else is sent
     double progress_interval_s = 0.25;  // at most this often a job's progress is stored and sent
+    double checkpoint_interval_s = 30;  // a running job's solver state is stored this often; 0: never
 
     int max_queued_per_user = 16;
     std::int64_t max_particles = 2'000'000;

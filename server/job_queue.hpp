@@ -26,7 +26,10 @@ struct RunningJob {
 
 class JobQueue {
 public:
-    JobQueue(Store& store, EventHub& hub) : store_(store), hub_(hub) {}
+    // threads_per_new_job: the solver thread count a job keeps for all its
+    // attempts, so that a resumed run computes what the first one would have.
+    JobQueue(Store& store, EventHub& hub, int threads_per_new_job = 0)
+        : store_(store), hub_(hub), threads_per_new_job_(threads_per_new_job) {}
 
     void notify();
     // Blocks until a job is claimed (it is then 'running' in the store) or stop().
@@ -45,6 +48,7 @@ public:
 private:
     Store& store_;
     EventHub& hub_;
+    const int threads_per_new_job_;
     mutable std::mutex mutex_;
     std::condition_variable wake_;
     bool pending_ = true;  // something may be queued (true at start: leftovers)

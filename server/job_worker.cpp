@@ -1,8 +1,12 @@
 #include "job_worker.hpp"
 
+#include <omp.h>
+
 #include <chrono>
 #include <cmath>
 #include <iostream>
+#include <memory>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -79,6 +83,32 @@ public:
 
     bool cancel_requested() override { return running_.cancel || running_.interrupted; }
 
+    // Curve points and progress first, so the store never holds a checkpoint
+    // ahead of the curve it continues.
+    void on_checkpoint(const Checkpoint& checkpoint) override {
+        flush();
+        save_checkpoint(checkpoint);
+    }
+
+    void save_checkpoint(const Checkpoint& checkpoint) {
+        auto started = std::chrono::steady_clock::now();
+        std::ostringstream out(std::ios::binary);
+        checkpoint.write(out);
+        const std::string bytes = std::move(out).str();
+        store_.save_checkpoint(job_id_, checkpoint.step,
+                               std::as_bytes(std::span(bytes.data(), bytes.size())));
+        last_checkpoint_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+        last_checkpoint_bytes_ = static_cast<std::int64_t>(bytes.size());
+    }
+
+    // A resumed attempt continues the numbering of what it kept.
+    void continue_after(std::int64_t step, std::int64_t curve_points, const ResumePoint& kept) {
+        last_step_ = step;
+        curve_index_ = curve_points;
+        snapshots_ = kept.snapshots_kept;
+        last_snapshot_step_ = kept.last_snapshot_step;
+    }
+
     // Whatever is still buffered, stored now.
     void flush() {
         std::string progress;
@@ -101,6 +131,8 @@ public:
     }
 
     bool body_stored() const { return body_stored_; }
+    double last_checkpoint_s() const { return last_checkpoint_s_; }
+    std::int64_t last_checkpoint_bytes() const { return last_checkpoint_bytes_; }
     std::int64_t snapshots() const { return snapshots_; }
     std::int64_t last_snapshot_step() const { return last_snapshot_step_; }
 
@@ -120,7 +152,51 @@ private:
     std::int64_t snapshots_ = 0;
     std::int64_t last_snapshot_step_ = -1;
     bool body_stored_ = false;
+    double last_checkpoint_s_ = -1;  // < 0: none taken by this attempt
+    std::int64_t last_checkpoint_bytes_ = 0;
 };
+
+// A final checkpoint at shutdown is worth taking when it is quick: judged by
+// the last one this attempt wrote, else by the size of the state.
+bool final_checkpoint_is_quick(const PersistingObserver& observer, const Simulation& simulation) {
+    if (observer.last_checkpoint_s() >= 0) return observer.last_checkpoint_s() < 2.0;
+    const std::int64_t bytes = 48 * simulation.particle_count() + 4 * simulation.bond_count();
+    return bytes < 256LL * 1024 * 1024;
+}
+
+// A re-queued job with a checkpoint continues from it; a checkpoint that
+// cannot be read or does not fit the case is dropped with the results it
+// belongs to, and the job runs from the start.
+std::unique_ptr<Simulation> start_simulation(const JobRecord& job, const Case& c, const RunOptions& options,
+                                             Store& store, EventHub& hub, PersistingObserver& observer) {
+    if (!job.checkpoint_step) return std::make_unique<Simulation>(c, options);
+    auto stored = store.checkpoint(job.id);
+    if (!stored) return std::make_unique<Simulation>(c, options);
+    std::unique_ptr<Simulation> resumed;
+    Checkpoint checkpoint;
+    std::string why;
+    try {
+        std::istringstream in(std::string(reinterpret_cast<const char*>(stored->blob.data()), stored->blob.size()),
+                              std::ios::binary);
+        checkpoint = Checkpoint::read(in);
+        resumed = std::make_unique<Simulation>(c, options, checkpoint);
+    } catch (const std::exception& e) {  // std::runtime_error: a bad file; std::invalid_argument: another body
+        why = e.what();
+    }
+    if (!resumed) {
+        std::cerr << "peridynd: job " << job.id << ": checkpoint at step " << stored->step
+                  << " unusable, running from the start: " << why << std::endl;
+        hub.publish(store.discard_checkpoint(job.id, why));
+        return std::make_unique<Simulation>(c, options);
+    }
+    auto kept = store.resume_from_checkpoint(job.id, checkpoint.step, checkpoint.curve);
+    hub.publish(kept.events);
+    observer.continue_after(checkpoint.step, static_cast<std::int64_t>(checkpoint.curve.size()), kept);
+    std::cerr << "peridynd: job " << job.id << ": resumed from the checkpoint at step " << checkpoint.step << " ("
+              << checkpoint.curve.size() << " curve points, " << kept.snapshots_kept << " snapshots kept)"
+              << std::endl;
+    return resumed;
+}
 
 DamageSnapshot snapshot_of(const ParticleState& state, std::int64_t step, int stage_index) {
     DamageSnapshot s;
@@ -148,6 +224,10 @@ const char* state_name(RunSummary::Status status) {
 }
 
 }  // namespace
+
+int solver_threads(const ServerConfig& config) {
+    return config.threads_per_job > 0 ? config.threads_per_job : std::max(1, omp_get_max_threads());
+}
 
 JobWorkers::JobWorkers(const ServerConfig& config, Store& store, EventHub& hub, JobQueue& queue,
                        Metrics& metrics)
@@ -181,7 +261,7 @@ void JobWorkers::work() {
 
 void JobWorkers::run_job(const JobRecord& job, RunningJob& running) {
     std::cerr << "peridynd: job " << job.id << " (" << job.case_name << ") attempt " << job.attempt
-              << " started" << std::endl;
+              << " started, " << job.threads.value_or(solver_threads(config_)) << " solver thread(s)" << std::endl;
     std::string state = "failed";
     std::optional<std::string> summary_json, error;
     PersistingObserver observer(job.id, store_, hub_, metrics_, running, config_.progress_interval_s);
@@ -196,9 +276,23 @@ void JobWorkers::run_job(const JobRecord& job, RunningJob& running) {
             }
             throw std::runtime_error(message);
         }
-        Simulation simulation(*loaded.value, RunOptions{config_.threads_per_job, config_.progress_interval_s});
+        RunOptions options{job.threads.value_or(solver_threads(config_)), config_.progress_interval_s};
+        options.checkpoint_interval_s = config_.checkpoint_interval_s;
+        auto simulation_ptr = start_simulation(job, *loaded.value, options, store_, hub_, observer);
+        Simulation& simulation = *simulation_ptr;
         RunSummary summary = simulation.run(observer);
         observer.flush();
+        if (summary.status == RunSummary::Status::cancelled && running.interrupted && !running.cancel &&
+            config_.checkpoint_interval_s > 0 && final_checkpoint_is_quick(observer, simulation)) {
+            // Stopped at a step boundary by the shutdown: the next start continues from here.
+            try {
+                observer.save_checkpoint(simulation.checkpoint());
+                std::cerr << "peridynd: job " << job.id << ": final checkpoint at step " << summary.steps << " ("
+                          << observer.last_checkpoint_bytes() << " bytes)" << std::endl;
+            } catch (const std::exception& e) {
+                std::cerr << "peridynd: job " << job.id << ": no final checkpoint: " << e.what() << std::endl;
+            }
+        }
         if (summary.status != RunSummary::Status::cancelled || !running.interrupted) {
             // Keep the final state as a snapshot unless the solver just sent it.
             if (observer.last_snapshot_step() != summary.steps) {

@@ -15,6 +15,9 @@
 
 namespace peridyn::server {
 
+// The solver threads a new job gets: --threads, or the OpenMP default.
+int solver_threads(const ServerConfig& config);
+
 class JobWorkers {
 public:
     JobWorkers(const ServerConfig& config, Store& store, EventHub& hub, JobQueue& queue,

@@ -73,6 +73,10 @@ int main(int argc, char** argv) {
     app.add_option("--heartbeat", config.heartbeat_s, "seconds between SSE heartbeats")->capture_default_str();
     app.add_option("--progress-interval", config.progress_interval_s, "seconds between stored progress reports")
         ->capture_default_str();
+    app.add_option("--checkpoint-interval", config.checkpoint_interval_s,
+                   "seconds between checkpoints of a running job, from which it resumes after a crash (0: none)")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
     app.add_option("--max-queued-per-user", config.max_queued_per_user, "queued jobs per user (429 above)")
         ->capture_default_str();
     app.add_option("--max-particles", config.max_particles, "particles per job (422 above)")->capture_default_str();

@@ -104,6 +104,15 @@ CREATE TABLE snapshots(
   data BLOB NOT NULL,
   PRIMARY KEY(job_id, idx));
 )sql"},
+    Migration{4, "checkpoints: one solver state per job, the job's thread count, where it resumed", R"sql(
+ALTER TABLE jobs ADD COLUMN threads INTEGER;
+ALTER TABLE jobs ADD COLUMN resumed_from_step INTEGER;
+CREATE TABLE job_checkpoints(
+  job_id INTEGER PRIMARY KEY REFERENCES jobs(id) ON DELETE CASCADE,
+  step INTEGER NOT NULL,
+  created_at TEXT NOT NULL,
+  blob BLOB NOT NULL);
+)sql"},
 };
 
 int scalar_int(Database& db, std::string_view sql) {

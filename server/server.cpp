@@ -28,7 +28,7 @@ void register_api_routes(Server& server) {
 Server::Server(ServerConfig config)
     : config_(std::move(config)),
       store_(config_.db_path, config_.io_threads + config_.workers + 2),
-      queue_(store_, hub_),
+      queue_(store_, hub_, solver_threads(config_)),
       auth_(store_),
       static_files_(config_.web_dir),
       io_(std::max(1, config_.io_threads)) {
@@ -148,7 +148,7 @@ int Server::run() {
     std::cerr << "peridynd: store " << config_.db_path << " (schema " << store_.schema_version() << "), "
               << config_.workers << " worker(s) x "
               << (config_.threads_per_job > 0 ? std::to_string(config_.threads_per_job) : std::string("default"))
-              << " solver thread(s)"
+              << " solver thread(s), checkpoints every " << config_.checkpoint_interval_s << " s (0: off)"
               << (config_.web_dir.empty() ? "" : ", web " + config_.web_dir) << std::endl;
     listener->run();
 

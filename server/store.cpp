@@ -74,7 +74,8 @@ namespace {
 constexpr const char* kJobColumns =
     "SELECT j.id, j.owner_id, u.name, j.case_id, j.rerun_of, j.case_name, j.particles, j.state, "
     "j.attempt, j.cancel_requested, j.created_at, j.started_at, j.finished_at, j.progress, "
-    "j.summary, j.error, j.last_seq FROM jobs j JOIN users u ON u.id = j.owner_id ";
+    "j.summary, j.error, j.last_seq, j.threads, c.step, c.created_at, j.resumed_from_step "
+    "FROM jobs j JOIN users u ON u.id = j.owner_id LEFT JOIN job_checkpoints c ON c.job_id = j.id ";
 
 JobRecord read_job(const Statement& st) {
     JobRecord j;
@@ -95,6 +96,10 @@ JobRecord read_job(const Statement& st) {
     j.summary = st.optional_text(14);
     j.error = st.optional_text(15);
     j.last_seq = st.int64(16);
+    if (auto threads = st.optional_int64(17)) j.threads = static_cast<int>(*threads);
+    j.checkpoint_step = st.optional_int64(18);
+    j.checkpoint_at = st.optional_text(19);
+    j.resumed_from_step = st.optional_int64(20);
     return j;
 }
 
@@ -400,28 +405,117 @@ Store::DeleteOutcome Store::delete_job(std::int64_t id, std::vector<StoredEvent>
 
 // ---- jobs (worker side) ----
 
-std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events) {
+namespace {
+
+void delete_results(Database& db, std::int64_t job_id) {
+    for (const char* table : {"curve_points", "snapshots", "job_bodies", "job_checkpoints"}) {
+        db.prepare(std::string("DELETE FROM ") + table + " WHERE job_id = ?").bind(1, job_id).run();
+    }
+}
+
+}  // namespace
+
+std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events, int threads_if_new) {
     auto db = lease();
     Transaction tx(*db);
     auto st = db->prepare(
         "UPDATE jobs SET state = 'running', attempt = attempt + 1, started_at = ?, "
-        "progress = NULL, error = NULL "
+        "progress = NULL, error = NULL, resumed_from_step = NULL, threads = coalesce(threads, ?) "
         "WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY id LIMIT 1) "
         "RETURNING id, document");
     st.bind(1, now_iso8601());
+    st.bind(2, threads_if_new > 0 ? std::optional<std::int64_t>(threads_if_new) : std::nullopt);
     if (!st.step()) return std::nullopt;
     std::int64_t id = st.int64(0);
     std::string document = st.text(1);
     st.run();
-    // A new attempt starts its results from nothing; the event log keeps counting.
-    for (const char* table : {"curve_points", "snapshots", "job_bodies"}) {
-        db->prepare(std::string("DELETE FROM ") + table + " WHERE job_id = ?").bind(1, id).run();
-    }
+    // Without a checkpoint a new attempt starts its results from nothing; the
+    // event log keeps counting either way.
+    auto has_checkpoint = db->prepare("SELECT 1 FROM job_checkpoints WHERE job_id = ?");
+    has_checkpoint.bind(1, id);
+    if (!has_checkpoint.step()) delete_results(*db, id);
     emit_state(*db, id, "", events);
     auto job = load_job(*db, id);
     tx.commit();
     job->document = std::move(document);
     return job;
+}
+
+void Store::save_checkpoint(std::int64_t job_id, std::int64_t step, std::span<const std::byte> blob) {
+    auto db = lease();
+    Transaction tx(*db);
+    // Only while the job runs: a checkpoint must not outlive a finished or deleted job.
+    db->prepare(
+          "INSERT OR REPLACE INTO job_checkpoints(job_id, step, created_at, blob) "
+          "SELECT id, ?, ?, ? FROM jobs WHERE id = ? AND state = 'running'")
+        .bind(1, step)
+        .bind(2, now_iso8601())
+        .bind_blob(3, blob)
+        .bind(4, job_id)
+        .run();
+    tx.commit();
+}
+
+std::optional<StoredCheckpoint> Store::checkpoint(std::int64_t job_id) {
+    auto db = lease();
+    auto st = db->prepare("SELECT step, blob FROM job_checkpoints WHERE job_id = ?");
+    st.bind(1, job_id);
+    if (!st.step()) return std::nullopt;
+    return StoredCheckpoint{st.int64(0), st.blob(1)};
+}
+
+ResumePoint Store::resume_from_checkpoint(std::int64_t job_id, std::int64_t step,
+                                          std::span<const CurvePoint> curve) {
+    auto db = lease();
+    Transaction tx(*db);
+    ResumePoint result;
+    // The checkpoint's own curve is the truth up to its step; whatever was
+    // stored after it is replaced by what the resumed run computes again.
+    db->prepare("DELETE FROM curve_points WHERE job_id = ? AND idx >= ?")
+        .bind(1, job_id)
+        .bind(2, static_cast<std::int64_t>(curve.size()))
+        .run();
+    auto insert = db->prepare(
+        "INSERT OR REPLACE INTO curve_points(job_id, idx, step, time_s, stage_index, "
+        "broken_bonds, displacement_m, force_N) VALUES(?,?,?,?,?,?,?,?)");
+    std::int64_t index = 0;
+    for (const auto& p : curve) {
+        insert.reset();
+        insert.bind(1, job_id)
+            .bind(2, index++)
+            .bind(3, p.step)
+            .bind(4, p.time_s)
+            .bind(5, p.stage_index)
+            .bind(6, p.broken_bonds)
+            .bind(7, json(p.displacement_m).dump())
+            .bind(8, json(p.force_N).dump())
+            .run();
+    }
+    db->prepare("DELETE FROM snapshots WHERE job_id = ? AND step > ?").bind(1, job_id).bind(2, step).run();
+    {
+        auto st = db->prepare("SELECT count(*), coalesce(max(step), -1) FROM snapshots WHERE job_id = ?");
+        st.bind(1, job_id);
+        st.step();
+        result.snapshots_kept = st.int64(0);
+        result.last_snapshot_step = st.int64(1);
+    }
+    db->prepare("UPDATE jobs SET resumed_from_step = ? WHERE id = ?").bind(1, step).bind(2, job_id).run();
+    json data = {{"message", "resumed from the checkpoint at step " + std::to_string(step)},
+                 {"resumed_from_step", step}};
+    result.events.push_back(append_job_event(*db, job_id, "message", data.dump()));
+    tx.commit();
+    return result;
+}
+
+std::vector<StoredEvent> Store::discard_checkpoint(std::int64_t job_id, const std::string& why) {
+    auto db = lease();
+    Transaction tx(*db);
+    delete_results(*db, job_id);
+    std::vector<StoredEvent> events{append_job_event(
+        *db, job_id, "message",
+        json{{"message", "the checkpoint could not be used (" + why + "); running from the start"}}.dump())};
+    tx.commit();
+    return events;
 }
 
 std::vector<StoredEvent> Store::requeue_interrupted(int max_attempts) {
@@ -573,7 +667,10 @@ std::vector<StoredEvent> Store::finish_locked(Database& db, std::int64_t job_id,
         .bind(4, error)
         .bind(5, job_id)
         .run();
-    if (db.changes() > 0) emit_state(db, job_id, reason, events);
+    if (db.changes() > 0) {
+        db.prepare("DELETE FROM job_checkpoints WHERE job_id = ?").bind(1, job_id).run();
+        emit_state(db, job_id, reason, events);
+    }
     return events;
 }
 

@@ -59,6 +59,10 @@ struct JobRecord {
     std::optional<std::string> started_at, finished_at;
     std::optional<std::string> progress, summary, error;  // JSON, JSON, text
     std::int64_t last_seq = 0;
+    std::optional<int> threads;                      // solver threads, fixed at its first start
+    std::optional<std::int64_t> checkpoint_step;     // of the stored checkpoint, if any
+    std::optional<std::string> checkpoint_at;
+    std::optional<std::int64_t> resumed_from_step;   // this attempt continued a checkpoint
     bool terminal() const { return state == "succeeded" || state == "failed" || state == "cancelled"; }
 };
 
@@ -110,6 +114,18 @@ struct SnapshotInfo {
     std::int64_t bytes = 0;
 };
 
+struct StoredCheckpoint {
+    std::int64_t step = 0;
+    std::vector<std::byte> blob;  // Checkpoint::write
+};
+
+// What a resumed attempt keeps of the results stored before its checkpoint.
+struct ResumePoint {
+    std::vector<StoredEvent> events;
+    std::int64_t snapshots_kept = 0;
+    std::int64_t last_snapshot_step = -1;
+};
+
 struct ChangeResult {
     std::optional<JobRecord> job;  // after the change; empty when the job does not exist
     std::vector<StoredEvent> events;
@@ -152,9 +168,20 @@ public:
     DeleteOutcome delete_job(std::int64_t id, std::vector<StoredEvent>& events);
 
     // Jobs, as the workers see them.
-    // Atomically moves the oldest queued job to running, counting the attempt,
-    // and clears what an earlier attempt left of its results.
-    std::optional<JobRecord> claim_next_job(std::vector<StoredEvent>& events);
+    // Atomically moves the oldest queued job to running, counting the attempt
+    // and fixing its thread count at its first start (threads_if_new). Without
+    // a checkpoint it clears what an earlier attempt left of its results; with
+    // one it keeps them for resume_from_checkpoint or discard_checkpoint.
+    std::optional<JobRecord> claim_next_job(std::vector<StoredEvent>& events, int threads_if_new = 0);
+    // Checkpoints: at most one per job, each save replacing the last in one transaction.
+    void save_checkpoint(std::int64_t job_id, std::int64_t step, std::span<const std::byte> blob);
+    std::optional<StoredCheckpoint> checkpoint(std::int64_t job_id);
+    // The results become those of the checkpoint: its curve (the points up to
+    // its step) and the snapshots up to its step; later ones are dropped.
+    ResumePoint resume_from_checkpoint(std::int64_t job_id, std::int64_t step,
+                                       std::span<const CurvePoint> curve);
+    // The checkpoint is unusable: drop it and every result, to run from the start.
+    std::vector<StoredEvent> discard_checkpoint(std::int64_t job_id, const std::string& why);
     // At start-up: jobs left running by a dead process go back to the queue,
     // or fail once they have used max_attempts.
     std::vector<StoredEvent> requeue_interrupted(int max_attempts);

@@ -557,9 +557,13 @@ def run_scb(peridyn, case_path, workdir, threads, block_rate=None):
     if block_rate and "kernel_s" in parts and s.get("steps"):
         rate, label = block_rate
         bond_s = s["bonds"] * s["steps"] / rate
-        lines.append(f"  estimate: at the {label} block's rate in this run ({fmt_si(rate)} bond-evals/s, {threads} threads) the "
-                     f"bond loop alone takes {bond_s:.1f} s of the {parts['kernel_s']:.1f} s kernel; the rest is per-step work "
-                     "outside it (integration, drives, observables, thread start-up)")
+        if bond_s <= parts["kernel_s"]:
+            lines.append(f"  estimate: at the {label} block's rate in this run ({fmt_si(rate)} bond-evals/s, {threads} threads) the "
+                         f"bond loop alone takes {bond_s:.1f} s of the {parts['kernel_s']:.1f} s kernel; the rest is per-step work "
+                         "outside it (integration, drives, observables, thread start-up)")
+        else:
+            lines.append(f"  no estimate of the bond loop's share: the {label} block ran slower ({fmt_si(rate)} bond-evals/s) "
+                         "than the SCB's whole loop, so the two were measured under different machine load")
     other = {k: v for k, v in timing.items() if k not in ("kernel_s", "neighbor_search_s", "wall_s")}
     if other:
         lines.append("  other timers: " + ", ".join(f"{k} {v:.2f}" for k, v in other.items()))
@@ -586,6 +590,7 @@ def main():
     ap.add_argument("--mpirun", default=shutil.which("mpirun") or "mpirun")
     ap.add_argument("--work", required=True, help="directory for inputs, logs and results.json")
     ap.add_argument("--scb-case", default=os.path.join(os.path.dirname(__file__), "..", "proto", "cases", "scb-mode1.json"))
+    ap.add_argument("--scb-threads", type=int, default=2, help="threads for the SCB run")
     ap.add_argument("--edges", help="comma-separated block edges (particles = edge^3), overrides the mode's sizes")
     ap.add_argument("--target-kernel-s", type=float, help="loop time aimed at per run")
     ap.add_argument("--wait-quiet", type=float, default=0, metavar="S",
@@ -701,9 +706,12 @@ def main():
         report += ["", f"peridyn: CLI not found ({args.peridyn}); its side is pending."]
     if args.scb:
         if peridyn:
-            b2 = results.get((problems[0].edge, "peridyn", 2))
-            block_rate = (b2["bond_evals_per_s"], problems[0].label) if b2 and "error" not in b2 else None
-            report += run_scb(peridyn, os.path.abspath(args.scb_case), os.path.join(args.work, "scb"), 2, block_rate)
+            bt = results.get((problems[0].edge, "peridyn", args.scb_threads))
+            block_rate = (bt["bond_evals_per_s"], problems[0].label) if bt and "error" not in bt else None
+            if args.wait_quiet > 0:
+                log(f"  (other load before the SCB run: {wait_for_quiet(args.wait_quiet):.2f} cores)")
+            report += run_scb(peridyn, os.path.abspath(args.scb_case), os.path.join(args.work, "scb"), args.scb_threads,
+                              block_rate)
         else:
             report += ["", "SCB time to solution: pending (no peridyn CLI)."]
 

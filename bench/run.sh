@@ -2,7 +2,8 @@
 # The PMB bond kernel side by side with LAMMPS's peri/pmb, on this machine, in one run.
 #   bench/run.sh            blocks of 1e4, 1e5 and 1e6 particles, 1 and 2 cores each
 #   bench/run.sh --quick    1e4, 1e5 and 3e5 particles, shorter loops (under 5 minutes)
-#   bench/run.sh --scb      also time the mode-I SCB case (proto/cases/scb-mode1.json)
+#   bench/run.sh --scb      also time the mode-I SCB case (proto/cases/scb-mode1.json;
+#                           --scb-threads N, default 2)
 #   bench/run.sh --repeats N   each measurement the fastest of N runs (default 1)
 #   bench/run.sh --wait-quiet S   before each run wait up to S s for the shared machine to be idle
 # Installs LAMMPS, Open MPI and GNU time if missing, builds peridyn if its CLI is
@@ -23,8 +24,9 @@ while (($#)); do
     --scb) py_args+=(--scb) ;;
     --repeats) py_args+=(--repeats "${2:?--repeats needs a count}"); shift ;;
     --wait-quiet) py_args+=(--wait-quiet "${2:?--wait-quiet needs seconds}"); shift ;;
-    -h|--help) sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    *) echo "run.sh: unknown option '$1' (expected --quick, --scb, --repeats N, --wait-quiet S)" >&2; exit 64 ;;
+    --scb-threads) py_args+=(--scb-threads "${2:?--scb-threads needs a count}"); shift ;;
+    -h|--help) sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "run.sh: unknown option '$1' (expected --quick, --scb, --scb-threads N, --repeats N, --wait-quiet S)" >&2; exit 64 ;;
   esac
   shift
 done

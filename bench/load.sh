@@ -1,0 +1,177 @@
+#!/usr/bin/env bash
+# Load on a real peridynd: wrk against the read endpoints while two jobs run
+# and ~100 Server-Sent Events clients hold streams open, all on loopback.
+#
+#   bench/load.sh [--duration S] [--connections N] [--sse N] [--threads N]
+#
+# Starts peridynd on a free loopback port with a temporary store, creates a
+# token, submits two long jobs, then runs wrk for S seconds (default 20) with
+# N connections (default 128) spread over GET /api/v1/jobs, /api/v1/jobs/{id},
+# /api/v1/jobs/{id}/curve and /api/v1/health, while the SSE clients (curl -N,
+# each bounded by a timeout) follow the jobs' and the job list's streams.
+# Prints requests/s, latency percentiles, non-2xx responses and socket errors,
+# and how many event streams stayed open to the end; stops everything it started.
+#
+# peridynd: $PERIDYND, else build-server/ or build/ of this checkout.
+# Installs wrk and curl (Debian packages) when missing.
+set -euo pipefail
+
+duration=20
+connections=128
+sse_clients=100
+wrk_threads=2
+while [[ $# -gt 0 ]]; do
+    case "$1" in
+        --duration) duration="$2"; shift 2 ;;
+        --connections) connections="$2"; shift 2 ;;
+        --sse) sse_clients="$2"; shift 2 ;;
+        --threads) wrk_threads="$2"; shift 2 ;;
+        -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+        *) echo "load.sh: unknown argument $1" >&2; exit 2 ;;
+    esac
+done
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+peridynd="${PERIDYND:-}"
+if [[ -z "$peridynd" ]]; then
+    for candidate in "$root/build-server/server/peridynd" "$root/build/server/peridynd"; do
+        if [[ -x "$candidate" ]]; then peridynd="$candidate"; break; fi
+    done
+fi
+if [[ -z "$peridynd" || ! -x "$peridynd" ]]; then
+    echo "load.sh: no peridynd; build it (cmake --build build-server --target peridynd) or set PERIDYND" >&2
+    exit 1
+fi
+
+missing=()
+command -v wrk >/dev/null || missing+=(wrk)
+command -v curl >/dev/null || missing+=(curl)
+command -v python3 >/dev/null || missing+=(python3)
+if [[ ${#missing[@]} -gt 0 ]]; then
+    if ! apt-get install -y "${missing[@]}" >/dev/null 2>&1; then
+        apt-get update >/dev/null && apt-get install -y "${missing[@]}" >/dev/null
+    fi
+fi
+
+work="$(mktemp -d /tmp/peridyn-load-XXXXXX)"
+server_pid=""
+sse_pids=()
+cleanup() {
+    for pid in "${sse_pids[@]}"; do kill "$pid" 2>/dev/null || true; done
+    if [[ -n "$server_pid" ]]; then
+        kill -TERM "$server_pid" 2>/dev/null || true
+        for _ in $(seq 1 100); do kill -0 "$server_pid" 2>/dev/null || break; sleep 0.1; done
+        kill -KILL "$server_pid" 2>/dev/null || true
+    fi
+    wait 2>/dev/null || true
+    rm -rf "$work"
+}
+trap cleanup EXIT
+
+db="$work/store.db"
+token="$("$peridynd" token add loadtest --db "$db" | tail -n 1)"
+
+# Two workers, one solver thread each: the jobs use the machine as a lab's would.
+"$peridynd" --listen 127.0.0.1:0 --db "$db" --workers 2 --threads 1 --max-connections 4096 \
+    --heartbeat 5 --progress-interval 0.25 --checkpoint-interval 5 \
+    >"$work/stdout" 2>"$work/stderr" &
+server_pid=$!
+port=""
+for _ in $(seq 1 300); do
+    port="$(sed -n 's/^peridynd listening on http:\/\/127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/stdout")"
+    [[ -n "$port" ]] && break
+    kill -0 "$server_pid" 2>/dev/null || { cat "$work/stderr" >&2; exit 1; }
+    sleep 0.1
+done
+[[ -n "$port" ]] || { echo "load.sh: peridynd did not report its port" >&2; exit 1; }
+base="http://127.0.0.1:$port"
+auth="Authorization: Bearer $token"
+
+# The service tests' long block pull, made long enough to outlast the run.
+python3 - "$root/tests/server/data/long.json" >"$work/job.json" <<'EOF'
+import json, sys
+case = json.load(open(sys.argv[1]))
+case["name"] = "load"
+case["stages"][0]["end"]["steps"] = 5_000_000  # minutes on one thread
+case["outputs"]["curve_every"] = 500
+print(json.dumps({"case": case}))
+EOF
+job_ids=()
+for _ in 1 2; do
+    reply="$(curl -s -H "$auth" -H 'Content-Type: application/json' --data-binary @"$work/job.json" "$base/api/v1/jobs")"
+    [[ "$reply" == *'"id"'* ]] || { echo "load.sh: submission refused: $reply" >&2; exit 1; }
+    job_ids+=("$(python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])' <<<"$reply")")
+done
+# Both running, with some curve to read.
+for _ in $(seq 1 300); do
+    running="$(curl -sf -H "$auth" "$base/api/v1/jobs?state=running" | python3 -c 'import json,sys; print(len(json.load(sys.stdin)["items"]))')"
+    [[ "$running" == 2 ]] && break
+    sleep 0.1
+done
+sleep 2
+echo "peridynd on $base, jobs ${job_ids[*]} running ($running of 2)"
+
+# Event streams: half follow a job, half the job list; each ends on its own after the run.
+sse_timeout=$((duration + 8))
+for i in $(seq 1 "$sse_clients"); do
+    if (( i % 2 )); then target="/api/v1/jobs/${job_ids[$(( (i / 2) % 2 ))]}/events"; else target="/api/v1/events"; fi
+    timeout "$sse_timeout" curl -sN -H "$auth" -o "$work/sse-$i.txt" "$base$target" 2>/dev/null &
+    sse_pids+=($!)
+done
+sleep 2
+
+cat >"$work/load.lua" <<EOF
+-- Round robin over the read endpoints, bearer token on every request.
+local paths = {
+  "/api/v1/jobs",
+  "/api/v1/jobs/${job_ids[0]}",
+  "/api/v1/jobs/${job_ids[1]}/curve",
+  "/api/v1/health",
+  "/api/v1/jobs/${job_ids[1]}",
+  "/api/v1/jobs/${job_ids[0]}/curve",
+}
+local counter = 0
+wrk.headers["Authorization"] = "Bearer $token"
+request = function()
+  counter = counter + 1
+  return wrk.format("GET", paths[(counter % #paths) + 1])
+end
+done = function(summary, latency, requests)
+  local e = summary.errors
+  io.write(string.format("RESULT requests=%d duration_s=%.2f rps=%.1f p50_ms=%.2f p90_ms=%.2f p99_ms=%.2f max_ms=%.2f non2xx=%d connect_err=%d read_err=%d write_err=%d timeout_err=%d\n",
+    summary.requests, summary.duration / 1e6, summary.requests / (summary.duration / 1e6),
+    latency:percentile(50) / 1000, latency:percentile(90) / 1000, latency:percentile(99) / 1000,
+    latency.max / 1000, e.status, e.connect, e.read, e.write, e.timeout))
+end
+EOF
+
+# Health, probed apart from wrk every 0.2 s with its own connection, each answer timed.
+(
+    end=$((SECONDS + duration))
+    while (( SECONDS < end )); do
+        curl -s -o /dev/null -m 10 -w '%{http_code} %{time_total}\n' "$base/api/v1/health" >>"$work/health.txt" || echo "000 10" >>"$work/health.txt"
+        sleep 0.2
+    done
+) &
+sse_pids+=($!)
+
+echo "wrk: $connections connections, $wrk_threads threads, ${duration}s; $sse_clients SSE clients open"
+wrk -t "$wrk_threads" -c "$connections" -d "${duration}s" --timeout 5s --latency -s "$work/load.lua" "$base" \
+    | tee "$work/wrk.txt"
+
+# Streams still open at the end, and streams that received events.
+open_streams=0
+for pid in "${sse_pids[@]}"; do kill -0 "$pid" 2>/dev/null && open_streams=$((open_streams + 1)); done
+fed=0
+for i in $(seq 1 "$sse_clients"); do
+    grep -q '^event: ' "$work/sse-$i.txt" 2>/dev/null && fed=$((fed + 1))
+done
+health_probe="$(awk '{n++; if ($1 != "200") bad++; if ($2 > max) max = $2; if ($2 > 2) slow++}
+    END {printf "health_probes=%d health_non200=%d health_max_s=%.3f health_over_2s=%d", n, bad, max, slow}' "$work/health.txt")"
+health="$(curl -s -o /dev/null -w '%{http_code} %{time_total}' "$base/api/v1/health")"
+states="$(curl -sf -H "$auth" "$base/api/v1/jobs" | python3 -c 'import json,sys; print(" ".join(j["state"] for j in json.load(sys.stdin)["items"]))')"
+grep '^RESULT' "$work/wrk.txt" | sed 's/^RESULT //' | tr ' ' '\n' | sed 's/^/  /'
+echo "  sse_open_at_end=$open_streams/$sse_clients sse_with_events=$fed/$sse_clients"
+echo "  $health_probe" | tr ' ' '\n' | sed 's/^/  /'
+echo "  health_after=$health jobs=[$states]"
+echo "  machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"

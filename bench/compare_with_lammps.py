@@ -341,7 +341,8 @@ def machine_line(peridyn_exe):
     built = ""
     if peridyn_exe and os.path.exists(peridyn_exe):
         built = time.strftime(", peridyn CLI built %Y-%m-%d %H:%M", time.localtime(os.path.getmtime(peridyn_exe)))
-    return (f"Machine: {model}, {os.cpu_count()} cores, {mem_gib:.1f} GiB; source at {git or '?'}"
+    # HEAD now, which is not necessarily what the CLI was built from: the build time says when.
+    return (f"Machine: {model}, {os.cpu_count()} cores, {mem_gib:.1f} GiB; repository HEAD {git or '?'}"
             f"{' with uncommitted changes in core/ or tools/' if dirty else ''}{built}")
 
 

@@ -172,6 +172,6 @@ health="$(curl -s -o /dev/null -w '%{http_code} %{time_total}' "$base/api/v1/hea
 states="$(curl -sf -H "$auth" "$base/api/v1/jobs" | python3 -c 'import json,sys; print(" ".join(j["state"] for j in json.load(sys.stdin)["items"]))')"
 grep '^RESULT' "$work/wrk.txt" | sed 's/^RESULT //' | tr ' ' '\n' | sed 's/^/  /'
 echo "  sse_open_at_end=$open_streams/$sse_clients sse_with_events=$fed/$sse_clients"
-echo "  $health_probe" | tr ' ' '\n' | sed 's/^/  /'
+echo "$health_probe" | tr ' ' '\n' | sed 's/^/  /'
 echo "  health_after=$health jobs=[$states]"
 echo "  machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"

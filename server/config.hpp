@@ -16,6 +16,7 @@ struct ServerConfig {
     int workers = 1;          // jobs run at once
     int threads_per_job = 0;  // solver threads per job, 0: the core's default
     int io_threads = 2;
+    int handler_threads = 4;  // run the handlers that touch the store, off the I/O threads
 
     std::size_t max_header_bytes = 16 * 1024;
     std::size_t max_body_bytes = 8 * 1024 * 1024;

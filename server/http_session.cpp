@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include <boost/asio/dispatch.hpp>
+#include <boost/asio/post.hpp>
 
 #include "server.hpp"
 #include "sse_stream.hpp"
@@ -95,10 +96,26 @@ void HttpSession::answer_read_error(beast::error_code ec) {
 
 void HttpSession::on_body(beast::error_code ec, std::size_t) {
     if (ec) return answer_read_error(ec);
-    auto request = parser_->release();
-    std::string route;
+    auto request = std::make_shared<Request>(parser_->release());
     auto started = std::chrono::steady_clock::now();
-    Reply reply = server_.handle(request, peer_is_loopback_, route);
+    if (Server::answers_on_io_thread(*request)) {
+        std::string route;
+        Reply reply = server_.handle(*request, peer_is_loopback_, route);
+        return respond(*request, std::move(reply), route, started);
+    }
+    // Handlers read and write the store; they wait for it on a handler thread,
+    // and the answer is sent from the connection's strand.
+    net::post(server_.request_handlers(), [self = shared_from_this(), request, started] {
+        auto route = std::make_shared<std::string>();
+        auto reply = std::make_shared<Reply>(self->server_.handle(*request, self->peer_is_loopback_, *route));
+        net::post(self->stream_.get_executor(), [self, request, started, route, reply] {
+            self->respond(*request, std::move(*reply), *route, started);
+        });
+    });
+}
+
+void HttpSession::respond(const Request& request, Reply&& reply, const std::string& route,
+                          std::chrono::steady_clock::time_point started) {
     if (auto* stream = std::get_if<EventStreamRequest>(&reply)) {
         server_.metrics().observe_request(std::string(request.method_string()), route, 200,
                                           std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());

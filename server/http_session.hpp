@@ -3,7 +3,9 @@
 // stream hands the socket over to an SseStream.
 #pragma once
 
+#include <chrono>
 #include <memory>
+#include <string>
 #include <optional>
 
 #include <boost/asio/ip/tcp.hpp>
@@ -11,6 +13,7 @@
 #include <boost/beast/http.hpp>
 
 #include "problem.hpp"
+#include "router.hpp"
 
 namespace peridyn::server {
 
@@ -29,6 +32,8 @@ private:
     void on_header(boost::beast::error_code ec, std::size_t bytes);
     void read_body();
     void on_body(boost::beast::error_code ec, std::size_t bytes);
+    void respond(const Request& request, Reply&& reply, const std::string& route,
+                 std::chrono::steady_clock::time_point started);
     void answer_read_error(boost::beast::error_code ec);
     void send(Response&& response, bool close);
     void on_write(bool close, boost::beast::error_code ec, std::size_t bytes);

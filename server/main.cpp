@@ -64,6 +64,9 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->check(CLI::Range(0, 1024));
     app.add_option("--io-threads", config.io_threads, "threads serving HTTP")->capture_default_str()->check(CLI::Range(1, 64));
+    app.add_option("--handler-threads", config.handler_threads, "threads running request handlers")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 256));
     app.add_option("--max-header-bytes", config.max_header_bytes, "request header limit (431 above)")->capture_default_str();
     app.add_option("--max-body-bytes", config.max_body_bytes, "request body limit (413 above)")->capture_default_str();
     app.add_option("--read-timeout", config.read_timeout_s, "seconds to receive one request")->capture_default_str();

@@ -27,11 +27,12 @@ void register_api_routes(Server& server) {
 
 Server::Server(ServerConfig config)
     : config_(std::move(config)),
-      store_(config_.db_path, config_.io_threads + config_.workers + 2),
+      store_(config_.db_path, config_.io_threads + config_.handler_threads + config_.workers + 2),
       queue_(store_, hub_, solver_threads(config_)),
       auth_(store_),
       static_files_(config_.web_dir),
-      io_(std::max(1, config_.io_threads)) {
+      io_(std::max(1, config_.io_threads)),
+      handlers_(static_cast<std::size_t>(std::max(1, config_.handler_threads))) {
     register_api_routes(*this);
 }
 
@@ -54,6 +55,12 @@ Reply Server::handle(const Request& request, bool peer_is_loopback, std::string&
                   << std::endl;
         return problem(http::status::internal_server_error, e.what());
     }
+}
+
+bool Server::answers_on_io_thread(const Request& request) {
+    std::string_view target = request.target();
+    target = target.substr(0, target.find('?'));
+    return request.method() == http::verb::get && target == "/api/v1/health";
 }
 
 Reply Server::dispatch(const Request& request, bool peer_is_loopback, std::string& route_out) {
@@ -177,6 +184,7 @@ int Server::run() {
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    handlers_.join();
     io_.stop();
     for (auto& t : io_threads) t.join();
     std::cerr << "peridynd: stopped" << std::endl;

@@ -9,6 +9,7 @@
 #include <string>
 
 #include <boost/asio/io_context.hpp>
+#include <boost/asio/thread_pool.hpp>
 
 #include "auth.hpp"
 #include "config.hpp"
@@ -31,9 +32,12 @@ public:
     // Binds, prints "peridynd listening on http://HOST:PORT", serves until a signal.
     int run();
 
-    // One request, on its connection's strand. route_out names the matched
-    // route pattern, for metrics.
+    // One request. route_out names the matched route pattern, for metrics.
     Reply handle(const Request& request, bool peer_is_loopback, std::string& route_out);
+    // Health is answered on the I/O thread that read it, so that it stays
+    // prompt however many slower requests wait for a handler thread.
+    static bool answers_on_io_thread(const Request& request);
+    boost::asio::thread_pool& request_handlers() { return handlers_; }
 
     const ServerConfig& config() const { return config_; }
     Store& store() { return store_; }
@@ -59,6 +63,7 @@ private:
     Router router_;
     StaticFiles static_files_;
     boost::asio::io_context io_;
+    boost::asio::thread_pool handlers_;
     std::atomic<bool> shutting_down_{false};
 };
 

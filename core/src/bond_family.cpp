@@ -73,7 +73,9 @@ CellList make_cells(const Body& body, double delta) {
     // Cells a little wider than the horizon: with an edge of exactly delta, a pair at
     // |xi| = delta (on-lattice, e.g. 3h) can land two cells apart after rounding of
     // (p - lo) / delta and be missed. The margin exceeds the horizon tolerance (1e-9).
-    cl.inv_cell = 1.0 / (delta * (1 + 1e-6));
+    // Cells of half the horizon: the 5^3 stencil visits (2.5 delta)^3 of space
+    // instead of (3 delta)^3 with cells of one horizon (42% fewer candidates).
+    cl.inv_cell = 1.0 / (0.5 * delta * (1 + 1e-6));
     for (int c = 0; c < 3; ++c) cl.dims[c] = std::max<std::int64_t>(1, static_cast<std::int64_t>((hi[c] - cl.lo[c]) * cl.inv_cell) + 1);
     const std::int64_t ncells = cl.dims[0] * cl.dims[1] * cl.dims[2];
     std::vector<std::int64_t> cell(n);
@@ -99,13 +101,14 @@ void for_each_partner(const Body& body, const CellList& cl, const std::vector<Pr
     std::int64_t ijk[3];
     cl.cell_of(p, ijk);
     scratch.clear();
-    for (std::int64_t dz = -1; dz <= 1; ++dz) {
+    constexpr std::int64_t reach = 2;  // cells of delta / 2
+    for (std::int64_t dz = -reach; dz <= reach; ++dz) {
         const std::int64_t cz = ijk[2] + dz;
         if (cz < 0 || cz >= cl.dims[2]) continue;
-        for (std::int64_t dy = -1; dy <= 1; ++dy) {
+        for (std::int64_t dy = -reach; dy <= reach; ++dy) {
             const std::int64_t cy = ijk[1] + dy;
             if (cy < 0 || cy >= cl.dims[1]) continue;
-            for (std::int64_t dx = -1; dx <= 1; ++dx) {
+            for (std::int64_t dx = -reach; dx <= reach; ++dx) {
                 const std::int64_t cx = ijk[0] + dx;
                 if (cx < 0 || cx >= cl.dims[0]) continue;
                 const std::int64_t cell = (cz * cl.dims[1] + cy) * cl.dims[0] + cx;
@@ -181,16 +184,33 @@ BondFamily build_bond_family(const Body& body, const Case& c) {
     const double h = c.discretization.spacing;
     const bool partial = c.discretization.partial_volume;
 
+    // One pass: each thread fills its contiguous block of rows into its own
+    // arrays, which are then copied into place behind the block's row start.
     BondFamily bf;
     bf.row_start.assign(n + 1, 0);
-#pragma omp parallel
+    const int threads = omp_get_max_threads();
+    std::vector<std::vector<std::int32_t>> part_j(threads);
+    std::vector<std::vector<double>> part_r(threads);
+    std::vector<std::int64_t> block(threads + 1, n);
+#pragma omp parallel num_threads(threads)
     {
+        const int t = omp_get_thread_num();
+        const int nt = omp_get_num_threads();
+        const std::int64_t lo = n * t / nt, hi = n * (t + 1) / nt;
+        block[t] = lo;
+        if (t == nt - 1) block[nt] = n;
         std::vector<std::pair<std::int32_t, double>> scratch;
-#pragma omp for schedule(static)
-        for (std::int64_t i = 0; i < n; ++i) {
-            std::int64_t count = 0;
-            for_each_partner(body, cl, cracks, delta2, i, scratch, [&](std::int32_t, double) { ++count; });
-            bf.row_start[i + 1] = count;
+        auto& js = part_j[t];
+        auto& rs = part_r[t];
+        js.reserve((hi - lo) * 64);
+        rs.reserve((hi - lo) * 64);
+        for (std::int64_t i = lo; i < hi; ++i) {
+            const std::size_t before = js.size();
+            for_each_partner(body, cl, cracks, delta2, i, scratch, [&](std::int32_t j, double r) {
+                js.push_back(j);
+                rs.push_back(r);
+            });
+            bf.row_start[i + 1] = static_cast<std::int64_t>(js.size() - before);
         }
     }
     for (std::int64_t i = 0; i < n; ++i) bf.row_start[i + 1] += bf.row_start[i];
@@ -198,19 +218,19 @@ BondFamily build_bond_family(const Body& body, const Case& c) {
     bf.neighbour.resize(nb);
     bf.length0.resize(nb);
     bf.weight.resize(nb);
-#pragma omp parallel
+#pragma omp parallel num_threads(threads)
     {
-        std::vector<std::pair<std::int32_t, double>> scratch;
-#pragma omp for schedule(static)
-        for (std::int64_t i = 0; i < n; ++i) {
-            std::int64_t b = bf.row_start[i];
-            for_each_partner(body, cl, cracks, delta2, i, scratch, [&](std::int32_t j, double r) {
-                bf.neighbour[b] = j;
-                bf.length0[b] = r;
+        const int t = omp_get_thread_num();
+        if (t < threads && block[t] < block[t + 1]) {
+            const std::int64_t at = bf.row_start[block[t]];
+            const auto& js = part_j[t];
+            const auto& rs = part_r[t];
+            for (std::size_t k = 0; k < js.size(); ++k) {
+                bf.neighbour[at + k] = js[k];
+                bf.length0[at + k] = rs[k];
                 // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
-                bf.weight[b] = static_cast<float>(partial ? partial_volume_fraction(r, delta, h) : 1.0);
-                ++b;
-            });
+                bf.weight[at + k] = static_cast<float>(partial ? partial_volume_fraction(rs[k], delta, h) : 1.0);
+            }
         }
     }
     bf.initial_bonds.assign(n, 0);

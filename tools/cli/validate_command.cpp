@@ -33,7 +33,9 @@ int validate_command(const ValidateOptions& o) {
                             {"dt_s", s.dt},
                             {"horizon_m", c.discretization.horizon},
                             {"critical_stretch", critical_stretch(c)},
-                            {"micromodulus", micromodulus(c)}};
+                            {"micromodulus", micromodulus(c)},
+                            // With the surface correction the run rescales bonds and recomputes both.
+                            {"dt_recomputed_by_run", c.discretization.surface_correction}};
         std::printf("%s\n", j.dump(2).c_str());
     } else {
         std::printf("%s: valid\n", o.case_path.c_str());
@@ -42,7 +44,10 @@ int validate_command(const ValidateOptions& o) {
         std::printf("  memory          %.1f MiB (estimate)\n", s.memory_bytes / 1048576.0);
         std::printf("  horizon         %g m\n", c.discretization.horizon);
         std::printf("  critical stretch %g\n", critical_stretch(c));
-        std::printf("  stable dt       %g s; dt used %g s\n", s.stable_dt, s.dt);
+        std::printf("  stable dt       %g s; dt used %g s%s\n", s.stable_dt, s.dt,
+                    c.discretization.surface_correction
+                        ? " (before the surface correction, which rescales bonds; the run recomputes both)"
+                        : "");
     }
     return ok;
 }

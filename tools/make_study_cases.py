@@ -61,7 +61,7 @@ def obs(name, region, comp, disp_region=None):
     return {"name": name, "force": {"region": region, "component": comp},
             "displacement": {"region": disp_region or region, "component": comp}}
 
-def outputs(observables, curve_every=200, snapshot_every=5000):
+def outputs(observables, curve_every=40, snapshot_every=5000):
     return {"observables": observables, "curve_every": curve_every, "snapshot_every": snapshot_every, "damage": "count"}
 
 def bending_case(name, description, left_x):

@@ -190,12 +190,12 @@ std::string comparison_with_study(const json& v, const std::vector<double>& max_
         md << "| confinement (u_x = 0) lowers the through-thickness tearing strength | max F_z " << fixed(a, 0)
            << " N unconfined, " << fixed(b, 0) << " N confined | " << verdict(b < a) << " |\n";
     }
-    if (v.contains("mixed")) {
+    if (v.contains("mixed") && v["mixed"].contains("crack_angle_deg")) {
         const double angle = v["mixed"]["crack_angle_deg"];
         md << "| the mixed-mode crack leaves the notch tip at an angle | " << fixed(angle, 1) << " deg | "
            << verdict(std::fabs(angle) >= 10) << " |\n";
     }
-    if (v.contains("mode1")) {
+    if (v.contains("mode1") && v["mode1"].contains("crack_top_y_mm")) {
         md << "| the mode-I crack runs straight from the notch tip to the apex | reaches y = "
            << fixed(v["mode1"]["crack_top_y_mm"].get<double>(), 1) << " mm, max |x| "
            << fixed(v["mode1"]["crack_max_abs_x_mm"].get<double>(), 1) << " mm | "

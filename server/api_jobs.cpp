@@ -97,7 +97,8 @@ void register_jobs_routes(Server& server) {
         NewJob job;
         job.owner_id = ctx.caller().id;
         job.idempotency_key = key;
-        job.request_sha256 = sha256_hex(body.dump());
+        // The request's hash is taken once the body is known to be a valid submission: dump()
+        // recurses once per nesting level, and an unchecked body may nest millions deep.
         if (has_id) {
             if (!body["case_id"].is_number_integer()) {
                 throw ProblemError{http::status::unprocessable_entity, "bad case_id",
@@ -115,12 +116,14 @@ void register_jobs_routes(Server& server) {
                                                      " particles; the limit per job is " +
                                                      std::to_string(server.config().max_particles)}}};
             }
+            job.request_sha256 = sha256_hex(body.dump());
             job.case_id = id;
             job.case_name = record->name;
             job.document = record->document;
             job.particles = record->particles;
         } else {
             auto loaded = validate_case(body["case"], server.config().max_particles);
+            job.request_sha256 = sha256_hex(body.dump());
             job.case_name = loaded.value->name;
             job.document = body["case"].dump();
             job.particles = loaded.size.particles;

@@ -126,7 +126,8 @@ void HttpSession::respond(const Request& request, Reply&& reply, const std::stri
     server_.metrics().observe_request(std::string(request.method_string()), route, response.result_int(),
                                       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
     if (server_.config().log_requests) {
-        std::cerr << request.method_string() << " " << request.target() << " " << response.result_int() << "\n";
+        std::cerr << request.method_string() << " " << loggable_target(request.target()) << " " << response.result_int()
+                  << "\n";
     }
     response.version(request.version());
     bool close = !request.keep_alive() || server_.shutting_down();

@@ -100,6 +100,28 @@ std::optional<std::map<std::string, std::string>> parse_query(std::string_view q
     return out;
 }
 
+std::string loggable_target(std::string_view target) {
+    auto question = target.find('?');
+    if (question == std::string_view::npos) return std::string(target);
+    std::string out(target.substr(0, question + 1));
+    auto query = target.substr(question + 1);
+    bool first = true;
+    while (true) {
+        auto amp = query.find('&');
+        auto pair = query.substr(0, amp);
+        auto key = pair.substr(0, pair.find('='));
+        auto decoded = percent_decode(key, true);
+        if (!first) out += '&';
+        first = false;
+        // Anything that decodes to access_token, or does not decode at all, may carry a token.
+        if (!decoded || *decoded == "access_token") out += std::string(key) + "=REDACTED";
+        else out += pair;
+        if (amp == std::string_view::npos) break;
+        query = query.substr(amp + 1);
+    }
+    return out;
+}
+
 std::optional<std::int64_t> parse_int64(std::string_view text) {
     std::int64_t value = 0;
     auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);

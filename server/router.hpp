@@ -75,6 +75,10 @@ std::optional<std::string> percent_decode(std::string_view in, bool plus_is_spac
 // Splits "a=1&b=2"; nullopt when malformed.
 std::optional<std::map<std::string, std::string>> parse_query(std::string_view query);
 
+// A request target fit for a log line: the value of every access_token query
+// parameter replaced by "REDACTED".
+std::string loggable_target(std::string_view target);
+
 // A whole string as a decimal integer; nullopt on anything else.
 std::optional<std::int64_t> parse_int64(std::string_view text);
 

@@ -51,7 +51,7 @@ Reply Server::handle(const Request& request, bool peer_is_loopback, std::string&
         res.set(http::field::retry_after, "1");
         return res;
     } catch (const std::exception& e) {
-        std::cerr << "peridynd: " << request.method_string() << " " << request.target() << ": " << e.what()
+        std::cerr << "peridynd: " << request.method_string() << " " << loggable_target(request.target()) << ": " << e.what()
                   << std::endl;
         return problem(http::status::internal_server_error, e.what());
     }

@@ -1,0 +1,15 @@
+# libFuzzer targets, built with clang by build.sh apart from the main build
+# (which may use g++), and run for a bounded time by run.sh.
+find_program(PERIDYN_FUZZ_CLANGXX NAMES clang++ clang++-14)
+if(NOT PERIDYN_FUZZ_CLANGXX)
+  message(WARNING "clang++ not found: fuzz tests not registered (tools/bootstrap.sh test installs clang)")
+  return()
+endif()
+set(PERIDYN_FUZZ_SECONDS 45 CACHE STRING "How long each bounded fuzz test runs")
+
+add_test(NAME fuzz_case_loader_bounded
+         COMMAND ${CMAKE_COMMAND} -E env PERIDYN_FUZZ_CXX=${PERIDYN_FUZZ_CLANGXX}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/run.sh ${CMAKE_CURRENT_BINARY_DIR}
+                 fuzz_case_loader ${PERIDYN_FUZZ_SECONDS})
+# Build (about 40 s on 2 cores when nothing is cached) + run; the fuzzer uses one core.
+set_tests_properties(fuzz_case_loader_bounded PROPERTIES TIMEOUT 240 LABELS fuzz RUN_SERIAL TRUE)

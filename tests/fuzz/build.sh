@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets with clang, apart from the main (g++) build.
+#   tests/fuzz/build.sh OUT_DIR [target...]     (default target: fuzz_case_loader)
+# Rebuilds a target only when one of its sources is newer than the binary.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(cd "$here/../.." && pwd)"
+out="${1:?usage: build.sh OUT_DIR [target...]}"; shift
+targets=("$@"); ((${#targets[@]})) || targets=(fuzz_case_loader)
+cxx="${PERIDYN_FUZZ_CXX:-clang++}"
+mkdir -p "$out"
+
+# The embedded schema, as core/CMakeLists.txt generates it.
+schema_cpp="$out/case_schema_embedded.cpp"
+schema_json="$root/proto/schemas/case.schema.json"
+if [[ ! -f "$schema_cpp" || "$schema_json" -nt "$schema_cpp" ]]; then
+  cmake -DINPUT="$schema_json" -DOUTPUT="$schema_cpp" -P "$root/core/embed_schema.cmake"
+fi
+
+flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fopenmp
+       -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+       -I"$root/core/include" -I"$root/core/src")
+core_sources=(case_loader json_schema geometry body bond_family pmb_force)
+
+# Core objects, compiled once per source change.
+objs=()
+for s in "${core_sources[@]}"; do
+  src="$root/core/src/$s.cpp" obj="$out/core_$s.o"
+  if [[ ! -f "$obj" || "$src" -nt "$obj" ]] || find "$root/core/include" "$root/core/src" -name '*.hpp' -newer "$obj" | grep -q .; then
+    "$cxx" "${flags[@]}" -c "$src" -o "$obj"
+  fi
+  objs+=("$obj")
+done
+if [[ ! -f "$out/core_schema.o" || "$schema_cpp" -nt "$out/core_schema.o" ]]; then
+  "$cxx" "${flags[@]}" -c "$schema_cpp" -o "$out/core_schema.o"
+fi
+objs+=("$out/core_schema.o")
+
+for t in "${targets[@]}"; do
+  src="$here/$t.cpp" bin="$out/$t"
+  stale=0
+  [[ -f "$bin" && ! "$src" -nt "$bin" ]] || stale=1
+  for o in "${objs[@]}"; do [[ "$o" -nt "$bin" ]] && stale=1; done
+  if ((stale)); then
+    "$cxx" "${flags[@]}" "$src" "${objs[@]}" -o "$bin"
+  fi
+done

@@ -5,7 +5,8 @@ if(NOT PERIDYN_FUZZ_CLANGXX)
   message(WARNING "clang++ not found: fuzz tests not registered (tools/bootstrap.sh test installs clang)")
   return()
 endif()
-set(PERIDYN_FUZZ_SECONDS 45 CACHE STRING "How long each bounded fuzz test runs")
+set(PERIDYN_FUZZ_SECONDS 45 CACHE STRING "How long fuzz_case_loader_bounded fuzzes")
+set(PERIDYN_FUZZ_HTTP_SECONDS 30 CACHE STRING "How long fuzz_http_request_bounded fuzzes")
 
 add_test(NAME fuzz_case_loader_bounded
          COMMAND ${CMAKE_COMMAND} -E env PERIDYN_FUZZ_CXX=${PERIDYN_FUZZ_CLANGXX}
@@ -13,3 +14,10 @@ add_test(NAME fuzz_case_loader_bounded
                  fuzz_case_loader ${PERIDYN_FUZZ_SECONDS})
 # Build (about 40 s on 2 cores when nothing is cached) + run; the fuzzer uses one core.
 set_tests_properties(fuzz_case_loader_bounded PROPERTIES TIMEOUT 240 LABELS fuzz RUN_SERIAL TRUE)
+
+add_test(NAME fuzz_http_request_bounded
+         COMMAND ${CMAKE_COMMAND} -E env PERIDYN_FUZZ_CXX=${PERIDYN_FUZZ_CLANGXX}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/run.sh ${CMAKE_CURRENT_BINARY_DIR}
+                 fuzz_http_request ${PERIDYN_FUZZ_HTTP_SECONDS})
+# Build (about 30 s) + run.
+set_tests_properties(fuzz_http_request_bounded PROPERTIES TIMEOUT 180 LABELS fuzz RUN_SERIAL TRUE)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets with clang, apart from the main (g++) build.
-#   tests/fuzz/build.sh OUT_DIR [target...]     (default target: fuzz_case_loader)
+#   tests/fuzz/build.sh OUT_DIR [target...]     (fuzz_case_loader, fuzz_http_request; default: the first)
 # Rebuilds a target only when one of its sources is newer than the binary.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -19,24 +19,32 @@ fi
 
 flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fopenmp
        -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-       -I"$root/core/include" -I"$root/core/src")
+       -I"$root/core/include" -I"$root/core/src" -I"$root/server"
+       -DBOOST_BEAST_USE_STD_STRING_VIEW)
 core_sources=(case_loader json_schema geometry body bond_family pmb_force)
 
-# Core objects, compiled once per source change.
-objs=()
-for s in "${core_sources[@]}"; do
-  src="$root/core/src/$s.cpp" obj="$out/core_$s.o"
-  if [[ ! -f "$obj" || "$src" -nt "$obj" ]] || find "$root/core/include" "$root/core/src" -name '*.hpp' -newer "$obj" | grep -q .; then
+# Objects, compiled once per source change: core/src/NAME.cpp or server/NAME.cpp.
+object() {  # folder name -> prints the object's path
+  local src="$root/$1/$2.cpp" obj="$out/${1//\//_}_$2.o"
+  if [[ ! -f "$obj" || "$src" -nt "$obj" ]] || find "$root/core/include" "$root/$1" -name '*.hpp' -newer "$obj" | grep -q .; then
     "$cxx" "${flags[@]}" -c "$src" -o "$obj"
   fi
-  objs+=("$obj")
-done
-if [[ ! -f "$out/core_schema.o" || "$schema_cpp" -nt "$out/core_schema.o" ]]; then
-  "$cxx" "${flags[@]}" -c "$schema_cpp" -o "$out/core_schema.o"
-fi
-objs+=("$out/core_schema.o")
+  echo "$obj"
+}
 
 for t in "${targets[@]}"; do
+  objs=()
+  case "$t" in
+    fuzz_case_loader)
+      for s in "${core_sources[@]}"; do objs+=("$(object core/src "$s")"); done
+      if [[ ! -f "$out/core_schema.o" || "$schema_cpp" -nt "$out/core_schema.o" ]]; then
+        "$cxx" "${flags[@]}" -c "$schema_cpp" -o "$out/core_schema.o"
+      fi
+      objs+=("$out/core_schema.o") ;;
+    fuzz_http_request)
+      for s in router static_files problem; do objs+=("$(object server "$s")"); done ;;
+    *) echo "build.sh: unknown target $t" >&2; exit 64 ;;
+  esac
   src="$here/$t.cpp" bin="$out/$t"
   stale=0
   [[ -f "$bin" && ! "$src" -nt "$bin" ]] || stale=1

@@ -9,9 +9,11 @@ root="$(cd "$here/../.." && pwd)"
 out="${1:?usage: run.sh OUT_DIR TARGET SECONDS}" target="${2:?}" seconds="${3:?}"
 "$here/build.sh" "$out" "$target"
 seeds="$out/$target-seeds" corpus="$out/$target-corpus"
-cmake -DPROTO="$root/proto" -DOUT="$seeds" -P "$here/seed.cmake"
+http=OFF; [[ "$target" == fuzz_http_request ]] && http=ON
+cmake -DPROTO="$root/proto" -DOUT="$seeds" -DHTTP="$http" -P "$here/seed.cmake"
 rm -rf "$corpus"; mkdir -p "$corpus"
-export OMP_NUM_THREADS=1
+rm -rf "$out/$target-tmp"; mkdir -p "$out/$target-tmp"
+export OMP_NUM_THREADS=1 PERIDYN_PROTO_DIR="$root/proto" PERIDYN_FUZZ_TMP="$out/$target-tmp"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 cd "$out"

@@ -1,14 +1,34 @@
 # Writes the fuzz seed corpus: every case document under proto/examples and
 # proto/cases; for an invalid example, its "case" member (or "case_text").
-#   cmake -DPROTO=<proto dir> -DOUT=<seed dir> -P seed.cmake
+# With -DHTTP=ON, each document becomes a POST /api/v1/cases request, and a few
+# GETs (static files, traversal attempts, queries) are added.
+#   cmake -DPROTO=<proto dir> -DOUT=<seed dir> [-DHTTP=ON] -P seed.cmake
 file(REMOVE_RECURSE ${OUT})
 file(MAKE_DIRECTORY ${OUT})
 file(GLOB valid ${PROTO}/examples/valid/*.json ${PROTO}/cases/*.json)
 file(GLOB invalid ${PROTO}/examples/invalid/*.json)
 set(n 0)
+function(seed name doc)
+  if(HTTP)
+    string(LENGTH "${doc}" length)
+    set(doc "POST /api/v1/cases HTTP/1.1\r\nHost: localhost\r\nAuthorization: Bearer 0123abcd\r\nContent-Type: application/json\r\nContent-Length: ${length}\r\n\r\n${doc}")
+  endif()
+  file(WRITE ${OUT}/${name} "${doc}")
+endfunction()
+if(HTTP)
+  set(i 0)
+  foreach(target "/" "/index.html" "/sub/app.js" "/../secret.txt" "/%2e%2e/secret.txt" "/sub/..%2fsecret.txt"
+                 "/link.txt" "/api/v1/jobs?limit=5&cursor=9&access_token=abc" "/api/v1/jobs/12/snapshots/3/vtu"
+                 "/api/v1/cases/%41" "/api/v1/events?access_token=%zz")
+    math(EXPR i "${i} + 1")
+    file(WRITE ${OUT}/get-${i} "GET ${target} HTTP/1.1\r\nHost: localhost\r\n\r\n")
+  endforeach()
+  file(WRITE ${OUT}/chunked "POST /api/v1/jobs HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n4\r\n{\"a\"\r\n2\r\n:1\r\n1\r\n}\r\n0\r\n\r\n")
+endif()
 foreach(f IN LISTS valid)
   get_filename_component(name ${f} NAME)
-  configure_file(${f} ${OUT}/valid-${name} COPYONLY)
+  file(READ ${f} doc)
+  seed(valid-${name} "${doc}")
   math(EXPR n "${n} + 1")
 endforeach()
 foreach(f IN LISTS invalid)
@@ -21,7 +41,7 @@ foreach(f IN LISTS invalid)
   if(err)
     message(FATAL_ERROR "${f}: neither case nor case_text")
   endif()
-  file(WRITE ${OUT}/invalid-${name} "${doc}")
+  seed(invalid-${name} "${doc}")
   math(EXPR n "${n} + 1")
 endforeach()
 message(STATUS "fuzz seeds: ${n} files in ${OUT}")

@@ -7,6 +7,7 @@
 #include <regex>
 #include <set>
 
+#include "openapi_routes.hpp"
 #include "router.hpp"
 #include "server.hpp"
 #include "server_process.hpp"
@@ -100,23 +101,9 @@ TEST(OpenApi, DescribesExactlyTheRoutesTheServerServes) {
     }
     fs::remove_all(dir);
 
-    std::ifstream in(fs::path(PERIDYN_PROTO_DIR) / "openapi.yaml");
-    ASSERT_TRUE(in) << "proto/openapi.yaml is missing";
+    ASSERT_TRUE(fs::exists(fs::path(PERIDYN_PROTO_DIR) / "openapi.yaml")) << "proto/openapi.yaml is missing";
     std::set<std::string> described;
-    std::string line, path;
-    bool in_paths = false;
-    std::regex path_line(R"(^  (/[^:]*):\s*$)"), method_line(R"(^    (get|post|put|patch|delete):\s*$)");
-    std::smatch m;
-    while (std::getline(in, line)) {
-        if (line.rfind("paths:", 0) == 0) {
-            in_paths = true;
-            continue;
-        }
-        if (in_paths && !line.empty() && line[0] != ' ' && line[0] != '#') in_paths = false;
-        if (!in_paths) continue;
-        if (std::regex_match(line, m, path_line)) path = m[1];
-        else if (std::regex_match(line, m, method_line)) described.insert(std::string(m[1]) + " " + path);
-    }
+    for (const auto& r : peridyn::test::openapi_routes()) described.insert(r.method + " " + r.path);
     for (const auto& r : served) EXPECT_TRUE(described.count(r)) << r << " is served but not in openapi.yaml";
     for (const auto& r : described) EXPECT_TRUE(served.count(r)) << r << " is in openapi.yaml but not served";
     EXPECT_GT(served.size(), 15u);

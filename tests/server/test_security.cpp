@@ -9,6 +9,7 @@
 #include <set>
 
 #include "live_server.hpp"
+#include "openapi_routes.hpp"
 #include "router.hpp"
 #include "server.hpp"
 
@@ -18,33 +19,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct DescribedRoute {
-    std::string method, path;  // upper-case method; path as in proto/openapi.yaml
-};
-
-// Every method + path of proto/openapi.yaml.
+// Every method + path of proto/openapi.yaml, the method upper-case.
 std::vector<DescribedRoute> described_routes() {
-    std::ifstream in(fs::path(PERIDYN_PROTO_DIR) / "openapi.yaml");
-    std::vector<DescribedRoute> out;
-    std::string line, path;
-    bool in_paths = false;
-    std::regex path_line(R"(^  (/[^:]*):\s*$)"), method_line(R"(^    (get|post|put|patch|delete):\s*$)");
-    std::smatch m;
-    while (std::getline(in, line)) {
-        if (line.rfind("paths:", 0) == 0) {
-            in_paths = true;
-            continue;
-        }
-        if (in_paths && !line.empty() && line[0] != ' ' && line[0] != '#') in_paths = false;
-        if (!in_paths) continue;
-        if (std::regex_match(line, m, path_line)) {
-            path = m[1];
-        } else if (std::regex_match(line, m, method_line)) {
-            std::string method = m[1];
-            std::transform(method.begin(), method.end(), method.begin(), [](unsigned char c) { return std::toupper(c); });
-            out.push_back({method, path});
-        }
-    }
+    auto out = openapi_routes();
+    for (auto& r : out)
+        std::transform(r.method.begin(), r.method.end(), r.method.begin(), [](unsigned char c) { return std::toupper(c); });
     return out;
 }
 

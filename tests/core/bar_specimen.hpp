@@ -26,19 +26,33 @@ struct BarResult {
     std::vector<std::string> messages;
 };
 
+// The bar of 36h x width x width (h = 1 mm) with its grips `left` and `right` (3 layers
+// at each end) and the observable `pull`: the right grip's force and displacement in x.
+// Callers add the stages and the solver.
+inline json bar_document(int width) {
+    const double L = kBarLength * kBarSpacing;
+    auto doc = box_case(kBarLength, width, width, kBarSpacing);
+    doc["regions"] = {
+        {"left",
+         {{"type", "box"}, {"min", {-1.0, -1.0, -1.0}}, {"max", {3 * kBarSpacing, 1.0, 1.0}}}},
+        {"right",
+         {{"type", "box"}, {"min", {L - 3 * kBarSpacing, -1.0, -1.0}}, {"max", {1.0, 1.0, 1.0}}}}};
+    doc["outputs"] = {
+        {"observables",
+         json::array({{{"name", "pull"},
+                       {"force", {{"region", "right"}, {"component", "x"}}},
+                       {"displacement", {{"region", "right"}, {"component", "x"}}}}})}};
+    return doc;
+}
+
 // A 36h x width x width bar (h = 1 mm); 3 layers at each end are grips (x only: the bar may
 // contract laterally, so the middle is in uniaxial stress). ADR, 4 increments of
 // 2 um at the right grip. E_eff = (F / A) / (du_x/dx), the strain fitted over
 // the middle third, away from the grips.
 inline BarResult pull_bar(bool surface_correction, int width = 10, double tolerance = 1e-6) {
     const double L = kBarLength * kBarSpacing;
-    auto doc = box_case(kBarLength, width, width, kBarSpacing);
+    auto doc = bar_document(width);
     doc["discretization"]["surface_correction"] = surface_correction ? "energy" : "none";
-    doc["regions"] = {
-        {"left",
-         {{"type", "box"}, {"min", {-1.0, -1.0, -1.0}}, {"max", {3 * kBarSpacing, 1.0, 1.0}}}},
-        {"right",
-         {{"type", "box"}, {"min", {L - 3 * kBarSpacing, -1.0, -1.0}}, {"max", {1.0, 1.0, 1.0}}}}};
     doc["stages"] = json::array(
         {{{"name", "pull"},
           {"drives", json::array({{{"region", "left"}, {"component", "x"}, {"mode", "hold"}},
@@ -49,11 +63,6 @@ inline BarResult pull_bar(bool surface_correction, int width = 10, double tolera
           {"end", {{"type", "steps"}, {"steps", 4}}}}});
     doc["solver"] = {
         {"type", "adr"}, {"increment", 2e-6}, {"tolerance", tolerance}, {"max_iterations", 50000}};
-    doc["outputs"] = {
-        {"observables",
-         json::array({{{"name", "pull"},
-                       {"force", {{"region", "right"}, {"component", "x"}}},
-                       {"displacement", {{"region", "right"}, {"component", "x"}}}}})}};
     const Case cs = load_valid(doc);
     Simulation sim(cs, RunOptions{1});
     struct Collect : RunObserver {

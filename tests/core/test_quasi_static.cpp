@@ -62,12 +62,8 @@ TEST(QuasiStatic, ExplicitAtLowRateMatchesAdr) {
     const double k_adr = adr.force.back() / adr.displacement.back();
     std::vector<double> offset;
     for (double rate_scale : {1.0, 0.5}) {
-        const double L = test::kBarLength * test::kBarSpacing, h = test::kBarSpacing;
-        auto doc = test::box_case(test::kBarLength, 5, 5, h);
-        doc["regions"] = {
-            {"left", {{"type", "box"}, {"min", {-1.0, -1.0, -1.0}}, {"max", {3 * h, 1.0, 1.0}}}},
-            {"right",
-             {{"type", "box"}, {"min", {L - 3 * h, -1.0, -1.0}}, {"max", {1.0, 1.0, 1.0}}}}};
+        const double h = test::kBarSpacing;
+        auto doc = test::bar_document(5);
         doc["stages"] = json::array(
             {{{"name", "pull"},
               {"drives", json::array({{{"region", "left"}, {"component", "x"}, {"mode", "hold"}},
@@ -85,12 +81,7 @@ TEST(QuasiStatic, ExplicitAtLowRateMatchesAdr) {
                          {"safety_factor", 0.8},
                          {"rate_scale", rate_scale},
                          {"damping", 1.2e5}};
-        doc["outputs"] = {
-            {"observables",
-             json::array({{{"name", "pull"},
-                           {"force", {{"region", "right"}, {"component", "x"}}},
-                           {"displacement", {{"region", "right"}, {"component", "x"}}}}})},
-            {"curve_every", 100}};
+        doc["outputs"]["curve_every"] = 100;
         const Case cs = test::load_valid(doc);
         Simulation sim(cs, RunOptions{1});
         RunObserver quiet;

@@ -134,7 +134,8 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                     s.position[d] = s.body.reference[d] + s.displacement[d];
                 }
                 first = false;
-                previous_force = s.force_density;
+                // compute_forces rewrites every entry of force_density, so the old array can be reused.
+                previous_force.swap(s.force_density);
                 s.compute_forces(false);  // bonds break only at equilibrium, below
                 ++iterations;
                 ++s.step;

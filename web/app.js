@@ -537,6 +537,7 @@ class JobView {
     $('job-detail').hidden = false;
     $('job-title').textContent = `Job ${this.id}`;
     $('job-log').innerHTML = '';
+    $('curve').dataset.points = '0'; // not the previous job's count while this one loads
     $('summary').innerHTML = '<p class="hint">Available when the run has finished.</p>';
     $('damage-empty').hidden = false;
     $('damage').hidden = true;
@@ -555,6 +556,12 @@ class JobView {
     } catch (e) {
       if (this.closed) return;
       $('job-title').textContent = `Job ${this.id}`;
+      if (!e.status) {
+        // The server is unreachable (restarting, say): try again until it answers or the view closes.
+        $('job-meta').textContent = `Could not load the job: ${e.message}. Retrying…`;
+        setTimeout(() => this.closed || this.open(), 1000);
+        return;
+      }
       $('job-meta').textContent = e.status === 404 ? 'No such job (it may have been deleted).' : `Could not load the job: ${e.message}`;
       return;
     }

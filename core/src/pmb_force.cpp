@@ -5,10 +5,25 @@
 
 #include <omp.h>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 namespace peridyn::detail {
 
-PmbForce::PmbForce(double micromodulus, double critical_stretch, int threads)
-    : c_(micromodulus), s0_(critical_stretch), threads_(threads > 0 ? threads : omp_get_max_threads()) {}
+PmbForce::PmbForce(double micromodulus, double critical_stretch, int threads, Kernel kernel)
+    : c_(micromodulus),
+      s0_(critical_stretch),
+      threads_(threads > 0 ? threads : omp_get_max_threads()),
+      kernel_(simd_available() ? kernel : Kernel::scalar) {}
+
+bool PmbForce::simd_available() {
+#if defined(__AVX512F__)
+    return true;
+#else
+    return false;
+#endif
+}
 
 void PmbForce::partition(const BondFamily& bonds) {
     const std::int64_t n = static_cast<std::int64_t>(bonds.row_start.size()) - 1;
@@ -69,6 +84,82 @@ std::int64_t accumulate_rows(std::int64_t lo, std::int64_t hi, const std::int64_
     return broken;
 }
 
+#if defined(__AVX512F__)
+// The same rows, eight bonds per iteration in AVX-512 registers: the
+// neighbours' positions are gathered, the stretch, the break test and the
+// force factor are computed for eight bonds at once (IEEE sqrt and divide,
+// the same operations as the scalar kernel), and the
+// reaction on each j is applied with scalar stores from a small buffer.
+// Measured on AMD Zen 4 (bench/kernel_bench): 1.15-1.2x the scalar kernel;
+// a hardware gather+scatter of F[j] ran at 0.85x and masked 3-wide
+// read-modify-writes at 0.77x (the next row reads those F[j] back before the
+// masked stores retire). Without the F[j] updates at all it would run 1.7x:
+// the reaction writes are what is left.
+// Only the order in which a row's own force is summed differs.
+template <bool UniformVolume, bool Breaking>
+std::int64_t accumulate_rows_avx512(std::int64_t lo, std::int64_t hi, const std::int64_t* row,
+                                    const std::int32_t* nbr, const double* len0, float* weight,
+                                    const double* pos, const double* vol, double c, double s0, double* F) {
+    std::int64_t broken = 0;
+    const double cv = UniformVolume ? c * vol[0] : c;
+    const __m512d vcv = _mm512_set1_pd(cv), vs0 = _mm512_set1_pd(s0);
+    alignas(64) double gx[8], gy[8], gz[8];
+    for (std::int64_t i = lo; i < hi; ++i) {
+        const __m512d xi = _mm512_set1_pd(pos[3 * i]), yi = _mm512_set1_pd(pos[3 * i + 1]),
+                      zi = _mm512_set1_pd(pos[3 * i + 2]);
+        const double vi = UniformVolume ? 1.0 : vol[i];
+        __m512d fx = _mm512_setzero_pd(), fy = _mm512_setzero_pd(), fz = _mm512_setzero_pd();
+        const std::int64_t b0 = row[i], b1 = row[i + 1];
+        for (std::int64_t b = b0; b < b1; b += 8) {
+            const int m = b1 - b < 8 ? int(b1 - b) : 8;
+            const __mmask8 k = static_cast<__mmask8>((1u << m) - 1u);
+            const __m256i j = _mm256_maskz_loadu_epi32(k, nbr + b);
+            const __m256i j3 = _mm256_add_epi32(_mm256_add_epi32(j, j), j);
+            const __m512d dx = _mm512_sub_pd(_mm512_mask_i32gather_pd(xi, k, j3, pos, 8), xi);
+            const __m512d dy = _mm512_sub_pd(_mm512_mask_i32gather_pd(yi, k, j3, pos + 1, 8), yi);
+            const __m512d dz = _mm512_sub_pd(_mm512_mask_i32gather_pd(zi, k, j3, pos + 2, 8), zi);
+            // |xi + eta|^2 in the operation order GCC gives the scalar kernel
+            // (and the bond family's |xi|), so a rigidly moved bond has r == L.
+            const __m512d r = _mm512_sqrt_pd(_mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy))));
+            const __m512d L = _mm512_mask_loadu_pd(_mm512_set1_pd(1.0), k, len0 + b);
+            const __m512d sn = _mm512_sub_pd(r, L);
+            __m512d w = _mm512_cvtps_pd(_mm256_maskz_loadu_ps(k, weight + b));
+            if (Breaking) {
+                const __mmask8 breaks = _mm512_mask_cmp_pd_mask(k, sn, _mm512_mul_pd(vs0, L), _CMP_GT_OQ);
+                const __mmask8 was_intact = _mm512_mask_cmp_pd_mask(k, w, _mm512_setzero_pd(), _CMP_NEQ_OQ);
+                if (breaks) {
+                    broken += __builtin_popcount(unsigned(breaks & was_intact));
+                    w = _mm512_mask_blend_pd(breaks, w, _mm512_setzero_pd());
+                    _mm256_mask_storeu_ps(weight + b, k, _mm512_cvtpd_ps(w));
+                }
+            }
+            const __m512d kk = _mm512_maskz_div_pd(k, _mm512_mul_pd(_mm512_mul_pd(vcv, sn), w), _mm512_mul_pd(L, r));
+            __m512d kj = kk, ki = kk;
+            if (!UniformVolume) {
+                kj = _mm512_mul_pd(kk, _mm512_mask_i32gather_pd(_mm512_setzero_pd(), k, j, vol, 8));
+                ki = _mm512_mul_pd(kk, _mm512_set1_pd(vi));
+            }
+            fx = _mm512_fmadd_pd(kj, dx, fx);
+            fy = _mm512_fmadd_pd(kj, dy, fy);
+            fz = _mm512_fmadd_pd(kj, dz, fz);
+            _mm512_store_pd(gx, _mm512_mul_pd(ki, dx));
+            _mm512_store_pd(gy, _mm512_mul_pd(ki, dy));
+            _mm512_store_pd(gz, _mm512_mul_pd(ki, dz));
+            for (int l = 0; l < m; ++l) {
+                double* Fj = F + 3 * std::int64_t(nbr[b + l]);
+                Fj[0] -= gx[l];
+                Fj[1] -= gy[l];
+                Fj[2] -= gz[l];
+            }
+        }
+        F[3 * i] += _mm512_reduce_add_pd(fx);
+        F[3 * i + 1] += _mm512_reduce_add_pd(fy);
+        F[3 * i + 2] += _mm512_reduce_add_pd(fz);
+    }
+    return broken;
+}
+#endif
+
 }  // namespace
 
 std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& position,
@@ -97,8 +188,12 @@ std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& pos
         double* F = t == 0 ? force_density.data() : scratch_[t - 1].data();
         for (std::int64_t k = 3 * lo; k < 3 * n; ++k) F[k] = 0.0;
         auto rows = [&](auto uniform_volume, auto breaks) {
-            return accumulate_rows<decltype(uniform_volume)::value, decltype(breaks)::value>(
-                lo, hi, row, nbr, len0, weight, pos, vol, c_, s0_, F);
+            constexpr bool U = decltype(uniform_volume)::value, B = decltype(breaks)::value;
+#if defined(__AVX512F__)
+            if (kernel_ == Kernel::simd)
+                return accumulate_rows_avx512<U, B>(lo, hi, row, nbr, len0, weight, pos, vol, c_, s0_, F);
+#endif
+            return accumulate_rows<U, B>(lo, hi, row, nbr, len0, weight, pos, vol, c_, s0_, F);
         };
         using yes = std::true_type;
         using no = std::false_type;

@@ -13,7 +13,12 @@ namespace peridyn::detail {
 
 class PmbForce {
 public:
-    PmbForce(double micromodulus, double critical_stretch, int threads);
+    // scalar: one bond at a time (the reference). simd: eight bonds per
+    // iteration with AVX-512 when the build targets it, else scalar.
+    enum class Kernel { scalar, simd };
+    PmbForce(double micromodulus, double critical_stretch, int threads, Kernel kernel = Kernel::simd);
+    static bool simd_available();
+    Kernel kernel() const { return kernel_; }
 
     // Splits rows into contiguous, bond-balanced blocks, one per thread.
     void partition(const BondFamily& bonds);
@@ -37,6 +42,7 @@ public:
 private:
     double c_, s0_;
     int threads_;
+    Kernel kernel_;
     std::vector<std::int64_t> row_block_;           // threads+1 row boundaries
     std::vector<std::vector<double>> scratch_;      // per thread > 0: private force density
     int uniform_volume_ = -1;                       // -1 unknown, 0 no, 1 all particles share V

@@ -337,6 +337,50 @@ TEST(PmbForce, OneAndTwoThreadsAgree) {
     EXPECT_LT(diff, 1e-10 * scale);
 }
 
+// The AVX-512 kernel against the scalar reference: same broken bonds, same
+// forces to round-off, with uniform and with per-particle volumes, and with
+// rows whose length is not a multiple of the vector width (partial blocks).
+TEST(PmbForce, SimdKernelMatchesTheScalarReference) {
+    if (!PmbForce::simd_available()) GTEST_SKIP() << "this build has no AVX-512 kernel";
+    auto doc = test::box_case(13, 11, 9, kH);
+    Block blk(doc);
+    const double c = micromodulus(blk.cs), s0 = 3e-3;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::vector<double> x(blk.body.reference);
+    for (double& v : x) v += s0 * kH * u(rng);
+    std::vector<double> varied(blk.body.volume);
+    for (double& v : varied) v *= 1 + 0.3 * u(rng);
+    for (const auto* volume : {&blk.body.volume, &varied}) {
+        for (int threads : {1, 2}) {
+            std::vector<BondFamily> bonds(2, blk.bonds);
+            std::vector<std::vector<double>> L(2, std::vector<double>(x.size()));
+            std::int64_t broken[2];
+            for (int k = 0; k < 2; ++k) {
+                PmbForce force(c, s0, threads, k == 0 ? PmbForce::Kernel::scalar : PmbForce::Kernel::simd);
+                ASSERT_EQ(force.kernel(), k == 0 ? PmbForce::Kernel::scalar : PmbForce::Kernel::simd);
+                force.partition(bonds[k]);
+                broken[k] = force.compute(bonds[k], x, *volume, L[k]);
+                // A second call sees the broken bonds as broken and breaks none.
+                EXPECT_EQ(force.compute(bonds[k], x, *volume, L[k]), 0);
+            }
+            EXPECT_GT(broken[0], 0);
+            EXPECT_LT(broken[0], blk.bonds.bond_count());
+            EXPECT_EQ(broken[0], broken[1]);
+            EXPECT_EQ(bonds[0].weight, bonds[1].weight);
+            double diff = 0, scale = 0;
+            for (std::size_t d = 0; d < x.size(); ++d) {
+                diff = std::max(diff, std::fabs(L[0][d] - L[1][d]));
+                scale = std::max(scale, std::fabs(L[0][d]));
+            }
+            std::printf("%s volumes, %d thread(s): %lld bonds broke, max |dL| / max |L| = %.3g\n",
+                        volume == &varied ? "varied" : "uniform", threads, (long long)broken[0], diff / scale);
+            // Only the order of each row's own sum differs.
+            EXPECT_LT(diff, 1e-12 * scale);
+        }
+    }
+}
+
 // A whole fracture run (a notched block pulled apart) with 1 and 2 threads.
 TEST(PmbForce, FractureRunWithOneAndTwoThreadsAgrees) {
     const auto loaded = load_case(test::notched_pull_case());

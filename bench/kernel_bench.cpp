@@ -1,0 +1,104 @@
+// The bond kernel alone, both implementations in the same run: the scalar
+// reference and the AVX-512 one. Builds a simple-cubic block (the study's
+// material, delta = 3 h, partial volumes), displaces it by a smooth field so
+// every bond carries force, and times PmbForce::compute on 1 and 2 threads.
+// Prints bond evaluations per second, the simd/scalar ratio, and the largest
+// difference between the two kernels' force densities.
+//
+//   kernel_bench [edge=60] [seconds=2]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "body.hpp"
+#include "peridyn/case.hpp"
+#include "pmb_force.hpp"
+
+using namespace peridyn;
+using detail::PmbForce;
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+struct Timing {
+    double bond_evals_per_s = 0;
+    std::vector<double> force;
+};
+
+Timing time_kernel(detail::BondFamily& bonds, const std::vector<double>& pos, const std::vector<double>& vol,
+                   double c, int threads, PmbForce::Kernel kernel, double budget_s) {
+    PmbForce force(c, 1.0, threads, kernel);
+    force.partition(bonds);
+    Timing t;
+    t.force.assign(pos.size(), 0.0);
+    force.compute(bonds, pos, vol, t.force, false);  // warm-up, first touch
+    double best = 1e300;
+    const auto t_all = std::chrono::steady_clock::now();
+    do {
+        const auto t0 = std::chrono::steady_clock::now();
+        for (int r = 0; r < 5; ++r) force.compute(bonds, pos, vol, t.force, true);
+        best = std::min(best, seconds_since(t0) / 5);
+    } while (seconds_since(t_all) < budget_s);
+    t.bond_evals_per_s = double(bonds.bond_count()) / best;
+    return t;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    const int edge = argc > 1 ? std::atoi(argv[1]) : 60;
+    const double budget = argc > 2 ? std::atof(argv[2]) : 2.0;
+    const double h = 1.25e-3;
+    const nlohmann::json doc = {
+        {"schema_version", 1},
+        {"name", "kernel-bench"},
+        {"material",
+         {{"E", 227e6}, {"density", 200}, {"critical_stretch", {{"rule", "strength"}, {"sigma_max", 5.36e6}}}}},
+        {"geometry", {{"shape", "box"}, {"min", {0.0, 0.0, 0.0}}, {"max", {edge * h, edge * h, edge * h}}}},
+        {"discretization",
+         {{"spacing", h}, {"horizon_factor", 3}, {"thickness", {{"mode", "lattice"}}}, {"volume_correction", "partial"}}},
+        {"stages", nlohmann::json::array({{{"name", "run"}, {"end", {{"type", "steps"}, {"steps", 1}}}}})},
+        {"solver", {{"type", "explicit"}}},
+        {"outputs",
+         {{"observables", nlohmann::json::array({{{"name", "all_x"},
+                                                  {"force", {{"region", "all"}, {"component", "x"}}},
+                                                  {"displacement", {{"region", "all"}, {"component", "x"}}}}})}}},
+    };
+    const auto loaded = load_case(doc);
+    if (!loaded.ok()) {
+        for (const auto& e : loaded.errors) std::fprintf(stderr, "%s\n", e.to_string().c_str());
+        return 2;
+    }
+    const Case& c = *loaded.value;
+    const detail::Body body = detail::build_body(c);
+    detail::BondFamily bonds = detail::build_bond_family(body, c);
+    const double delta = c.discretization.horizon;
+    const double micromodulus = 12 * c.material.E / (M_PI * std::pow(delta, 4));
+    // A smooth displacement, 1e-3 strain amplitude: below s0, so no bond breaks.
+    std::vector<double> pos = body.reference;
+    for (std::size_t k = 0; k < pos.size(); ++k) pos[k] += 1e-3 * h * edge * std::sin(pos[k] / (7 * h) + double(k % 3));
+
+    std::printf("block %d^3: %lld particles, %lld bonds (each once), %d B/bond, AVX-512 kernel %s\n", edge,
+                (long long)body.size(), (long long)bonds.bond_count(), detail::BondFamily::bytes_per_bond,
+                PmbForce::simd_available() ? "built" : "not built (scalar only)");
+    std::printf("threads  scalar bond-evals/s  simd bond-evals/s  simd/scalar  max |dF|/max |F|\n");
+    for (int threads : {1, 2}) {
+        const Timing s = time_kernel(bonds, pos, body.volume, micromodulus, threads, PmbForce::Kernel::scalar, budget);
+        const Timing v = time_kernel(bonds, pos, body.volume, micromodulus, threads, PmbForce::Kernel::simd, budget);
+        double diff = 0, scale = 0;
+        for (std::size_t k = 0; k < s.force.size(); ++k) {
+            diff = std::max(diff, std::abs(s.force[k] - v.force[k]));
+            scale = std::max(scale, std::abs(s.force[k]));
+        }
+        std::printf("%7d  %19.3e  %17.3e  %11.2f  %.2e\n", threads, s.bond_evals_per_s, v.bond_evals_per_s,
+                    v.bond_evals_per_s / s.bond_evals_per_s, diff / scale);
+    }
+    return 0;
+}

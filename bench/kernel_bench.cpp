@@ -32,8 +32,9 @@ struct Timing {
     std::vector<double> force;
 };
 
-Timing time_kernel(detail::BondFamily& bonds, const std::vector<double>& pos, const std::vector<double>& vol,
-                   double c, int threads, PmbForce::Kernel kernel, double budget_s) {
+Timing time_kernel(detail::BondFamily& bonds, const std::vector<double>& pos,
+                   const std::vector<double>& vol, double c, int threads, PmbForce::Kernel kernel,
+                   double budget_s) {
     PmbForce force(c, 1.0, threads, kernel);
     force.partition(bonds);
     Timing t;
@@ -60,16 +61,24 @@ int main(int argc, char** argv) {
         {"schema_version", 1},
         {"name", "kernel-bench"},
         {"material",
-         {{"E", 227e6}, {"density", 200}, {"critical_stretch", {{"rule", "strength"}, {"sigma_max", 5.36e6}}}}},
-        {"geometry", {{"shape", "box"}, {"min", {0.0, 0.0, 0.0}}, {"max", {edge * h, edge * h, edge * h}}}},
+         {{"E", 227e6},
+          {"density", 200},
+          {"critical_stretch", {{"rule", "strength"}, {"sigma_max", 5.36e6}}}}},
+        {"geometry",
+         {{"shape", "box"}, {"min", {0.0, 0.0, 0.0}}, {"max", {edge * h, edge * h, edge * h}}}},
         {"discretization",
-         {{"spacing", h}, {"horizon_factor", 3}, {"thickness", {{"mode", "lattice"}}}, {"volume_correction", "partial"}}},
-        {"stages", nlohmann::json::array({{{"name", "run"}, {"end", {{"type", "steps"}, {"steps", 1}}}}})},
+         {{"spacing", h},
+          {"horizon_factor", 3},
+          {"thickness", {{"mode", "lattice"}}},
+          {"volume_correction", "partial"}}},
+        {"stages",
+         nlohmann::json::array({{{"name", "run"}, {"end", {{"type", "steps"}, {"steps", 1}}}}})},
         {"solver", {{"type", "explicit"}}},
         {"outputs",
-         {{"observables", nlohmann::json::array({{{"name", "all_x"},
-                                                  {"force", {{"region", "all"}, {"component", "x"}}},
-                                                  {"displacement", {{"region", "all"}, {"component", "x"}}}}})}}},
+         {{"observables",
+           nlohmann::json::array({{{"name", "all_x"},
+                                   {"force", {{"region", "all"}, {"component", "x"}}},
+                                   {"displacement", {{"region", "all"}, {"component", "x"}}}}})}}},
     };
     const auto loaded = load_case(doc);
     if (!loaded.ok()) {
@@ -83,22 +92,26 @@ int main(int argc, char** argv) {
     const double micromodulus = 12 * c.material.E / (M_PI * std::pow(delta, 4));
     // A smooth displacement, 1e-3 strain amplitude: below s0, so no bond breaks.
     std::vector<double> pos = body.reference;
-    for (std::size_t k = 0; k < pos.size(); ++k) pos[k] += 1e-3 * h * edge * std::sin(pos[k] / (7 * h) + double(k % 3));
+    for (std::size_t k = 0; k < pos.size(); ++k)
+        pos[k] += 1e-3 * h * edge * std::sin(pos[k] / (7 * h) + double(k % 3));
 
-    std::printf("block %d^3: %lld particles, %lld bonds (each once), %d B/bond, AVX-512 kernel %s\n", edge,
-                (long long)body.size(), (long long)bonds.bond_count(), detail::BondFamily::bytes_per_bond,
-                PmbForce::simd_available() ? "built" : "not built (scalar only)");
+    std::printf(
+        "block %d^3: %lld particles, %lld bonds (each once), %d B/bond, AVX-512 kernel %s\n", edge,
+        (long long)body.size(), (long long)bonds.bond_count(), detail::BondFamily::bytes_per_bond,
+        PmbForce::simd_available() ? "built" : "not built (scalar only)");
     std::printf("threads  scalar bond-evals/s  simd bond-evals/s  simd/scalar  max |dF|/max |F|\n");
     for (int threads : {1, 2}) {
-        const Timing s = time_kernel(bonds, pos, body.volume, micromodulus, threads, PmbForce::Kernel::scalar, budget);
-        const Timing v = time_kernel(bonds, pos, body.volume, micromodulus, threads, PmbForce::Kernel::simd, budget);
+        const Timing s = time_kernel(bonds, pos, body.volume, micromodulus, threads,
+                                     PmbForce::Kernel::scalar, budget);
+        const Timing v = time_kernel(bonds, pos, body.volume, micromodulus, threads,
+                                     PmbForce::Kernel::simd, budget);
         double diff = 0, scale = 0;
         for (std::size_t k = 0; k < s.force.size(); ++k) {
             diff = std::max(diff, std::abs(s.force[k] - v.force[k]));
             scale = std::max(scale, std::abs(s.force[k]));
         }
-        std::printf("%7d  %19.3e  %17.3e  %11.2f  %.2e\n", threads, s.bond_evals_per_s, v.bond_evals_per_s,
-                    v.bond_evals_per_s / s.bond_evals_per_s, diff / scale);
+        std::printf("%7d  %19.3e  %17.3e  %11.2f  %.2e\n", threads, s.bond_evals_per_s,
+                    v.bond_evals_per_s, v.bond_evals_per_s / s.bond_evals_per_s, diff / scale);
     }
     return 0;
 }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "big_array.hpp"
 #include "peridyn/case.hpp"
 
 namespace peridyn::detail {
@@ -30,9 +31,9 @@ Body build_body(const Case& c);
 // set to 0 when the bond breaks; a broken bond never heals.
 struct BondFamily {
     std::vector<std::int64_t> row_start;  // size N+1
-    std::vector<std::int32_t> neighbour;  // j, 4 B per bond
-    std::vector<double> length0;          // |xi|, 8 B per bond
-    std::vector<float> weight;            // 4 B per bond
+    BigVector<std::int32_t> neighbour;  // j, 4 B per bond
+    BigVector<double> length0;          // |xi|, 8 B per bond
+    BigVector<float> weight;            // 4 B per bond
     std::vector<std::int32_t> initial_bonds;  // per particle, both directions
     std::vector<double> initial_weighted_volume;  // per particle: sum_j w V_j over initial bonds
     std::int64_t bond_count() const { return static_cast<std::int64_t>(neighbour.size()); }
@@ -42,7 +43,8 @@ struct BondFamily {
 
 // Neighbour search with a cell list of cell size delta: O(N). Bonds that
 // cross a pre-crack (or the SCB notch plane) are never created.
-BondFamily build_bond_family(const Body& body, const Case& c);
+// threads <= 0: OpenMP's default.
+BondFamily build_bond_family(const Body& body, const Case& c, int threads = 0);
 
 // Counts the bonds build_bond_family would create, without storing them, and
 // the largest per-particle stiffness sum_j (c/|xi|) V_j w (for the stable step).

@@ -1,8 +1,8 @@
+#include <omp.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-
-#include <omp.h>
 
 #include "body.hpp"
 
@@ -15,7 +15,8 @@ std::vector<Precrack> effective_precracks(const Case& c) {
         // The plane x = 0 from below the flat edge up to the notch tip, through the thickness
         // (the layered lattice may extend past t in z, so the plane is taken generously wide).
         const double big = 10 * (g.radius + g.thickness);
-        cracks.push_back({{0.0, -g.radius, -big}, {0.0, g.radius + g.notch_length, 0.0}, {0.0, 0.0, 2 * big}});
+        cracks.push_back(
+            {{0.0, -g.radius, -big}, {0.0, g.radius + g.notch_length, 0.0}, {0.0, 0.0, 2 * big}});
     }
     return cracks;
 }
@@ -23,7 +24,8 @@ std::vector<Precrack> effective_precracks(const Case& c) {
 bool segment_crosses(const Precrack& k, const double* p, const double* q) {
     const double* A = k.edge_a.data();
     const double* B = k.edge_b.data();
-    const double n[3] = {A[1] * B[2] - A[2] * B[1], A[2] * B[0] - A[0] * B[2], A[0] * B[1] - A[1] * B[0]};
+    const double n[3] = {A[1] * B[2] - A[2] * B[1], A[2] * B[0] - A[0] * B[2],
+                         A[0] * B[1] - A[1] * B[0]};
     double dp = 0, dq = 0;
     for (int c = 0; c < 3; ++c) {
         dp += (p[c] - k.corner[c]) * n[c];
@@ -35,8 +37,10 @@ bool segment_crosses(const Precrack& k, const double* p, const double* q) {
     for (int c = 0; c < 3; ++c) r[c] = p[c] + t * (q[c] - p[c]) - k.corner[c];
     const double n2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
     // r = alpha A + beta B  =>  alpha = ((r x B) . n) / |n|^2, beta = ((A x r) . n) / |n|^2
-    const double rxB[3] = {r[1] * B[2] - r[2] * B[1], r[2] * B[0] - r[0] * B[2], r[0] * B[1] - r[1] * B[0]};
-    const double Axr[3] = {A[1] * r[2] - A[2] * r[1], A[2] * r[0] - A[0] * r[2], A[0] * r[1] - A[1] * r[0]};
+    const double rxB[3] = {r[1] * B[2] - r[2] * B[1], r[2] * B[0] - r[0] * B[2],
+                           r[0] * B[1] - r[1] * B[0]};
+    const double Axr[3] = {A[1] * r[2] - A[2] * r[1], A[2] * r[0] - A[0] * r[2],
+                           A[0] * r[1] - A[1] * r[0]};
     const double alpha = (rxB[0] * n[0] + rxB[1] * n[1] + rxB[2] * n[2]) / n2;
     const double beta = (Axr[0] * n[0] + Axr[1] * n[1] + Axr[2] * n[2]) / n2;
     return alpha >= 0 && alpha <= 1 && beta >= 0 && beta <= 1;
@@ -54,7 +58,8 @@ struct CellList {
 
     std::int64_t cell_of(const double* p, std::int64_t out[3]) const {
         for (int c = 0; c < 3; ++c) {
-            out[c] = std::clamp<std::int64_t>(static_cast<std::int64_t>((p[c] - lo[c]) * inv_cell), 0, dims[c] - 1);
+            out[c] = std::clamp<std::int64_t>(static_cast<std::int64_t>((p[c] - lo[c]) * inv_cell),
+                                              0, dims[c] - 1);
         }
         return (out[2] * dims[1] + out[1]) * dims[0] + out[0];
     }
@@ -76,7 +81,9 @@ CellList make_cells(const Body& body, double delta) {
     // Cells of half the horizon: the 5^3 stencil visits (2.5 delta)^3 of space
     // instead of (3 delta)^3 with cells of one horizon (42% fewer candidates).
     cl.inv_cell = 1.0 / (0.5 * delta * (1 + 1e-6));
-    for (int c = 0; c < 3; ++c) cl.dims[c] = std::max<std::int64_t>(1, static_cast<std::int64_t>((hi[c] - cl.lo[c]) * cl.inv_cell) + 1);
+    for (int c = 0; c < 3; ++c)
+        cl.dims[c] = std::max<std::int64_t>(
+            1, static_cast<std::int64_t>((hi[c] - cl.lo[c]) * cl.inv_cell) + 1);
     const std::int64_t ncells = cl.dims[0] * cl.dims[1] * cl.dims[2];
     std::vector<std::int64_t> cell(n);
     cl.start.assign(ncells + 1, 0);
@@ -94,8 +101,8 @@ CellList make_cells(const Body& body, double delta) {
 
 // Calls f(j, r) for every j > i within the horizon whose bond crosses no pre-crack, in ascending j.
 template <class F>
-void for_each_partner(const Body& body, const CellList& cl, const std::vector<Precrack>& cracks, double delta2,
-                      std::int64_t i, std::vector<std::pair<std::int32_t, double>>& scratch, F&& f,
+void for_each_partner(const Body& body, const CellList& cl, const std::vector<Precrack>& cracks,
+                      double delta2, std::int64_t i, std::vector<std::int32_t>& scratch, F&& f,
                       bool upper_only = true) {
     const double* p = &body.reference[3 * i];
     std::int64_t ijk[3];
@@ -121,14 +128,22 @@ void for_each_partner(const Body& body, const CellList& cl, const std::vector<Pr
                     if (r2 > delta2) continue;
                     bool cut = false;
                     for (const auto& crack : cracks)
-                        if (segment_crosses(crack, p, q)) { cut = true; break; }
-                    if (!cut) scratch.emplace_back(j, std::sqrt(r2));
+                        if (segment_crosses(crack, p, q)) {
+                            cut = true;
+                            break;
+                        }
+                    if (!cut) scratch.push_back(j);
                 }
             }
         }
     }
+    // Ascending j (plain integers sort fast); |xi| is recomputed, exactly as above.
     std::sort(scratch.begin(), scratch.end());
-    for (const auto& [j, r] : scratch) f(j, r);
+    for (const std::int32_t j : scratch) {
+        const double* q = &body.reference[3 * std::int64_t(j)];
+        const double d0 = q[0] - p[0], d1 = q[1] - p[1], d2 = q[2] - p[2];
+        f(j, std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
+    }
 }
 
 // Lattice sites at exactly the horizon (e.g. 3h) belong to the family; the
@@ -156,7 +171,7 @@ FamilyCount count_bonds(const Body& body, const Case& c, double micromodulus) {
     double max_sum = 0;
 #pragma omp parallel reduction(+ : total) reduction(max : max_sum)
     {
-        std::vector<std::pair<std::int32_t, double>> scratch;
+        std::vector<std::int32_t> scratch;
 #pragma omp for schedule(static)
         for (std::int64_t i = 0; i < body.size(); ++i) {
             double sum = 0;
@@ -174,7 +189,7 @@ FamilyCount count_bonds(const Body& body, const Case& c, double micromodulus) {
     return {total, max_sum};
 }
 
-BondFamily build_bond_family(const Body& body, const Case& c) {
+BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::int64_t n = body.size();
     const auto cl = make_cells(body, c.discretization.horizon);
@@ -186,11 +201,14 @@ BondFamily build_bond_family(const Body& body, const Case& c) {
 
     // One pass: each thread fills its contiguous block of rows into its own
     // arrays, which are then copied into place behind the block's row start.
+    // Every large array is a BigVector (huge pages, no value-initialisation):
+    // on virtual machines first-touch page faults otherwise cost more than
+    // the search itself.
     BondFamily bf;
     bf.row_start.assign(n + 1, 0);
-    const int threads = omp_get_max_threads();
-    std::vector<std::vector<std::int32_t>> part_j(threads);
-    std::vector<std::vector<double>> part_r(threads);
+    const int threads = threads_wanted > 0 ? threads_wanted : omp_get_max_threads();
+    std::vector<BigVector<std::int32_t>> part_j(threads);
+    std::vector<BigVector<double>> part_r(threads);
     std::vector<std::int64_t> block(threads + 1, n);
 #pragma omp parallel num_threads(threads)
     {
@@ -199,7 +217,7 @@ BondFamily build_bond_family(const Body& body, const Case& c) {
         const std::int64_t lo = n * t / nt, hi = n * (t + 1) / nt;
         block[t] = lo;
         if (t == nt - 1) block[nt] = n;
-        std::vector<std::pair<std::int32_t, double>> scratch;
+        std::vector<std::int32_t> scratch;
         auto& js = part_j[t];
         auto& rs = part_r[t];
         js.reserve((hi - lo) * 64);
@@ -218,10 +236,10 @@ BondFamily build_bond_family(const Body& body, const Case& c) {
     bf.neighbour.resize(nb);
     bf.length0.resize(nb);
     bf.weight.resize(nb);
-#pragma omp parallel num_threads(threads)
-    {
-        const int t = omp_get_thread_num();
-        if (t < threads && block[t] < block[t + 1]) {
+    // Blocks are handed out by index, so a team smaller than asked for still covers them all.
+#pragma omp parallel for schedule(static, 1) num_threads(threads)
+    for (int t = 0; t < threads; ++t) {
+        if (block[t] < block[t + 1]) {
             const std::int64_t at = bf.row_start[block[t]];
             const auto& js = part_j[t];
             const auto& rs = part_r[t];
@@ -229,22 +247,54 @@ BondFamily build_bond_family(const Body& body, const Case& c) {
                 bf.neighbour[at + k] = js[k];
                 bf.length0[at + k] = rs[k];
                 // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
-                bf.weight[at + k] = static_cast<float>(partial ? partial_volume_fraction(rs[k], delta, h) : 1.0);
+                bf.weight[at + k] =
+                    static_cast<float>(partial ? partial_volume_fraction(rs[k], delta, h) : 1.0);
             }
+            BigVector<std::int32_t>().swap(part_j[t]);
+            BigVector<double>().swap(part_r[t]);
         }
     }
+    // Initial bond counts and weighted family volumes, both ends of each bond.
+    // Row i's own sums are taken in its row; the j ends are gathered per
+    // thread and added in thread order, so the result does not depend on timing.
     bf.initial_bonds.assign(n, 0);
     bf.initial_weighted_volume.assign(n, 0);
-    for (std::int64_t i = 0; i < n; ++i) {
-        for (std::int64_t b = bf.row_start[i]; b < bf.row_start[i + 1]; ++b) {
-            const std::int32_t j = bf.neighbour[b];
-            ++bf.initial_bonds[i];
-            ++bf.initial_bonds[j];
-            bf.initial_weighted_volume[i] += bf.weight[b] * body.volume[j];
-            bf.initial_weighted_volume[j] += bf.weight[b] * body.volume[i];
+    std::vector<std::vector<std::int32_t>> other_count(threads);
+    std::vector<std::vector<double>> other_volume(threads);
+#pragma omp parallel num_threads(threads)
+    {
+#pragma omp for schedule(static, 1)
+        for (int t = 0; t < threads; ++t) {
+            auto& cnt = other_count[t];
+            auto& vol = other_volume[t];
+            cnt.assign(n, 0);
+            vol.assign(n, 0.0);
+            for (std::int64_t i = block[t]; i < block[t + 1]; ++i) {
+                double own = 0;
+                for (std::int64_t b = bf.row_start[i]; b < bf.row_start[i + 1]; ++b) {
+                    const std::int32_t j = bf.neighbour[b];
+                    own += bf.weight[b] * body.volume[j];
+                    ++cnt[j];
+                    vol[j] += bf.weight[b] * body.volume[i];
+                }
+                cnt[i] += static_cast<std::int32_t>(bf.row_start[i + 1] - bf.row_start[i]);
+                vol[i] += own;
+            }
+        }  // implicit barrier
+#pragma omp for schedule(static)
+        for (std::int64_t p = 0; p < n; ++p) {
+            std::int32_t c_sum = 0;
+            double v_sum = 0;
+            for (int u = 0; u < threads; ++u) {
+                c_sum += other_count[u][p];
+                v_sum += other_volume[u][p];
+            }
+            bf.initial_bonds[p] = c_sum;
+            bf.initial_weighted_volume[p] = v_sum;
         }
     }
-    bf.neighbor_search_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    bf.neighbor_search_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return bf;
 }
 

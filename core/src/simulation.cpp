@@ -75,7 +75,7 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
     : cs(c),
       options(options),
       body(build_body(c)),
-      bonds(build_bond_family(body, c)),
+      bonds(build_bond_family(body, c, options.threads)),
       force(micromodulus(c), critical_stretch(c), options.threads) {
     const std::int64_t n = body.size();
     force.partition(bonds);
@@ -425,7 +425,7 @@ Checkpoint SimulationState::checkpoint() const {
     cp.progress = progress;
     cp.displacement = displacement;
     cp.velocity = velocity;
-    cp.bond_weight = bonds.weight;
+    cp.bond_weight.assign(bonds.weight.begin(), bonds.weight.end());
     cp.curve = curve;
     cp.iterations_per_increment = iterations_per_increment;
     return cp;

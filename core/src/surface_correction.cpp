@@ -34,7 +34,7 @@ void SimulationState::apply_surface_correction() {
         }
     }
     const double classical = 0.6 * cs.material.E * eps * eps;
-    initial_weight = bonds.weight;
+    initial_weight.assign(bonds.weight.begin(), bonds.weight.end());
     for (std::int64_t i = 0; i < n; ++i) {
         for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
             const std::int32_t j = bonds.neighbour[b];

@@ -5,11 +5,10 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace {
 
@@ -28,7 +27,8 @@ std::vector<std::map<std::string, std::string>> read_csv(const std::string& path
         std::stringstream ls(line);
         std::map<std::string, std::string> row;
         std::size_t k = 0;
-        for (std::string cell; std::getline(ls, cell, ',') && k < header.size(); ++k) row[header[k]] = cell;
+        for (std::string cell; std::getline(ls, cell, ',') && k < header.size(); ++k)
+            row[header[k]] = cell;
         rows.push_back(row);
     }
     return rows;
@@ -42,7 +42,8 @@ nlohmann::json validation() {
 TEST(ReproduceQuick, Table1HasTheDocumentedColumnsAndTheStudysRows) {
     const auto rows = read_csv(out + "/table1.csv");
     ASSERT_EQ(rows.size(), 4u);
-    for (const char* col : {"delta_y_mm", "delta_x_stage1_mm", "delta_x_at_max_mm", "max_fx_N", "study_max_fx_N", "rel_diff"})
+    for (const char* col : {"delta_y_mm", "delta_x_stage1_mm", "delta_x_at_max_mm", "max_fx_N",
+                            "study_max_fx_N", "rel_diff"})
         EXPECT_TRUE(rows[0].count(col)) << col;
     const double study[] = {827, 811, 754, 689};
     for (int k = 0; k < 4; ++k) {
@@ -53,15 +54,39 @@ TEST(ReproduceQuick, Table1HasTheDocumentedColumnsAndTheStudysRows) {
     }
 }
 
+TEST(ReproduceQuick, RateStudyRepeatsTable1AtTheMainRateAndAddsTheOtherRate) {
+    // The run asks for --rate-study 30000 beside the cases' own rate scale (3000).
+    const auto rows = read_csv(out + "/rate-study.csv");
+    const auto table = read_csv(out + "/table1.csv");
+    ASSERT_EQ(rows.size(), 8u);
+    ASSERT_EQ(table.size(), 4u);
+    for (int k = 0; k < 8; ++k) {
+        EXPECT_DOUBLE_EQ(std::stod(rows[k].at("rate_scale")), k < 4 ? 3000.0 : 30000.0);
+        EXPECT_DOUBLE_EQ(std::stod(rows[k].at("delta_y_mm")), k % 4);
+        EXPECT_GT(std::stod(rows[k].at("steps")), 0);
+    }
+    // The main rate's rows are the main runs, so they match Table 1 exactly.
+    for (int k = 0; k < 4; ++k)
+        for (const char* col : {"delta_x_stage1_mm", "delta_x_at_max_mm", "max_fx_N", "rel_diff"})
+            EXPECT_DOUBLE_EQ(std::stod(rows[k].at(col)), std::stod(table[k].at(col))) << col;
+    // Ten times the rate is a separate run: about a tenth of the steps.
+    for (int k = 0; k < 4; ++k) {
+        const double ratio = std::stod(rows[k + 4].at("steps")) / std::stod(rows[k].at("steps"));
+        EXPECT_NEAR(ratio, 0.1, 0.02) << "Delta_y = " << k;
+    }
+}
+
 TEST(ReproduceQuick, PreBendingLowersTheInPlaneTearingStrength) {
     // The study's conclusion: max F_x falls as Delta_y grows.
     const auto rows = read_csv(out + "/table1.csv");
     ASSERT_EQ(rows.size(), 4u);
     for (int k = 1; k < 4; ++k)
-        EXPECT_LT(std::stod(rows[k].at("max_fx_N")), std::stod(rows[k - 1].at("max_fx_N"))) << "Delta_y = " << k;
+        EXPECT_LT(std::stod(rows[k].at("max_fx_N")), std::stod(rows[k - 1].at("max_fx_N")))
+            << "Delta_y = " << k;
     // Stage 1 slides the rollers outward: Delta_x from stage 1 grows with Delta_y.
     for (int k = 1; k < 4; ++k)
-        EXPECT_GT(std::stod(rows[k].at("delta_x_stage1_mm")), std::stod(rows[k - 1].at("delta_x_stage1_mm")));
+        EXPECT_GT(std::stod(rows[k].at("delta_x_stage1_mm")),
+                  std::stod(rows[k - 1].at("delta_x_stage1_mm")));
 }
 
 TEST(ReproduceQuick, ModeICrackRunsFromTheNotchTipToTheApexAlongTheCentreLine) {
@@ -73,7 +98,8 @@ TEST(ReproduceQuick, ModeICrackRunsFromTheNotchTipToTheApexAlongTheCentreLine) {
     EXPECT_LT(path[0][1].get<double>(), 40.0 + 3 * h);
     // ... stays within a band of 3 spacings about x = 0 ...
     for (const auto& p : path) EXPECT_LE(std::fabs(p[0].get<double>()), 3 * h) << "at y = " << p[1];
-    // ... and reaches the loading zone (grip radius 2.5 h below the apex at 80 mm), give or take a band.
+    // ... and reaches the loading zone (grip radius 2.5 h below the apex at 80 mm), give or take a
+    // band.
     EXPECT_GE(v["mode1"]["crack_top_y_mm"].get<double>(), 80.0 - 2.5 * h - 2 * h);
 }
 
@@ -87,7 +113,8 @@ TEST(ReproduceQuick, ModeIPeakIsNearTheLefmEstimateFromTheModelsOwnG0) {
 }
 
 TEST(ReproduceQuick, ReportAndPlotsAreWritten) {
-    for (const char* f : {"report.md", "table1.md", "validation.json", "curves/scb-mode1.csv", "damage/scb-mode1-final.vtu"}) {
+    for (const char* f : {"report.md", "rate-study.csv", "table1.md", "validation.json",
+                          "curves/scb-mode1.csv", "damage/scb-mode1-final.vtu"}) {
         std::ifstream in(out + "/" + f);
         EXPECT_TRUE(in.good()) << f;
     }
@@ -96,6 +123,7 @@ TEST(ReproduceQuick, ReportAndPlotsAreWritten) {
     ss << report.rdbuf();
     EXPECT_NE(ss.str().find("thickness"), std::string::npos);
     EXPECT_NE(ss.str().find("LEFM"), std::string::npos);
+    EXPECT_NE(ss.str().find("Loading-rate study"), std::string::npos);
 }
 
 }  // namespace

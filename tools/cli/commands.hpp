@@ -31,6 +31,9 @@ struct ReproduceOptions {
     double rate_scale = 0;  // > 0: override every case's rate scale
     bool auto_dt = false;   // use 0.8 x the stable step instead of the cases' dt
     std::vector<std::string> only;
+    // Loading-rate study: the in-plane tearing cases again at each of these
+    // rate scales (one rate for all cases), tabulated beside Table 1.
+    std::vector<double> rate_study;
 };
 int reproduce_command(const ReproduceOptions& o);
 

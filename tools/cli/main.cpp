@@ -9,29 +9,44 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
 
     ValidateOptions vo;
-    auto* validate = app.add_subcommand("validate", "Check a case file and print what it discretizes to");
+    auto* validate =
+        app.add_subcommand("validate", "Check a case file and print what it discretizes to");
     validate->add_option("case", vo.case_path, "Case file (JSON)")->required();
     validate->add_flag("--json", vo.json, "Machine-readable output");
-    validate->add_option("--max-particles", vo.max_particles, "Reject cases with more particles")->capture_default_str();
+    validate->add_option("--max-particles", vo.max_particles, "Reject cases with more particles")
+        ->capture_default_str();
 
     RunCommandOptions ro;
     auto* run = app.add_subcommand("run", "Run a case and write its results");
     run->add_option("case", ro.case_path, "Case file (JSON)")->required();
     run->add_option("--out", ro.out_dir, "Output directory")->required();
-    run->add_option("--threads", ro.threads, "OpenMP threads (0: all cores)")->capture_default_str();
+    run->add_option("--threads", ro.threads, "OpenMP threads (0: all cores)")
+        ->capture_default_str();
     run->add_flag("--quiet", ro.quiet, "No progress output");
-    run->add_option("--max-particles", ro.max_particles, "Reject cases with more particles")->capture_default_str();
+    run->add_option("--max-particles", ro.max_particles, "Reject cases with more particles")
+        ->capture_default_str();
 
     ReproduceOptions po;
     po.cases_dir = PERIDYN_DEFAULT_CASES_DIR;
-    auto* reproduce = app.add_subcommand("reproduce", "Run every study case; write tables, curves, plots and a report");
+    auto* reproduce = app.add_subcommand(
+        "reproduce", "Run every study case; write tables, curves, plots and a report");
     reproduce->add_option("--out", po.out_dir, "Output directory")->required();
     reproduce->add_flag("--quick", po.quick, "Twice the study's spacing (for CI; about 8x faster)");
-    reproduce->add_option("--threads", po.threads, "OpenMP threads (0: all cores)")->capture_default_str();
-    reproduce->add_option("--cases", po.cases_dir, "Folder of the study's case files")->capture_default_str();
-    reproduce->add_option("--rate-scale", po.rate_scale, "Override every case's loading-rate scale");
-    reproduce->add_flag("--auto-dt", po.auto_dt, "Use 0.8 x the stable time step instead of the cases' dt");
+    reproduce->add_option("--threads", po.threads, "OpenMP threads (0: all cores)")
+        ->capture_default_str();
+    reproduce->add_option("--cases", po.cases_dir, "Folder of the study's case files")
+        ->capture_default_str();
+    reproduce->add_option("--rate-scale", po.rate_scale,
+                          "Override every case's loading-rate scale");
+    reproduce->add_flag("--auto-dt", po.auto_dt,
+                        "Use 0.8 x the stable time step instead of the cases' dt");
     reproduce->add_option("--only", po.only, "Run only these cases (names)")->delimiter(',');
+    reproduce
+        ->add_option("--rate-study", po.rate_study,
+                     "Also run the in-plane tearing cases at these rate scales (comma-separated), "
+                     "one rate for all cases, and tabulate them beside Table 1")
+        ->delimiter(',')
+        ->check(CLI::PositiveNumber);
 
     try {
         app.parse(argc, argv);

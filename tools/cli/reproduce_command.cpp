@@ -31,7 +31,8 @@ struct StudyRow {
     int dy_mm;
     double dx_stage1_mm, dx_at_max_mm, max_fx_N;
 };
-constexpr StudyRow study_table1[] = {{0, 0.00, 3.36, 827}, {1, 0.59, 3.44, 811}, {2, 1.43, 3.57, 754}, {3, 2.26, 4.36, 689}};
+constexpr StudyRow study_table1[] = {
+    {0, 0.00, 3.36, 827}, {1, 0.59, 3.44, 811}, {2, 1.43, 3.57, 754}, {3, 2.26, 4.36, 689}};
 
 struct CaseRun {
     std::string name;
@@ -52,7 +53,8 @@ json coarsen(json doc, double factor) {
         d["thickness"]["layer_spacing"] = d["thickness"]["layer_spacing"].get<double>() * factor;
     for (auto& [name, r] : doc["regions"].items())
         if (r.contains("radius")) r["radius"] = r["radius"].get<double>() * factor;
-    if (doc["solver"].contains("dt")) doc["solver"].erase("dt");  // the coarse body's own stable step
+    if (doc["solver"].contains("dt"))
+        doc["solver"].erase("dt");  // the coarse body's own stable step
     return doc;
 }
 
@@ -100,14 +102,31 @@ Peak peak_of(const std::vector<CurvePoint>& curve, std::size_t o, int stage) {
     return p;
 }
 
+// Table 1's quantities of one in-plane tearing run: Delta_x at the end of the
+// pre-bend stage and the tearing stage's peak of F_x.
+struct TearXRow {
+    double dx_stage1_m = 0;
+    Peak peak;
+};
+TearXRow tear_x_row(const Case& c, const std::vector<CurvePoint>& curve, std::size_t o) {
+    TearXRow row;
+    const int tear_stage = int(c.stages.size()) - 1;
+    for (const auto& p : curve)
+        if (p.stage_index == tear_stage - 1) row.dx_stage1_m = p.displacement_m[o];
+    row.peak = peak_of(curve, o, tear_stage);
+    return row;
+}
+
 // Linear interpolation of |force| at |displacement| = target within a stage; NaN if not reached.
 double force_at(const std::vector<CurvePoint>& curve, std::size_t o, int stage, double target) {
     for (std::size_t k = 1; k < curve.size(); ++k) {
         if (curve[k].stage_index != stage || curve[k - 1].stage_index != stage) continue;
-        const double a = std::fabs(curve[k - 1].displacement_m[o]), b = std::fabs(curve[k].displacement_m[o]);
+        const double a = std::fabs(curve[k - 1].displacement_m[o]),
+                     b = std::fabs(curve[k].displacement_m[o]);
         if ((a - target) * (b - target) <= 0 && a != b) {
             const double t = (target - a) / (b - a);
-            return std::fabs(curve[k - 1].force_N[o]) * (1 - t) + std::fabs(curve[k].force_N[o]) * t;
+            return std::fabs(curve[k - 1].force_N[o]) * (1 - t) +
+                   std::fabs(curve[k].force_N[o]) * t;
         }
     }
     return std::nan("");
@@ -135,7 +154,8 @@ void write_curve(const fs::path& path, const CaseRun& r) {
 
 void write_damage_vtu(const fs::path& path, const ParticleState& s) {
     std::vector<float> damage(s.damage.begin(), s.damage.end()), u(3 * s.x.size());
-    for (std::size_t i = 0; i < s.x.size(); ++i) u[3 * i] = s.ux[i], u[3 * i + 1] = s.uy[i], u[3 * i + 2] = s.uz[i];
+    for (std::size_t i = 0; i < s.x.size(); ++i)
+        u[3 * i] = s.ux[i], u[3 * i + 1] = s.uy[i], u[3 * i + 2] = s.uz[i];
     std::ofstream out(path, std::ios::binary);
     write_vtu(out, s.x, s.y, s.z, damage, u);
 }
@@ -147,7 +167,8 @@ void write_damage_xy(const fs::path& path, const ParticleState& s) {
     std::ofstream out(path);
     out << "# x_mm y_mm damage (layer z = " << zmid << " m)\n";
     for (std::size_t i = 0; i < s.x.size(); ++i)
-        if (std::fabs(s.z[i] - zmid) < 1e-9) out << s.x[i] * 1e3 << ' ' << s.y[i] * 1e3 << ' ' << s.damage[i] << '\n';
+        if (std::fabs(s.z[i] - zmid) < 1e-9)
+            out << s.x[i] * 1e3 << ' ' << s.y[i] * 1e3 << ' ' << s.damage[i] << '\n';
 }
 
 bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
@@ -159,67 +180,89 @@ void run_gnuplot(const fs::path& dir, const std::string& script) {
         out << script;
     }
     const std::string cmd = "cd '" + dir.string() + "' && gnuplot plots.gp 2> gnuplot.log";
-    if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "warning: gnuplot failed, see %s\n", (dir / "gnuplot.log").c_str());
+    if (std::system(cmd.c_str()) != 0)
+        std::fprintf(stderr, "warning: gnuplot failed, see %s\n", (dir / "gnuplot.log").c_str());
 }
-
 
 // Each qualitative conclusion of the study, checked against this run's numbers.
 std::string comparison_with_study(const json& v, const std::vector<double>& max_fx) {
     std::ostringstream md;
     auto verdict = [](bool holds) { return holds ? "reproduced" : "**not reproduced**"; };
-    md << "## Comparison with the study\n\n| the study's conclusion | this run | verdict |\n|---|---|---|\n";
+    md << "## Comparison with the study\n\n| the study's conclusion | this run | verdict "
+          "|\n|---|---|---|\n";
     if (max_fx.size() == 4) {
         bool falls = true;
         for (int k = 1; k < 4; ++k) falls &= max_fx[k] < max_fx[k - 1];
         const double drop = 100 * (max_fx[3] - max_fx[0]) / max_fx[0];
-        md << "| pre-bending lowers in-plane tearing strength, about 17% at Delta_y = 3 mm | max F_x "
-           << fixed(max_fx[0], 0) << " -> " << fixed(max_fx[3], 0) << " N (" << fixed(drop, 1) << "%) | "
-           << verdict(falls) << (falls && std::fabs(drop + 16.7) > 8 ? ", but the drop is larger" : "") << " |\n";
+        md << "| pre-bending lowers in-plane tearing strength, about 17% at Delta_y = 3 mm | max "
+              "F_x "
+           << fixed(max_fx[0], 0) << " -> " << fixed(max_fx[3], 0) << " N (" << fixed(drop, 1)
+           << "%) | " << verdict(falls)
+           << (falls && std::fabs(drop + 16.7) > 8 ? ", but the drop is larger" : "") << " |\n";
     }
     auto fz20 = [&](const std::string& name) {
-        return v.contains(name) && v[name]["fz_at_20mm_N"].is_number() ? v[name]["fz_at_20mm_N"].get<double>()
-                                                                       : std::nan("");
+        return v.contains(name) && v[name]["fz_at_20mm_N"].is_number()
+                   ? v[name]["fz_at_20mm_N"].get<double>()
+                   : std::nan("");
     };
     if (v.contains("tear-z-dy0") && v.contains("tear-z-dy3")) {
         const double a = fz20("tear-z-dy0"), b = fz20("tear-z-dy3");
-        md << "| pre-bending raises the through-thickness tearing resistance | F_z at Delta_z = 20 mm: " << fixed(a, 1)
-           << " N (Delta_y = 0) -> " << fixed(b, 1) << " N (Delta_y = 3 mm) | " << verdict(b > a) << " |\n";
+        md << "| pre-bending raises the through-thickness tearing resistance | F_z at Delta_z = 20 "
+              "mm: "
+           << fixed(a, 1) << " N (Delta_y = 0) -> " << fixed(b, 1) << " N (Delta_y = 3 mm) | "
+           << verdict(b > a) << " |\n";
     }
     if (v.contains("tear-z-dy0") && v.contains("tear-z-confined")) {
         const double a = v["tear-z-dy0"]["max_fz_N"], b = v["tear-z-confined"]["max_fz_N"];
-        md << "| confinement (u_x = 0) lowers the through-thickness tearing strength | max F_z " << fixed(a, 0)
-           << " N unconfined, " << fixed(b, 0) << " N confined | " << verdict(b < a) << " |\n";
+        md << "| confinement (u_x = 0) lowers the through-thickness tearing strength | max F_z "
+           << fixed(a, 0) << " N unconfined, " << fixed(b, 0) << " N confined | " << verdict(b < a)
+           << " |\n";
     }
     if (v.contains("mixed") && v["mixed"].contains("crack_angle_deg")) {
         const double angle = v["mixed"]["crack_angle_deg"];
-        md << "| the mixed-mode crack leaves the notch tip at an angle | " << fixed(angle, 1) << " deg | "
-           << verdict(std::fabs(angle) >= 10) << " |\n";
+        md << "| the mixed-mode crack leaves the notch tip at an angle | " << fixed(angle, 1)
+           << " deg | " << verdict(std::fabs(angle) >= 10) << " |\n";
     }
     if (v.contains("mode1") && v["mode1"].contains("crack_top_y_mm")) {
         md << "| the mode-I crack runs straight from the notch tip to the apex | reaches y = "
            << fixed(v["mode1"]["crack_top_y_mm"].get<double>(), 1) << " mm, max |x| "
            << fixed(v["mode1"]["crack_max_abs_x_mm"].get<double>(), 1) << " mm | "
-           << verdict(v["mode1"]["crack_top_y_mm"].get<double>() > 65 && v["mode1"]["crack_max_abs_x_mm"].get<double>() < 8)
+           << verdict(v["mode1"]["crack_top_y_mm"].get<double>() > 65 &&
+                      v["mode1"]["crack_max_abs_x_mm"].get<double>() < 8)
            << " |\n";
     }
-    md << "\nLikely reasons where the model and the study part (none of them tuned away; every case uses the same "
+    md << "\nLikely reasons where the model and the study part (none of them tuned away; every "
+          "case uses the same "
           "parameters):\n\n"
-          "- **Rate.** The study's curves peak at 3.4-4.4 mm of Delta_x, several times what a quasi-static model "
-          "of this stiffness needs; an explicit run far above the physical rate, with the grips running ahead of "
-          "the body, is one explanation. Here the rate scale is 3000 with light damping, and the coarse mode-I "
-          "test shows curves at rate scales 375 and 750 within 5% of adaptive dynamic relaxation; faster runs "
+          "- **Rate.** The study's curves peak at 3.4-4.4 mm of Delta_x, several times what a "
+          "quasi-static model "
+          "of this stiffness needs; an explicit run far above the physical rate, with the grips "
+          "running ahead of "
+          "the body, is one explanation. Here the rate scale is 3000 with light damping, and the "
+          "coarse mode-I "
+          "test shows curves at rate scales 375 and 750 within 5% of adaptive dynamic relaxation; "
+          "faster runs "
           "depart from it.\n"
-          "- **Pre-bending cracks the specimen.** With s0 = sigma_max / E the mode-I peak comes at about 1.4 mm of "
-          "apex travel (quick) and the crack then runs to the apex, so Delta_y = 2-3 mm leaves little ligament for "
+          "- **Pre-bending cracks the specimen.** With s0 = sigma_max / E the mode-I peak comes at "
+          "about 1.4 mm of "
+          "apex travel (quick) and the crack then runs to the apex, so Delta_y = 2-3 mm leaves "
+          "little ligament for "
           "tearing: max F_x falls far more than the study's 17%.\n"
-          "- **Thickness.** Three particle layers over 20 mm cannot resolve a through-thickness (mode III) crack: "
-          "the z tearing here is mostly shear of three bonded sheets, and the first broken bonds appear at the "
-          "grips. A true 3D lattice (`thickness: lattice`) is the case format's answer; it is not run here.\n"
-          "- **Boundary conditions the study leaves open.** The grips (2.5 spacings), the apex held in x, y and z "
-          "during tearing (free in x, the anti-symmetric z drive is a rigid rotation), and Delta_x / Delta_z as "
-          "one support's displacement are decisions; confinement u_x = 0 blocks the rotation that relieves the "
+          "- **Thickness.** Three particle layers over 20 mm cannot resolve a through-thickness "
+          "(mode III) crack: "
+          "the z tearing here is mostly shear of three bonded sheets, and the first broken bonds "
+          "appear at the "
+          "grips. A true 3D lattice (`thickness: lattice`) is the case format's answer; it is not "
+          "run here.\n"
+          "- **Boundary conditions the study leaves open.** The grips (2.5 spacings), the apex "
+          "held in x, y and z "
+          "during tearing (free in x, the anti-symmetric z drive is a rigid rotation), and Delta_x "
+          "/ Delta_z as "
+          "one support's displacement are decisions; confinement u_x = 0 blocks the rotation that "
+          "relieves the "
           "unconfined specimen, which is why it raises F_z here.\n"
-          "- **Horizon.** G0 = pi c s0^2 delta^5 / 10 grows with the horizon, so the quick run (delta = 7.5 mm) "
+          "- **Horizon.** G0 = pi c s0^2 delta^5 / 10 grows with the horizon, so the quick run "
+          "(delta = 7.5 mm) "
           "is tougher than the full one (3.75 mm).\n\n";
     return md.str();
 }
@@ -235,15 +278,16 @@ int reproduce_command(const ReproduceOptions& o) {
         std::fprintf(stderr, "cannot create %s: %s\n", o.out_dir.c_str(), ec.message().c_str());
         return io_error;
     }
-    const std::vector<std::string> names = {"scb-mode1",  "scb-mixed",  "tear-x-dy0", "tear-x-dy1",
-                                            "tear-x-dy2", "tear-x-dy3", "tear-z-dy0", "tear-z-dy1",
-                                            "tear-z-dy2", "tear-z-dy3", "tear-z-confined"};
+    const std::vector<std::string> names = {
+        "scb-mode1",  "scb-mixed",  "tear-x-dy0", "tear-x-dy1", "tear-x-dy2",     "tear-x-dy3",
+        "tear-z-dy0", "tear-z-dy1", "tear-z-dy2", "tear-z-dy3", "tear-z-confined"};
     const double factor = o.quick ? 2.0 : 1.0;
 
     // Load and transform every case first, so a bad file stops the run before any work.
     std::vector<CaseRun> runs;
     for (const auto& name : names) {
-        if (!o.only.empty() && std::find(o.only.begin(), o.only.end(), name) == o.only.end()) continue;
+        if (!o.only.empty() && std::find(o.only.begin(), o.only.end(), name) == o.only.end())
+            continue;
         const fs::path file = fs::path(o.cases_dir) / (name + ".json");
         std::ifstream in(file);
         if (!in) {
@@ -264,7 +308,8 @@ int reproduce_command(const ReproduceOptions& o) {
         doc["outputs"]["snapshot_every"] = 0;
         auto loaded = load_case(doc);
         if (!loaded.ok()) {
-            for (const auto& e : loaded.errors) std::fprintf(stderr, "%s: %s\n", file.c_str(), e.to_string().c_str());
+            for (const auto& e : loaded.errors)
+                std::fprintf(stderr, "%s: %s\n", file.c_str(), e.to_string().c_str());
             return invalid_case;
         }
         runs.push_back({name, doc, *loaded.value, {}, {}, {}, 0});
@@ -308,7 +353,8 @@ int reproduce_command(const ReproduceOptions& o) {
         bar.finish();
         std::fprintf(stderr, "%-16s %s  %lld particles  %lld steps  %.1f s\n", r.name.c_str(),
                      r.summary.to_json()["status"].get<std::string>().c_str(),
-                     static_cast<long long>(r.summary.particles), static_cast<long long>(r.summary.steps), r.wall_s);
+                     static_cast<long long>(r.summary.particles),
+                     static_cast<long long>(r.summary.steps), r.wall_s);
         for (const auto& m : obs.messages) std::fprintf(stderr, "  warning: %s\n", m.c_str());
         if (r.summary.status != RunSummary::Status::succeeded) {
             std::fprintf(stderr, "%s failed: %s\n", r.name.c_str(), r.summary.error.c_str());
@@ -317,9 +363,11 @@ int reproduce_command(const ReproduceOptions& o) {
         write_curve(out / "curves" / (r.name + ".csv"), r);
         write_damage_vtu(out / "damage" / (r.name + "-final.vtu"), r.final_state);
         write_damage_xy(out / "damage" / (r.name + "-final.xyd"), r.final_state);
-        std::ofstream(out / "curves" / (r.name + ".summary.json")) << r.summary.to_json().dump(2) << '\n';
+        std::ofstream(out / "curves" / (r.name + ".summary.json"))
+            << r.summary.to_json().dump(2) << '\n';
     }
-    const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count();
+    const double total_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count();
 
     auto find = [&](const std::string& name) -> CaseRun* {
         for (auto& r : runs)
@@ -338,7 +386,8 @@ int reproduce_command(const ReproduceOptions& o) {
     const double E = any->material.E;
     const double s0 = critical_stretch(*any), cmicro = micromodulus(*any);
     const double G0 = pmb::energy_release_rate(cmicro, s0, delta);
-    const double R = any->geometry.radius, t = any->geometry.thickness, a = any->geometry.notch_length;
+    const double R = any->geometry.radius, t = any->geometry.thickness,
+                 a = any->geometry.notch_length;
 
     // Mode I and mixed mode: peaks, crack paths, LEFM.
     std::ostringstream bending_md;
@@ -359,55 +408,152 @@ int reproduce_command(const ReproduceOptions& o) {
         validation[key]["crack_path_mm"] = pts;
         std::ofstream cp(out / "curves" / (name + "-crack-path.csv"));
         cp << "x_mm,y_mm,particles\n";
-        for (const auto& q : path.points) cp << q.x_m * 1e3 << ',' << q.y_m * 1e3 << ',' << q.particles << '\n';
+        for (const auto& q : path.points)
+            cp << q.x_m * 1e3 << ',' << q.y_m * 1e3 << ',' << q.particles << '\n';
         bending_md << "| " << name << " | " << fixed(std::fabs(p.force_N), 0) << " | "
-                   << fixed(std::fabs(p.displacement_m) * 1e3, 3) << " | " << fixed(path.angle_at_start_deg, 1)
-                   << " | " << fixed(path.top_y_m * 1e3, 1) << " | " << fixed(path.max_abs_x_m * 1e3, 1) << " |\n";
+                   << fixed(std::fabs(p.displacement_m) * 1e3, 3) << " | "
+                   << fixed(path.angle_at_start_deg, 1) << " | " << fixed(path.top_y_m * 1e3, 1)
+                   << " | " << fixed(path.max_abs_x_m * 1e3, 1) << " |\n";
     }
     // LEFM: K_Ic = Y P sqrt(pi a) / (2 R t), K_Ic = sqrt(E G0), Y = 6.1 for a/R = 0.5, S/R = 0.75.
     const double Y = 6.1;
     const double K_Ic = std::sqrt(E * G0);
     const double P_lefm = K_Ic * 2 * R * t / (Y * std::sqrt(std::numbers::pi * a));
     validation["mode1"]["lefm_peak_N"] = P_lefm;
-    validation["model"] = {{"G0_J_m2", G0},        {"K_Ic_Pa_sqrt_m", K_Ic}, {"critical_stretch", s0},
-                           {"micromodulus", cmicro}, {"horizon_m", delta},    {"spacing_m", h}};
+    validation["model"] = {{"G0_J_m2", G0},          {"K_Ic_Pa_sqrt_m", K_Ic},
+                           {"critical_stretch", s0}, {"micromodulus", cmicro},
+                           {"horizon_m", delta},     {"spacing_m", h}};
 
     // Table 1: in-plane tearing.
     std::ofstream t1csv(out / "table1.csv");
     t1csv.precision(10);
-    t1csv << "delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_stage1_mm,study_delta_x_at_max_mm,"
+    t1csv << "delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_stage1_mm,"
+             "study_delta_x_at_max_mm,"
              "study_max_fx_N,rel_diff\n";
     std::ostringstream t1md;
-    t1md << "| Delta_y (mm) | Delta_x stage 1 (mm) | study | total Delta_x at max F_x (mm) | study | max F_x (N) | study | rel. diff |\n"
+    t1md << "| Delta_y (mm) | Delta_x stage 1 (mm) | study | total Delta_x at max F_x (mm) | study "
+            "| max F_x (N) | study | rel. diff |\n"
          << "|---|---|---|---|---|---|---|---|\n";
     std::vector<double> max_fx;
     for (const auto& row : study_table1) {
         CaseRun* r = find("tear-x-dy" + std::to_string(row.dy_mm));
         if (!r) continue;
-        const auto o = observable_index(r->c, "right_support_Fx");
-        const int tear_stage = int(r->c.stages.size()) - 1;
-        double dx1 = 0;
-        for (const auto& p : r->curve)
-            if (p.stage_index == tear_stage - 1) dx1 = p.displacement_m[o];
-        const Peak p = peak_of(r->curve, o, tear_stage);
+        const TearXRow tx = tear_x_row(r->c, r->curve, observable_index(r->c, "right_support_Fx"));
+        const double dx1 = tx.dx_stage1_m;
+        const Peak& p = tx.peak;
         const double rel = (std::fabs(p.force_N) - row.max_fx_N) / row.max_fx_N;
         max_fx.push_back(std::fabs(p.force_N));
-        t1csv << row.dy_mm << ',' << dx1 * 1e3 << ',' << p.displacement_m * 1e3 << ',' << std::fabs(p.force_N) << ','
-              << row.dx_stage1_mm << ',' << row.dx_at_max_mm << ',' << row.max_fx_N << ',' << rel << '\n';
-        t1md << "| " << row.dy_mm << " | " << fixed(dx1 * 1e3, 2) << " | " << fixed(row.dx_stage1_mm, 2) << " | "
-             << fixed(p.displacement_m * 1e3, 2) << " | " << fixed(row.dx_at_max_mm, 2) << " | "
-             << fixed(std::fabs(p.force_N), 0) << " | " << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% |\n";
+        t1csv << row.dy_mm << ',' << dx1 * 1e3 << ',' << p.displacement_m * 1e3 << ','
+              << std::fabs(p.force_N) << ',' << row.dx_stage1_mm << ',' << row.dx_at_max_mm << ','
+              << row.max_fx_N << ',' << rel << '\n';
+        t1md << "| " << row.dy_mm << " | " << fixed(dx1 * 1e3, 2) << " | "
+             << fixed(row.dx_stage1_mm, 2) << " | " << fixed(p.displacement_m * 1e3, 2) << " | "
+             << fixed(row.dx_at_max_mm, 2) << " | " << fixed(std::fabs(p.force_N), 0) << " | "
+             << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% |\n";
     }
     std::ofstream(out / "table1.md") << t1md.str();
+
+    // Loading-rate study: the same tearing cases, every stage at one higher rate.
+    std::ostringstream ratemd;
+    if (!o.rate_study.empty()) {
+        std::ofstream rcsv(out / "rate-study.csv");
+        rcsv.precision(10);
+        rcsv << "rate_scale,delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_"
+                "at_max_mm,"
+                "study_max_fx_N,rel_diff,steps,wall_s\n";
+        ratemd << "| rate scale | tearing rate (mm/min) | Delta_y (mm) | Delta_x stage 1 (mm) | "
+                  "study | Delta_x at max F_x (mm) "
+                  "| study | max F_x (N) | study | rel. diff "
+                  "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+        std::map<double, std::vector<double>> fx_at, dx_at;  // per scale, per Delta_y
+        std::vector<double> scales{runs.front().c.solver.rate_scale};
+        scales.insert(scales.end(), o.rate_study.begin(), o.rate_study.end());
+        for (std::size_t si = 0; si < scales.size(); ++si) {
+            const double scale = scales[si];
+            for (const auto& row : study_table1) {
+                CaseRun* base = find("tear-x-dy" + std::to_string(row.dy_mm));
+                if (!base) continue;
+                std::vector<CurvePoint> curve = base->curve;
+                std::int64_t steps = base->summary.steps;
+                double wall = base->wall_s;
+                Case c = base->c;
+                if (si > 0) {
+                    json doc = base->document;
+                    doc["solver"]["rate_scale"] = scale;
+                    doc["solver"].erase("dt");
+                    // The same curve resolution in displacement: fewer steps per point at a higher
+                    // rate.
+                    const double every =
+                        doc["outputs"].value("curve_every", 1) * scales.front() / scale;
+                    doc["outputs"]["curve_every"] = std::max<std::int64_t>(1, std::llround(every));
+                    auto loaded = load_case(doc);
+                    if (!loaded.ok()) {
+                        for (const auto& e : loaded.errors)
+                            std::fprintf(stderr, "rate study: %s\n", e.to_string().c_str());
+                        return invalid_case;
+                    }
+                    c = *loaded.value;
+                    const std::string label = base->name + " x" + num(scale, 3);
+                    ReproduceObserver obs(bar, int(row.dy_mm), 4, label);
+                    const auto t0 = std::chrono::steady_clock::now();
+                    Simulation sim(c, RunOptions{o.threads, 0.5});
+                    const RunSummary s = sim.run(obs);
+                    bar.finish();
+                    wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                               .count();
+                    std::fprintf(stderr, "%-24s %s  %lld steps  %.1f s\n", label.c_str(),
+                                 s.to_json()["status"].get<std::string>().c_str(),
+                                 static_cast<long long>(s.steps), wall);
+                    if (s.status != RunSummary::Status::succeeded) {
+                        std::fprintf(stderr, "%s failed: %s\n", label.c_str(), s.error.c_str());
+                        return run_failed;
+                    }
+                    curve = sim.curve();
+                    steps = s.steps;
+                    CaseRun tmp{label, doc, c, s, curve, {}, wall};
+                    write_curve(out / "curves" / (base->name + "-rate" + num(scale, 3) + ".csv"),
+                                tmp);
+                }
+                const TearXRow tx = tear_x_row(c, curve, observable_index(c, "right_support_Fx"));
+                const double fx = std::fabs(tx.peak.force_N);
+                const double rel = (fx - row.max_fx_N) / row.max_fx_N;
+                fx_at[scale].push_back(fx);
+                dx_at[scale].push_back(tx.peak.displacement_m * 1e3);
+                rcsv << scale << ',' << row.dy_mm << ',' << tx.dx_stage1_m * 1e3 << ','
+                     << tx.peak.displacement_m * 1e3 << ',' << fx << ',' << row.dx_at_max_mm << ','
+                     << row.max_fx_N << ',' << rel << ',' << steps << ',' << wall << '\n';
+                ratemd << "| " << num(scale, 3) << (si == 0 ? " (main runs)" : "") << " | "
+                       << num(20 * scale, 3) << " | " << row.dy_mm << " | "
+                       << fixed(tx.dx_stage1_m * 1e3, 2) << " | " << fixed(row.dx_stage1_mm, 2)
+                       << " | " << fixed(tx.peak.displacement_m * 1e3, 2) << " | "
+                       << fixed(row.dx_at_max_mm, 2) << " | " << fixed(fx, 0) << " | "
+                       << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% |\n";
+            }
+        }
+        ratemd << "\n";
+        for (const double scale : scales) {
+            const auto& f = fx_at[scale];
+            const auto& x = dx_at[scale];
+            if (f.size() != 4) continue;
+            ratemd << "- rate scale " << num(scale, 3) << ": max F_x " << fixed(f[0], 0)
+                   << " N at Delta_y = 0 (study 827), "
+                   << "Delta_x at max " << fixed(x[0], 2)
+                   << " mm (study 3.36); pre-bending to 3 mm changes max F_x by "
+                   << fixed(100 * (f[3] - f[0]) / f[0], 1) << "% (study -16.7%).\n";
+        }
+    }
 
     // Through-thickness tearing.
     std::ofstream tz(out / "tear-z.csv");
     tz.precision(10);
-    tz << "delta_y_mm,confined,max_fz_N,delta_z_at_max_mm,fz_at_20mm_N,first_break_dz_mm,separation_dz_mm\n";
+    tz << "delta_y_mm,confined,max_fz_N,delta_z_at_max_mm,fz_at_20mm_N,first_break_dz_mm,"
+          "separation_dz_mm\n";
     std::ostringstream tzmd;
-    tzmd << "| case | Delta_y (mm) | confined | max F_z (N) | Delta_z at max (mm) | F_z at Delta_z = 20 mm (N) | first broken bond at Delta_z (mm) | separation at Delta_z (mm) |\n"
+    tzmd << "| case | Delta_y (mm) | confined | max F_z (N) | Delta_z at max (mm) | F_z at Delta_z "
+            "= 20 mm (N) | first broken bond at Delta_z (mm) | separation at Delta_z (mm) |\n"
          << "|---|---|---|---|---|---|---|---|\n";
-    for (const std::string name : {"tear-z-dy0", "tear-z-dy1", "tear-z-dy2", "tear-z-dy3", "tear-z-confined"}) {
+    for (const std::string name :
+         {"tear-z-dy0", "tear-z-dy1", "tear-z-dy2", "tear-z-dy3", "tear-z-confined"}) {
         CaseRun* r = find(name);
         if (!r) continue;
         const bool confined = name == "tear-z-confined";
@@ -424,15 +570,20 @@ int reproduce_command(const ReproduceOptions& o) {
             const auto& q = r->curve[k];
             if (q.stage_index != tear_stage) continue;
             if (broken_at_start < 0) broken_at_start = k > 0 ? r->curve[k - 1].broken_bonds : 0;
-            if (std::isnan(first_break) && q.broken_bonds > broken_at_start) first_break = std::fabs(q.displacement_m[o]);
-            if (k > p.index && std::isnan(separation) && std::fabs(q.force_N[o]) < 0.02 * std::fabs(p.force_N))
+            if (std::isnan(first_break) && q.broken_bonds > broken_at_start)
+                first_break = std::fabs(q.displacement_m[o]);
+            if (k > p.index && std::isnan(separation) &&
+                std::fabs(q.force_N[o]) < 0.02 * std::fabs(p.force_N))
                 separation = std::fabs(q.displacement_m[o]);
-            if (!std::isnan(separation) && std::fabs(q.force_N[o]) >= 0.02 * std::fabs(p.force_N)) separation = std::nan("");
+            if (!std::isnan(separation) && std::fabs(q.force_N[o]) >= 0.02 * std::fabs(p.force_N))
+                separation = std::nan("");
         }
-        tz << dy << ',' << (confined ? 1 : 0) << ',' << std::fabs(p.force_N) << ',' << std::fabs(p.displacement_m) * 1e3 << ','
-           << f20 << ',' << first_break * 1e3 << ',' << separation * 1e3 << '\n';
-        tzmd << "| " << name << " | " << dy << " | " << (confined ? "yes" : "no") << " | " << fixed(std::fabs(p.force_N), 0)
-             << " | " << fixed(std::fabs(p.displacement_m) * 1e3, 2) << " | " << fixed(f20, 1) << " | "
+        tz << dy << ',' << (confined ? 1 : 0) << ',' << std::fabs(p.force_N) << ','
+           << std::fabs(p.displacement_m) * 1e3 << ',' << f20 << ',' << first_break * 1e3 << ','
+           << separation * 1e3 << '\n';
+        tzmd << "| " << name << " | " << dy << " | " << (confined ? "yes" : "no") << " | "
+             << fixed(std::fabs(p.force_N), 0) << " | "
+             << fixed(std::fabs(p.displacement_m) * 1e3, 2) << " | " << fixed(f20, 1) << " | "
              << fixed(first_break * 1e3, 2) << " | " << fixed(separation * 1e3, 2) << " |\n";
         validation[name]["max_fz_N"] = std::fabs(p.force_N);
         validation[name]["fz_at_20mm_N"] = std::isfinite(f20) ? json(f20) : json(nullptr);
@@ -443,38 +594,46 @@ int reproduce_command(const ReproduceOptions& o) {
     // Plots.
     if (have_gnuplot()) {
         std::ostringstream gp;
-        gp << "set terminal pngcairo size 900,600 noenhanced\nset datafile separator ','\nset key autotitle columnhead\n"
+        gp << "set terminal pngcairo size 900,600 noenhanced\nset datafile separator ','\nset key "
+              "autotitle columnhead\n"
            << "set grid\n";
         auto plot = [&](const std::string& png, const std::string& title, const std::string& xl,
-                        const std::vector<std::pair<std::string, std::string>>& series, const std::string& xcol,
-                        const std::string& ycol, double xsign) {
+                        const std::vector<std::pair<std::string, std::string>>& series,
+                        const std::string& xcol, const std::string& ycol, double xsign) {
             bool any_series = false;
-            for (const auto& [file, label] : series) any_series |= fs::exists(out / "curves" / file);
+            for (const auto& [file, label] : series)
+                any_series |= fs::exists(out / "curves" / file);
             if (!any_series) return;
             gp << "set output '" << png << "'\nset title '" << title << "'\nset xlabel '" << xl
                << "'\nset ylabel 'force (N)'\nplot ";
             bool first = true;
             for (const auto& [file, label] : series) {
                 if (!fs::exists(out / "curves" / file)) continue;
-                gp << (first ? "" : ", ") << "'curves/" << file << "' using (" << xsign << "*1000*column('" << xcol
-                   << "')):(abs(column('" << ycol << "'))) with lines lw 2 title '" << label << "'";
+                gp << (first ? "" : ", ") << "'curves/" << file << "' using (" << xsign
+                   << "*1000*column('" << xcol << "')):(abs(column('" << ycol
+                   << "'))) with lines lw 2 title '" << label << "'";
                 first = false;
             }
             gp << "\n";
         };
-        plot("mode1-mixed.png", "SCB bending: apex force vs apex displacement", "apex displacement -Delta_y (mm)",
-             {{"scb-mode1.csv", "mode I"}, {"scb-mixed.csv", "mixed mode"}}, "apex_Fy_displacement_m", "apex_Fy_force_N", -1);
+        plot("mode1-mixed.png", "SCB bending: apex force vs apex displacement",
+             "apex displacement -Delta_y (mm)",
+             {{"scb-mode1.csv", "mode I"}, {"scb-mixed.csv", "mixed mode"}},
+             "apex_Fy_displacement_m", "apex_Fy_force_N", -1);
         std::vector<std::pair<std::string, std::string>> tx, tzs;
         for (int dy = 0; dy < 4; ++dy) {
-            tx.push_back({"tear-x-dy" + std::to_string(dy) + ".csv", "Delta_y = " + std::to_string(dy) + " mm"});
-            tzs.push_back({"tear-z-dy" + std::to_string(dy) + ".csv", "Delta_y = " + std::to_string(dy) + " mm"});
+            tx.push_back({"tear-x-dy" + std::to_string(dy) + ".csv",
+                          "Delta_y = " + std::to_string(dy) + " mm"});
+            tzs.push_back({"tear-z-dy" + std::to_string(dy) + ".csv",
+                           "Delta_y = " + std::to_string(dy) + " mm"});
         }
         tzs.push_back({"tear-z-confined.csv", "confined (u_x = 0)"});
-        plot("tear-x.png", "In-plane tearing: F_x at the right support vs Delta_x", "Delta_x (mm)", tx,
-             "right_support_Fx_displacement_m", "right_support_Fx_force_N", 1);
+        plot("tear-x.png", "In-plane tearing: F_x at the right support vs Delta_x", "Delta_x (mm)",
+             tx, "right_support_Fx_displacement_m", "right_support_Fx_force_N", 1);
         plot("tear-z.png", "Through-thickness tearing: F_z vs Delta_z", "Delta_z (mm)", tzs,
              "right_support_Fz_displacement_m", "right_support_Fz_force_N", -1);
-        gp << "set datafile separator whitespace\nunset key\nset size ratio -1\nset palette defined (0 '#2040a0', 0.5 '#f0e040', 1 '#c01010')\n"
+        gp << "set datafile separator whitespace\nunset key\nset size ratio -1\nset palette "
+              "defined (0 '#2040a0', 0.5 '#f0e040', 1 '#c01010')\n"
            << "set cbrange [0:1]\nset xlabel 'x (mm)'\nset ylabel 'y (mm)'\n";
         for (const auto& r : runs)
             gp << "set output 'damage/" << r.name << "-final.png'\nset title 'damage, " << r.name
@@ -486,49 +645,76 @@ int reproduce_command(const ReproduceOptions& o) {
     // The report.
     const auto& d = any->discretization;
     report << "# peridyn reproduction of the PVC-foam SCB study\n\n"
-           << "Generated by `peridyn reproduce" << (o.quick ? " --quick" : "") << "` in " << fixed(total_s, 0)
-           << " s with " << (runs.front().summary.threads) << " thread(s).\n\n"
+           << "Generated by `peridyn reproduce" << (o.quick ? " --quick" : "") << "` in "
+           << fixed(total_s, 0) << " s with " << (runs.front().summary.threads) << " thread(s).\n\n"
            << "## Discretization and decisions\n\n"
-           << "- spacing h = " << h * 1e3 << " mm" << (o.quick ? " (quick: twice the study's 1.25 mm)" : " (the study's)")
-           << ", horizon delta = " << delta * 1e3 << " mm (3 h), " << runs.front().summary.particles << " particles, "
-           << runs.front().summary.bonds << " bonds.\n"
+           << "- spacing h = " << h * 1e3 << " mm"
+           << (o.quick ? " (quick: twice the study's 1.25 mm)" : " (the study's)")
+           << ", horizon delta = " << delta * 1e3 << " mm (3 h), " << runs.front().summary.particles
+           << " particles, " << runs.front().summary.bonds << " bonds.\n"
            << "- thickness: " << runs.front().summary.thickness_treatment << ".\n"
-           << "- volume correction: " << (d.partial_volume ? "partial (LAMMPS linear rule)" : "none")
+           << "- volume correction: "
+           << (d.partial_volume ? "partial (LAMMPS linear rule)" : "none")
            << "; surface correction: " << (d.surface_correction ? "energy method" : "none") << ".\n"
-           << "- material: E = " << E / 1e6 << " MPa, rho = " << any->material.density << " kg/m^3, s0 = sigma_max/E = "
-           << num(s0, 5) << "; micromodulus c = 12E/(pi delta^4) = " << num(cmicro, 5) << "; implied G0 = pi c s0^2 delta^5/10 = "
-           << num(G0, 4) << " J/m^2.\n"
+           << "- material: E = " << E / 1e6 << " MPa, rho = " << any->material.density
+           << " kg/m^3, s0 = sigma_max/E = " << num(s0, 5)
+           << "; micromodulus c = 12E/(pi delta^4) = " << num(cmicro, 5)
+           << "; implied G0 = pi c s0^2 delta^5/10 = " << num(G0, 4) << " J/m^2.\n"
            << "- solver: " << runs.front().summary.integrator << ", rate scale "
-           << num(runs.front().c.solver.rate_scale) << " (bending " << num(2.0 * runs.front().c.solver.rate_scale, 4)
-           << " mm/min, tearing " << num(20.0 * runs.front().c.solver.rate_scale, 4) << " mm/min), dt = "
-           << num(runs.front().summary.dt, 4) << " s (stable bound " << num(runs.front().summary.stable_dt, 4) << " s).\n"
-           << "- grips: every particle within " << num(runs.front().c.regions.at("apex").radius * 1e3, 4)
-           << " mm (2.5 spacings) of the loading or support line, through the thickness; mixed-mode left support at x = -15 mm;\n"
-           << "  in-plane tearing moves the supports apart (left -x, right +x), through-thickness tearing left +z, right -z;\n"
-           << "  Delta_x and Delta_z are the right support's mean displacement, F its reaction force.\n\n"
+           << num(runs.front().c.solver.rate_scale) << " (bending "
+           << num(2.0 * runs.front().c.solver.rate_scale, 4) << " mm/min, tearing "
+           << num(20.0 * runs.front().c.solver.rate_scale, 4)
+           << " mm/min), dt = " << num(runs.front().summary.dt, 4) << " s (stable bound "
+           << num(runs.front().summary.stable_dt, 4) << " s).\n"
+           << "- grips: every particle within "
+           << num(runs.front().c.regions.at("apex").radius * 1e3, 4)
+           << " mm (2.5 spacings) of the loading or support line, through the thickness; "
+              "mixed-mode left support at x = -15 mm;\n"
+           << "  in-plane tearing moves the supports apart (left -x, right +x), through-thickness "
+              "tearing left +z, right -z;\n"
+           << "  Delta_x and Delta_z are the right support's mean displacement, F its reaction "
+              "force.\n\n"
            << "## Mode I and mixed mode\n\n"
-           << "| case | peak force (N) | apex displacement at peak (mm) | crack angle at notch tip (deg from +y) | crack reaches y (mm) | max |x| of crack line (mm) |\n"
+           << "| case | peak force (N) | apex displacement at peak (mm) | crack angle at notch tip "
+              "(deg from +y) | crack reaches y (mm) | max |x| of crack line (mm) |\n"
            << "|---|---|---|---|---|---|\n"
            << bending_md.str() << "\n"
-           << "LEFM estimate of the mode-I peak from the model's own G0: K_Ic = sqrt(E G0) = " << num(K_Ic, 4)
-           << " Pa m^0.5, P = K_Ic 2 R t / (Y sqrt(pi a)) with Y = 6.1: **" << fixed(P_lefm, 0) << " N**";
+           << "LEFM estimate of the mode-I peak from the model's own G0: K_Ic = sqrt(E G0) = "
+           << num(K_Ic, 4) << " Pa m^0.5, P = K_Ic 2 R t / (Y sqrt(pi a)) with Y = 6.1: **"
+           << fixed(P_lefm, 0) << " N**";
     if (validation.contains("mode1") && validation["mode1"].contains("peak_N"))
-        report << " vs the model's " << fixed(validation["mode1"]["peak_N"].get<double>(), 0) << " N ("
-               << fixed(100 * (validation["mode1"]["peak_N"].get<double>() - P_lefm) / P_lefm, 1) << "%)";
+        report << " vs the model's " << fixed(validation["mode1"]["peak_N"].get<double>(), 0)
+               << " N ("
+               << fixed(100 * (validation["mode1"]["peak_N"].get<double>() - P_lefm) / P_lefm, 1)
+               << "%)";
     report << ".\n\n![bending](mode1-mixed.png)\n\n"
-           << "## In-plane tearing (Table 1)\n\n" << t1md.str() << "\n![tear-x](tear-x.png)\n\n";
+           << "## In-plane tearing (Table 1)\n\n"
+           << t1md.str() << "\n![tear-x](tear-x.png)\n\n";
     if (max_fx.size() == 4)
-        report << "Pre-bending to Delta_y = 3 mm changes max F_x by " << fixed(100 * (max_fx[3] - max_fx[0]) / max_fx[0], 1)
-               << "% (study: -16.7%).\n\n";
-    report << "## Through-thickness tearing\n\n" << tzmd.str() << "\n![tear-z](tear-z.png)\n\n"
-           << "Zones: no crack until the first broken bond of the tearing stage; crack propagation until complete "
+        report << "Pre-bending to Delta_y = 3 mm changes max F_x by "
+               << fixed(100 * (max_fx[3] - max_fx[0]) / max_fx[0], 1) << "% (study: -16.7%).\n\n";
+    if (!o.rate_study.empty())
+        report << "### Loading-rate study (labelled as such)\n\n"
+               << "The same four in-plane tearing cases, every stage run at one rate scale for all "
+                  "cases (the bending "
+                  "stage too), at the main runs' scale and at each scale given to `--rate-study`. "
+                  "Nothing else "
+                  "changes: this shows how loading rate alone moves the curves relative to the "
+                  "study's. "
+                  "Curves: `curves/tear-x-dyN-rateS.csv`; figures: `rate-study.csv`.\n\n"
+               << ratemd.str() << "\n";
+    report << "## Through-thickness tearing\n\n"
+           << tzmd.str() << "\n![tear-z](tear-z.png)\n\n"
+           << "Zones: no crack until the first broken bond of the tearing stage; crack propagation "
+              "until complete "
               "separation, taken as the force staying below 2% of its peak.\n\n"
            << comparison_with_study(validation, max_fx)
            << "## Run log\n\n| case | steps | wall (s) | broken bonds |\n|---|---|---|---|\n";
     for (const auto& r : runs)
         report << "| " << r.name << " | " << r.summary.steps << " | " << fixed(r.wall_s, 1) << " | "
                << r.summary.broken_bonds << " |\n";
-    report << "\nCurves: `curves/*.csv`; final damage fields: `damage/*-final.vtu` (ParaView) and `damage/*-final.png`.\n";
+    report << "\nCurves: `curves/*.csv`; final damage fields: `damage/*-final.vtu` (ParaView) and "
+              "`damage/*-final.png`.\n";
     std::ofstream(out / "report.md") << report.str();
     std::fprintf(stderr, "wrote %s (total %.0f s)\n", (out / "report.md").c_str(), total_s);
     return ok;

@@ -36,7 +36,7 @@ void PmbForce::partition(const BondFamily& bonds) {
         while (i < n && bonds.row_start[i] < target) ++i;
         row_block_[t] = i;
     }
-    scratch_.assign(threads_ > 1 ? threads_ - 1 : 0, std::vector<double>());
+    scratch_.assign(threads_ > 1 ? threads_ - 1 : 0, BigVector<double>());
     for (int t = 1; t < threads_; ++t) scratch_[t - 1].assign(3 * n, 0.0);
 }
 
@@ -162,16 +162,14 @@ std::int64_t accumulate_rows_avx512(std::int64_t lo, std::int64_t hi, const std:
 
 }  // namespace
 
-std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& position,
-                               const std::vector<double>& volume, std::vector<double>& force_density,
-                               bool breaking) {
-    const std::int64_t n = static_cast<std::int64_t>(volume.size());
+std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, const double* volume,
+                                   std::int64_t n, double* force_density, bool breaking) {
     const std::int64_t* row = bonds.row_start.data();
     const std::int32_t* nbr = bonds.neighbour.data();
     const double* len0 = bonds.length0.data();
     float* weight = bonds.weight.data();
-    const double* pos = position.data();
-    const double* vol = volume.data();
+    const double* pos = position;
+    const double* vol = volume;
     if (uniform_volume_ < 0) {
         uniform_volume_ = 1;
         for (std::int64_t i = 1; i < n; ++i)
@@ -185,7 +183,7 @@ std::int64_t PmbForce::compute(BondFamily& bonds, const std::vector<double>& pos
         const int t = omp_get_thread_num();
         const std::int64_t lo = row_block_[t], hi = row_block_[t + 1];
         // Thread t writes only to particles >= lo (j > i >= lo).
-        double* F = t == 0 ? force_density.data() : scratch_[t - 1].data();
+        double* F = t == 0 ? force_density : scratch_[t - 1].data();
         for (std::int64_t k = 3 * lo; k < 3 * n; ++k) F[k] = 0.0;
         auto rows = [&](auto uniform_volume, auto breaks) {
             constexpr bool U = decltype(uniform_volume)::value, B = decltype(breaks)::value;

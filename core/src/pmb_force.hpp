@@ -28,9 +28,15 @@ public:
     // before their force is applied. Returns the number of bonds broken now.
     // Deterministic for a given thread count.
     // With breaking = false no bond breaks (relaxation iterations of ADR).
-    std::int64_t compute(BondFamily& bonds, const std::vector<double>& position,
-                         const std::vector<double>& volume, std::vector<double>& force_density,
-                         bool breaking = true);
+    // Any contiguous containers (std::vector, BigVector) of 3N, N and 3N doubles.
+    template <class Position, class Volume, class Force>
+    std::int64_t compute(BondFamily& bonds, const Position& position, const Volume& volume, Force& force_density,
+                         bool breaking = true) {
+        return compute_raw(bonds, position.data(), volume.data(), static_cast<std::int64_t>(volume.size()),
+                           force_density.data(), breaking);
+    }
+    std::int64_t compute_raw(BondFamily& bonds, const double* position, const double* volume, std::int64_t n,
+                             double* force_density, bool breaking);
 
     // Breaks every intact bond stretched beyond s0 at `position`; returns how many.
     std::int64_t break_overstretched(BondFamily& bonds, const std::vector<double>& position) const;
@@ -44,7 +50,7 @@ private:
     int threads_;
     Kernel kernel_;
     std::vector<std::int64_t> row_block_;           // threads+1 row boundaries
-    std::vector<std::vector<double>> scratch_;      // per thread > 0: private force density
+    std::vector<BigVector<double>> scratch_;        // per thread > 0: private force density
     int uniform_volume_ = -1;                       // -1 unknown, 0 no, 1 all particles share V
 };
 

@@ -99,11 +99,12 @@ CellList make_cells(const Body& body, double delta) {
     return cl;
 }
 
-// Calls f(j, r) for every j > i within the horizon whose bond crosses no pre-crack, in ascending j.
+// Calls f(j, r) for every j > i (every j != i unless upper_only) within the horizon whose
+// bond crosses no pre-crack, in ascending j unless ascending is false (then in cell order).
 template <class F>
 void for_each_partner(const Body& body, const CellList& cl, const std::vector<Precrack>& cracks,
                       double delta2, std::int64_t i, std::vector<std::int32_t>& scratch, F&& f,
-                      bool upper_only = true) {
+                      bool upper_only = true, bool ascending = true) {
     const double* p = &body.reference[3 * i];
     std::int64_t ijk[3];
     cl.cell_of(p, ijk);
@@ -138,7 +139,7 @@ void for_each_partner(const Body& body, const CellList& cl, const std::vector<Pr
         }
     }
     // Ascending j (plain integers sort fast); |xi| is recomputed, exactly as above.
-    std::sort(scratch.begin(), scratch.end());
+    if (ascending) std::sort(scratch.begin(), scratch.end());
     for (const std::int32_t j : scratch) {
         const double* q = &body.reference[3 * std::int64_t(j)];
         const double d0 = q[0] - p[0], d1 = q[1] - p[1], d2 = q[2] - p[2];
@@ -182,7 +183,7 @@ FamilyCount count_bonds(const Body& body, const Case& c, double micromodulus) {
                     const double w = partial ? partial_volume_fraction(r, delta, h) : 1.0;
                     sum += micromodulus / r * w * body.volume[j];
                 },
-                false);
+                /*upper_only=*/false, /*ascending=*/false);  // a count needs no order
             max_sum = std::max(max_sum, sum);
         }
     }

@@ -76,6 +76,27 @@ TEST(ReproduceQuick, RateStudyRepeatsTable1AtTheMainRateAndAddsTheOtherRate) {
     }
 }
 
+TEST(ReproduceQuick, ThicknessStudyRepeatsTheTearZRunsOnATrue3DLattice) {
+    // The run asks for --thickness-study with tear-z-dy0 and tear-z-confined.
+    const auto rows = read_csv(out + "/thickness-study.csv");
+    const auto tearz = read_csv(out + "/tear-z.csv");
+    ASSERT_EQ(rows.size(), 4u);
+    ASSERT_EQ(tearz.size(), 2u);
+    for (int k = 0; k < 4; ++k) {
+        EXPECT_EQ(rows[k].at("thickness"), k < 2 ? "layers" : "lattice");
+        EXPECT_EQ(rows[k].at("confined"), k % 2 ? "1" : "0");
+        EXPECT_GT(std::stod(rows[k].at("max_fz_N")), 0);
+    }
+    // The layered rows are the main runs: the same figures as tear-z.csv.
+    for (int k = 0; k < 2; ++k)
+        for (const char* col : {"max_fz_N", "delta_z_at_max_mm"})
+            EXPECT_DOUBLE_EQ(std::stod(rows[k].at(col)), std::stod(tearz[k].at(col))) << col;
+    // Quick spacing 2.5 mm: 3 layers against 20 mm / 2.5 mm = 8 lattice planes, same in-plane
+    // sites.
+    const double ratio = std::stod(rows[2].at("particles")) / std::stod(rows[0].at("particles"));
+    EXPECT_NEAR(ratio, 8.0 / 3.0, 1e-9);
+}
+
 TEST(ReproduceQuick, PreBendingLowersTheInPlaneTearingStrength) {
     // The study's conclusion: max F_x falls as Delta_y grows.
     const auto rows = read_csv(out + "/table1.csv");
@@ -113,8 +134,9 @@ TEST(ReproduceQuick, ModeIPeakIsNearTheLefmEstimateFromTheModelsOwnG0) {
 }
 
 TEST(ReproduceQuick, ReportAndPlotsAreWritten) {
-    for (const char* f : {"report.md", "rate-study.csv", "table1.md", "validation.json",
-                          "curves/scb-mode1.csv", "damage/scb-mode1-final.vtu"}) {
+    for (const char* f :
+         {"report.md", "rate-study.csv", "thickness-study.csv", "table1.md", "validation.json",
+          "curves/scb-mode1.csv", "damage/scb-mode1-final.vtu"}) {
         std::ifstream in(out + "/" + f);
         EXPECT_TRUE(in.good()) << f;
     }
@@ -124,6 +146,7 @@ TEST(ReproduceQuick, ReportAndPlotsAreWritten) {
     EXPECT_NE(ss.str().find("thickness"), std::string::npos);
     EXPECT_NE(ss.str().find("LEFM"), std::string::npos);
     EXPECT_NE(ss.str().find("Loading-rate study"), std::string::npos);
+    EXPECT_NE(ss.str().find("Thickness study"), std::string::npos);
 }
 
 }  // namespace

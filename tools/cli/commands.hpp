@@ -34,6 +34,9 @@ struct ReproduceOptions {
     // Loading-rate study: the in-plane tearing cases again at each of these
     // rate scales (one rate for all cases), tabulated beside Table 1.
     std::vector<double> rate_study;
+    // Thickness study: the through-thickness tearing cases again with a true
+    // 3D lattice through the thickness.
+    bool thickness_study = false;
 };
 int reproduce_command(const ReproduceOptions& o);
 

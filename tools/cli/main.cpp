@@ -47,6 +47,10 @@ int main(int argc, char** argv) {
                      "one rate for all cases, and tabulate them beside Table 1")
         ->delimiter(',')
         ->check(CLI::PositiveNumber);
+    reproduce->add_flag(
+        "--thickness-study", po.thickness_study,
+        "Also run the through-thickness tearing cases with a true 3D lattice through the thickness "
+        "and tabulate them beside the layered runs");
 
     try {
         app.parse(argc, argv);

@@ -132,6 +132,40 @@ double force_at(const std::vector<CurvePoint>& curve, std::size_t o, int stage, 
     return std::nan("");
 }
 
+// The through-thickness tearing quantities of one run: the tearing stage's
+// peak of F_z, F_z at Delta_z = 20 mm, and the zones from the damage history
+// (the first bond broken in the tearing stage; complete separation once the
+// force stays below 2% of its peak).
+struct TearZRow {
+    Peak peak;
+    double fz_at_20mm_N = 0, first_break_m = 0, separation_m = 0;
+};
+TearZRow tear_z_row(const Case& c, const std::vector<CurvePoint>& curve) {
+    TearZRow row;
+    const auto o = observable_index(c, "right_support_Fz");
+    const int tear_stage = int(c.stages.size()) - 1;
+    row.peak = peak_of(curve, o, tear_stage);
+    const Peak& p = row.peak;
+    row.fz_at_20mm_N = force_at(curve, o, tear_stage, 0.020);
+    std::int64_t broken_at_start = -1;
+    double first_break = std::nan(""), separation = std::nan("");
+    for (std::size_t k = 0; k < curve.size(); ++k) {
+        const auto& q = curve[k];
+        if (q.stage_index != tear_stage) continue;
+        if (broken_at_start < 0) broken_at_start = k > 0 ? curve[k - 1].broken_bonds : 0;
+        if (std::isnan(first_break) && q.broken_bonds > broken_at_start)
+            first_break = std::fabs(q.displacement_m[o]);
+        if (k > p.index && std::isnan(separation) &&
+            std::fabs(q.force_N[o]) < 0.02 * std::fabs(p.force_N))
+            separation = std::fabs(q.displacement_m[o]);
+        if (!std::isnan(separation) && std::fabs(q.force_N[o]) >= 0.02 * std::fabs(p.force_N))
+            separation = std::nan("");
+    }
+    row.first_break_m = first_break;
+    row.separation_m = separation;
+    return row;
+}
+
 std::string num(double v, int precision = 4) {
     if (!std::isfinite(v)) return "n/a";
     std::ostringstream os;
@@ -185,7 +219,8 @@ void run_gnuplot(const fs::path& dir, const std::string& script) {
 }
 
 // Each qualitative conclusion of the study, checked against this run's numbers.
-std::string comparison_with_study(const json& v, const std::vector<double>& max_fx) {
+std::string comparison_with_study(const json& v, const std::vector<double>& max_fx,
+                                  bool thickness_study) {
     std::ostringstream md;
     auto verdict = [](bool holds) { return holds ? "reproduced" : "**not reproduced**"; };
     md << "## Comparison with the study\n\n| the study's conclusion | this run | verdict "
@@ -252,9 +287,10 @@ std::string comparison_with_study(const json& v, const std::vector<double>& max_
           "(mode III) crack: "
           "the z tearing here is mostly shear of three bonded sheets, and the first broken bonds "
           "appear at the "
-          "grips. A true 3D lattice (`thickness: lattice`) is the case format's answer; it is not "
-          "run here.\n"
-          "- **Boundary conditions the study leaves open.** The grips (2.5 spacings), the apex "
+          "grips. A true 3D lattice (`thickness: lattice`) is the case format's answer"
+       << (thickness_study ? ": the thickness study above runs the z cases with it.\n"
+                           : "; `--thickness-study` runs the z cases with it (not in this run).\n")
+       << "- **Boundary conditions the study leaves open.** The grips (2.5 spacings), the apex "
           "held in x, y and z "
           "during tearing (free in x, the anti-symmetric z drive is a rigid rotation), and Delta_x "
           "/ Delta_z as "
@@ -453,6 +489,37 @@ int reproduce_command(const ReproduceOptions& o) {
     }
     std::ofstream(out / "table1.md") << t1md.str();
 
+    // A study's variant of a case: loaded, run from the start, timed.
+    auto run_variant = [&](const json& doc, const std::string& label, int index, int total,
+                           CaseRun& v) -> int {
+        auto loaded = load_case(doc);
+        if (!loaded.ok()) {
+            for (const auto& e : loaded.errors)
+                std::fprintf(stderr, "%s: %s\n", label.c_str(), e.to_string().c_str());
+            return invalid_case;
+        }
+        v.name = label;
+        v.document = doc;
+        v.c = *loaded.value;
+        ReproduceObserver obs(bar, index, total, label);
+        const auto t0 = std::chrono::steady_clock::now();
+        Simulation sim(v.c, RunOptions{o.threads, 0.5});
+        v.summary = sim.run(obs);
+        bar.finish();
+        v.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::fprintf(stderr, "%-28s %s  %lld particles  %lld steps  %.1f s\n", label.c_str(),
+                     v.summary.to_json()["status"].get<std::string>().c_str(),
+                     static_cast<long long>(v.summary.particles),
+                     static_cast<long long>(v.summary.steps), v.wall_s);
+        if (v.summary.status != RunSummary::Status::succeeded) {
+            std::fprintf(stderr, "%s failed: %s\n", label.c_str(), v.summary.error.c_str());
+            return run_failed;
+        }
+        v.curve = sim.curve();
+        v.final_state = sim.state();
+        return ok;
+    };
+
     // Loading-rate study: the same tearing cases, every stage at one higher rate.
     std::ostringstream ratemd;
     if (!o.rate_study.empty()) {
@@ -486,33 +553,16 @@ int reproduce_command(const ReproduceOptions& o) {
                     const double every =
                         doc["outputs"].value("curve_every", 1) * scales.front() / scale;
                     doc["outputs"]["curve_every"] = std::max<std::int64_t>(1, std::llround(every));
-                    auto loaded = load_case(doc);
-                    if (!loaded.ok()) {
-                        for (const auto& e : loaded.errors)
-                            std::fprintf(stderr, "rate study: %s\n", e.to_string().c_str());
-                        return invalid_case;
-                    }
-                    c = *loaded.value;
+                    CaseRun v;
                     const std::string label = base->name + " x" + num(scale, 3);
-                    ReproduceObserver obs(bar, int(row.dy_mm), 4, label);
-                    const auto t0 = std::chrono::steady_clock::now();
-                    Simulation sim(c, RunOptions{o.threads, 0.5});
-                    const RunSummary s = sim.run(obs);
-                    bar.finish();
-                    wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-                               .count();
-                    std::fprintf(stderr, "%-24s %s  %lld steps  %.1f s\n", label.c_str(),
-                                 s.to_json()["status"].get<std::string>().c_str(),
-                                 static_cast<long long>(s.steps), wall);
-                    if (s.status != RunSummary::Status::succeeded) {
-                        std::fprintf(stderr, "%s failed: %s\n", label.c_str(), s.error.c_str());
-                        return run_failed;
-                    }
-                    curve = sim.curve();
-                    steps = s.steps;
-                    CaseRun tmp{label, doc, c, s, curve, {}, wall};
+                    if (const int rc = run_variant(doc, label, int(row.dy_mm), 4, v); rc != ok)
+                        return rc;
+                    c = v.c;
+                    curve = v.curve;
+                    steps = v.summary.steps;
+                    wall = v.wall_s;
                     write_curve(out / "curves" / (base->name + "-rate" + num(scale, 3) + ".csv"),
-                                tmp);
+                                v);
                 }
                 const TearXRow tx = tear_x_row(c, curve, observable_index(c, "right_support_Fx"));
                 const double fx = std::fabs(tx.peak.force_N);
@@ -558,26 +608,10 @@ int reproduce_command(const ReproduceOptions& o) {
         if (!r) continue;
         const bool confined = name == "tear-z-confined";
         const int dy = confined ? 0 : name.back() - '0';
-        const auto o = observable_index(r->c, "right_support_Fz");
-        const int tear_stage = int(r->c.stages.size()) - 1;
-        const Peak p = peak_of(r->curve, o, tear_stage);
-        const double f20 = force_at(r->curve, o, tear_stage, 0.020);
-        // Zones from the damage history: the first bond broken in the tearing stage,
-        // and complete separation once the force stays below 2% of its peak.
-        std::int64_t broken_at_start = -1;
-        double first_break = std::nan(""), separation = std::nan("");
-        for (std::size_t k = 0; k < r->curve.size(); ++k) {
-            const auto& q = r->curve[k];
-            if (q.stage_index != tear_stage) continue;
-            if (broken_at_start < 0) broken_at_start = k > 0 ? r->curve[k - 1].broken_bonds : 0;
-            if (std::isnan(first_break) && q.broken_bonds > broken_at_start)
-                first_break = std::fabs(q.displacement_m[o]);
-            if (k > p.index && std::isnan(separation) &&
-                std::fabs(q.force_N[o]) < 0.02 * std::fabs(p.force_N))
-                separation = std::fabs(q.displacement_m[o]);
-            if (!std::isnan(separation) && std::fabs(q.force_N[o]) >= 0.02 * std::fabs(p.force_N))
-                separation = std::nan("");
-        }
+        const TearZRow zr = tear_z_row(r->c, r->curve);
+        const Peak& p = zr.peak;
+        const double f20 = zr.fz_at_20mm_N, first_break = zr.first_break_m,
+                     separation = zr.separation_m;
         tz << dy << ',' << (confined ? 1 : 0) << ',' << std::fabs(p.force_N) << ','
            << std::fabs(p.displacement_m) * 1e3 << ',' << f20 << ',' << first_break * 1e3 << ','
            << separation * 1e3 << '\n';
@@ -589,6 +623,74 @@ int reproduce_command(const ReproduceOptions& o) {
         validation[name]["fz_at_20mm_N"] = std::isfinite(f20) ? json(f20) : json(nullptr);
     }
     std::ofstream(out / "tear-z.md") << tzmd.str();
+
+    // Thickness study: the through-thickness tearing cases again with a true 3D
+    // lattice through the thickness (spacing h in z too) instead of the layers.
+    std::ostringstream thickmd;
+    if (o.thickness_study) {
+        std::ofstream tcsv(out / "thickness-study.csv");
+        tcsv.precision(10);
+        tcsv << "thickness,delta_y_mm,confined,max_fz_N,delta_z_at_max_mm,fz_at_20mm_N,first_break_"
+                "dz_mm,"
+                "separation_dz_mm,particles,bonds,steps,wall_s\n";
+        thickmd << "| thickness | case | particles | max F_z (N) | Delta_z at max (mm) | F_z at "
+                   "Delta_z = 20 mm (N) "
+                   "| first broken bond at Delta_z (mm) | separation at Delta_z (mm) "
+                   "|\n|---|---|---|---|---|---|---|---|\n";
+        const std::vector<std::string> names = {"tear-z-dy0", "tear-z-dy1", "tear-z-dy2",
+                                                "tear-z-dy3", "tear-z-confined"};
+        std::map<std::string, std::map<std::string, TearZRow>> rows;  // thickness -> case -> row
+        for (const std::string thickness : {"layers", "lattice"}) {
+            for (std::size_t k = 0; k < names.size(); ++k) {
+                CaseRun* base = find(names[k]);
+                if (!base) continue;
+                const CaseRun* r = base;
+                CaseRun v;
+                if (thickness == "lattice") {
+                    json doc = base->document;
+                    doc["discretization"]["thickness"] = {{"mode", "lattice"}};
+                    if (const int rc =
+                            run_variant(doc, names[k] + " lattice", int(k), int(names.size()), v);
+                        rc != ok)
+                        return rc;
+                    write_curve(out / "curves" / (names[k] + "-lattice.csv"), v);
+                    write_damage_vtu(out / "damage" / (names[k] + "-lattice-final.vtu"),
+                                     v.final_state);
+                    r = &v;
+                }
+                const TearZRow zr = tear_z_row(r->c, r->curve);
+                rows[thickness][names[k]] = zr;
+                const bool confined = names[k] == "tear-z-confined";
+                tcsv << thickness << ',' << (confined ? 0 : names[k].back() - '0') << ','
+                     << (confined ? 1 : 0) << ',' << std::fabs(zr.peak.force_N) << ','
+                     << std::fabs(zr.peak.displacement_m) * 1e3 << ',' << zr.fz_at_20mm_N << ','
+                     << zr.first_break_m * 1e3 << ',' << zr.separation_m * 1e3 << ','
+                     << r->summary.particles << ',' << r->summary.bonds << ',' << r->summary.steps
+                     << ',' << r->wall_s << '\n';
+                thickmd << "| " << thickness << (thickness == "layers" ? " (main runs)" : "")
+                        << " | " << names[k] << " | " << r->summary.particles << " | "
+                        << fixed(std::fabs(zr.peak.force_N), 0) << " | "
+                        << fixed(std::fabs(zr.peak.displacement_m) * 1e3, 2) << " | "
+                        << fixed(zr.fz_at_20mm_N, 1) << " | " << fixed(zr.first_break_m * 1e3, 2)
+                        << " | " << fixed(zr.separation_m * 1e3, 2) << " |\n";
+            }
+        }
+        thickmd << "\n";
+        for (const auto& [thickness, by_case] : rows) {
+            if (by_case.size() != names.size()) continue;
+            bool rises = true;
+            for (int dy = 1; dy < 4; ++dy)
+                rises = rises && by_case.at("tear-z-dy" + std::to_string(dy)).fz_at_20mm_N >
+                                     by_case.at("tear-z-dy" + std::to_string(dy - 1)).fz_at_20mm_N;
+            const double unconf = std::fabs(by_case.at("tear-z-dy0").peak.force_N);
+            const double conf = std::fabs(by_case.at("tear-z-confined").peak.force_N);
+            thickmd << "- " << thickness << ": F_z at Delta_z = 20 mm "
+                    << (rises ? "rises" : "does not rise")
+                    << " with Delta_y (study: rises); confinement "
+                    << (conf < unconf ? "lowers" : "raises") << " max F_z, " << fixed(unconf, 0)
+                    << " -> " << fixed(conf, 0) << " N (study: lowers).\n";
+        }
+    }
     std::ofstream(out / "validation.json") << validation.dump(2) << '\n';
 
     // Plots.
@@ -707,8 +809,20 @@ int reproduce_command(const ReproduceOptions& o) {
            << tzmd.str() << "\n![tear-z](tear-z.png)\n\n"
            << "Zones: no crack until the first broken bond of the tearing stage; crack propagation "
               "until complete "
-              "separation, taken as the force staying below 2% of its peak.\n\n"
-           << comparison_with_study(validation, max_fx)
+              "separation, taken as the force staying below 2% of its peak.\n\n";
+    if (o.thickness_study)
+        report << "### Thickness study (labelled as such)\n\n"
+               << "The same through-thickness tearing cases with a true 3D lattice through the "
+                  "thickness (spacing "
+               << num(h * 1e3, 3) << " mm in z as in x and y: " << std::llround(t / h)
+               << " particle planes over the 20 mm, every plane bonded to its neighbours within "
+                  "the horizon) "
+                  "instead of the main runs' layers. Everything else is unchanged. Curves: "
+                  "`curves/tear-z-*-lattice.csv`; damage: `damage/tear-z-*-lattice-final.vtu`; "
+                  "figures: "
+                  "`thickness-study.csv`.\n\n"
+               << thickmd.str() << "\n";
+    report << comparison_with_study(validation, max_fx, o.thickness_study)
            << "## Run log\n\n| case | steps | wall (s) | broken bonds |\n|---|---|---|---|\n";
     for (const auto& r : runs)
         report << "| " << r.name << " | " << r.summary.steps << " | " << fixed(r.wall_s, 1) << " | "

@@ -1,11 +1,14 @@
 #include "peridyn/crack_path.hpp"
 
 #include <cmath>
+#include <map>
 #include <numbers>
+#include <utility>
 
 namespace peridyn {
 
-CrackPath trace_crack(const ParticleState& s, double y_start, double band, double threshold, double fit_length) {
+CrackPath trace_crack(const ParticleState& s, double y_start, double band, double threshold,
+                      double fit_length) {
     CrackPath path;
     double y_max = y_start;
     for (double y : s.y) y_max = std::max(y_max, y);
@@ -46,6 +49,37 @@ CrackPath trace_crack(const ParticleState& s, double y_start, double band, doubl
         path.angle_at_start_deg = std::atan(slope) * 180.0 / std::numbers::pi;
     }
     return path;
+}
+
+NotchTipMixity notch_tip_mixity(const ParticleState& s, double tip_y, double h, double depth) {
+    // Pair particles by their lattice site: left at x = -h/2, right at x = +h/2, same (y, z).
+    std::map<std::pair<long long, long long>, std::size_t> left;
+    auto key = [&](std::size_t i) {
+        return std::make_pair(std::llround(s.y[i] / (0.5 * h)), std::llround(s.z[i] / (0.5 * h)));
+    };
+    auto in_band = [&](std::size_t i) { return s.y[i] < tip_y && s.y[i] >= tip_y - depth; };
+    for (std::size_t i = 0; i < s.x.size(); ++i)
+        if (in_band(i) && std::fabs(s.x[i] + 0.5 * h) < 1e-3 * h) left[key(i)] = i;
+    NotchTipMixity m;
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+        if (!in_band(i) || std::fabs(s.x[i] - 0.5 * h) >= 1e-3 * h) continue;
+        const auto it = left.find(key(i));
+        if (it == left.end()) continue;
+        m.opening_m += s.ux[i] - s.ux[it->second];
+        m.sliding_m += s.uy[i] - s.uy[it->second];
+        ++m.pairs;
+    }
+    if (m.pairs > 0) {
+        m.opening_m /= m.pairs;
+        m.sliding_m /= m.pairs;
+    }
+    return m;
+}
+
+double mts_kink_angle_deg(double r) {
+    if (r == 0) return 0.0;
+    const double theta = 2 * std::atan((1 - std::sqrt(1 + 8 * r * r)) / (4 * r));
+    return theta * 180 / std::numbers::pi;
 }
 
 }  // namespace peridyn

@@ -97,6 +97,17 @@ TEST(ReproduceQuick, ThicknessStudyRepeatsTheTearZRunsOnATrue3DLattice) {
     EXPECT_NEAR(ratio, 8.0 / 3.0, 1e-9);
 }
 
+TEST(ReproduceQuick, ModeISpecimenIsSymmetricAtTheNotchTip) {
+    // The lattice and the mode-I loading are symmetric about x = 0, so the notch faces
+    // open without sliding: sliding / opening vanishes to round-off, and so does the
+    // kink angle the maximum tangential stress criterion derives from it.
+    const auto v = validation();
+    ASSERT_TRUE(v["mode1"].contains("notch_sliding_over_opening"));
+    EXPECT_LT(std::fabs(v["mode1"]["notch_sliding_over_opening"].get<double>()), 1e-6);
+    EXPECT_LT(v["mode1"]["mts_kink_angle_deg"].get<double>(), 1e-4);
+    EXPECT_EQ(v["mode1"]["mixity_broken_bonds"].get<int>(), 0);  // measured before the crack starts
+}
+
 TEST(ReproduceQuick, PreBendingLowersTheInPlaneTearingStrength) {
     // The study's conclusion: max F_x falls as Delta_y grows.
     const auto rows = read_csv(out + "/table1.csv");

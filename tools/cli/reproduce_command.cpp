@@ -299,7 +299,36 @@ std::string comparison_with_study(const json& v, const std::vector<double>& max_
           "unconfined specimen, which is why it raises F_z here.\n"
           "- **Horizon.** G0 = pi c s0^2 delta^5 / 10 grows with the horizon, so the quick run "
           "(delta = 7.5 mm) "
-          "is tougher than the full one (3.75 mm).\n\n";
+          "is tougher than the full one (3.75 mm).\n";
+    if (v.contains("mixed") && v["mixed"].contains("notch_sliding_over_opening")) {
+        const auto& m = v["mixed"];
+        md << "- **Shear in a bond-based model.** The mixed-mode specimen is loaded in mixed mode: "
+              "across the notch "
+              "near its tip the sliding is "
+           << fixed(m["notch_sliding_over_opening"].get<double>(), 2) << " of the opening (mode I: "
+           << (v.contains("mode1") && v["mode1"].contains("notch_sliding_over_opening")
+                   ? fixed(v["mode1"]["notch_sliding_over_opening"].get<double>(), 2)
+                   : std::string("not run"))
+           << "), for which the maximum tangential stress criterion expects a kink of about "
+           << fixed(m["mts_kink_angle_deg"].get<double>(), 0)
+           << " degrees; the crack here leaves at " << fixed(m["crack_angle_deg"].get<double>(), 1)
+           << " degrees. PMB bonds fail by stretch alone, and the bonds that straddle the notch "
+              "plane just ahead of "
+              "the tip are stretched by the opening and the sliding together (a bond inclined "
+              "across the plane sees "
+              "both), so the plane itself stays the most stretched path. Bond-based models with a "
+              "stretch criterion "
+              "are known to be weak in shear-dominated mixed-mode fracture; shear- or "
+              "rotation-enriched "
+              "formulations and shear damage rules have been proposed for it. Variants of "
+              "scb-mixed run with `peridyn "
+              "run` while this report was written behave the same: adaptive dynamic relaxation at "
+              "the study's "
+              "spacing and a true 3D lattice at the quick spacing grow the crack along x = 0 "
+              "(within one spacing); "
+              "without the surface correction the specimen fails under the loading point first.\n";
+    }
+    md << "\n";
     return md.str();
 }
 
@@ -425,6 +454,37 @@ int reproduce_command(const ReproduceOptions& o) {
     const double R = any->geometry.radius, t = any->geometry.thickness,
                  a = any->geometry.notch_length;
 
+    // A study's variant of a case: loaded, run from the start, timed.
+    auto run_variant = [&](const json& doc, const std::string& label, int index, int total,
+                           CaseRun& v) -> int {
+        auto loaded = load_case(doc);
+        if (!loaded.ok()) {
+            for (const auto& e : loaded.errors)
+                std::fprintf(stderr, "%s: %s\n", label.c_str(), e.to_string().c_str());
+            return invalid_case;
+        }
+        v.name = label;
+        v.document = doc;
+        v.c = *loaded.value;
+        ReproduceObserver obs(bar, index, total, label);
+        const auto t0 = std::chrono::steady_clock::now();
+        Simulation sim(v.c, RunOptions{o.threads, 0.5});
+        v.summary = sim.run(obs);
+        bar.finish();
+        v.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::fprintf(stderr, "%-28s %s  %lld particles  %lld steps  %.1f s\n", label.c_str(),
+                     v.summary.to_json()["status"].get<std::string>().c_str(),
+                     static_cast<long long>(v.summary.particles),
+                     static_cast<long long>(v.summary.steps), v.wall_s);
+        if (v.summary.status != RunSummary::Status::succeeded) {
+            std::fprintf(stderr, "%s failed: %s\n", label.c_str(), v.summary.error.c_str());
+            return run_failed;
+        }
+        v.curve = sim.curve();
+        v.final_state = sim.state();
+        return ok;
+    };
+
     // Mode I and mixed mode: peaks, crack paths, LEFM.
     std::ostringstream bending_md;
     for (const std::string name : {"scb-mode1", "scb-mixed"}) {
@@ -450,6 +510,32 @@ int reproduce_command(const ReproduceOptions& o) {
                    << fixed(std::fabs(p.displacement_m) * 1e3, 3) << " | "
                    << fixed(path.angle_at_start_deg, 1) << " | " << fixed(path.top_y_m * 1e3, 1)
                    << " | " << fixed(path.max_abs_x_m * 1e3, 1) << " |\n";
+    }
+    // Mode mixity at the notch tip: each bending case again, stopped at 40% of
+    // its peak's apex displacement (before the crack starts), and the mean
+    // sliding / opening across the notch within 3 spacings below its tip.
+    std::ostringstream mixity_md;
+    for (const std::string name : {"scb-mode1", "scb-mixed"}) {
+        CaseRun* r = find(name);
+        if (!r) continue;
+        const Peak p = peak_of(r->curve, observable_index(r->c, "apex_Fy"), -1);
+        json doc = r->document;
+        auto& end = doc["stages"][0]["end"];
+        if (end.value("type", "") != "displacement") continue;
+        end["value"] = 0.4 * p.displacement_m;
+        CaseRun v;
+        if (const int rc = run_variant(doc, name + " at 40% of peak", 0, 1, v); rc != ok) return rc;
+        const NotchTipMixity m = notch_tip_mixity(v.final_state, a, h, 3 * h);
+        const std::string key = name == "scb-mode1" ? "mode1" : "mixed";
+        const double kink = std::fabs(mts_kink_angle_deg(m.ratio()));
+        validation[key]["notch_sliding_over_opening"] = m.ratio();
+        validation[key]["mts_kink_angle_deg"] = kink;
+        validation[key]["mixity_broken_bonds"] = v.summary.broken_bonds;
+        mixity_md << "| " << name << " | " << fixed(std::fabs(0.4 * p.displacement_m) * 1e3, 3)
+                  << " | " << num(m.opening_m * 1e6, 3) << " | " << num(m.sliding_m * 1e6, 3)
+                  << " | " << fixed(m.ratio(), 2) << " | " << fixed(kink, 1) << " | "
+                  << fixed(validation[key]["crack_angle_deg"].get<double>(), 1) << " | "
+                  << v.summary.broken_bonds << " |\n";
     }
     // LEFM: K_Ic = Y P sqrt(pi a) / (2 R t), K_Ic = sqrt(E G0), Y = 6.1 for a/R = 0.5, S/R = 0.75.
     const double Y = 6.1;
@@ -488,37 +574,6 @@ int reproduce_command(const ReproduceOptions& o) {
              << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% |\n";
     }
     std::ofstream(out / "table1.md") << t1md.str();
-
-    // A study's variant of a case: loaded, run from the start, timed.
-    auto run_variant = [&](const json& doc, const std::string& label, int index, int total,
-                           CaseRun& v) -> int {
-        auto loaded = load_case(doc);
-        if (!loaded.ok()) {
-            for (const auto& e : loaded.errors)
-                std::fprintf(stderr, "%s: %s\n", label.c_str(), e.to_string().c_str());
-            return invalid_case;
-        }
-        v.name = label;
-        v.document = doc;
-        v.c = *loaded.value;
-        ReproduceObserver obs(bar, index, total, label);
-        const auto t0 = std::chrono::steady_clock::now();
-        Simulation sim(v.c, RunOptions{o.threads, 0.5});
-        v.summary = sim.run(obs);
-        bar.finish();
-        v.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::fprintf(stderr, "%-28s %s  %lld particles  %lld steps  %.1f s\n", label.c_str(),
-                     v.summary.to_json()["status"].get<std::string>().c_str(),
-                     static_cast<long long>(v.summary.particles),
-                     static_cast<long long>(v.summary.steps), v.wall_s);
-        if (v.summary.status != RunSummary::Status::succeeded) {
-            std::fprintf(stderr, "%s failed: %s\n", label.c_str(), v.summary.error.c_str());
-            return run_failed;
-        }
-        v.curve = sim.curve();
-        v.final_state = sim.state();
-        return ok;
-    };
 
     // Loading-rate study: the same tearing cases, every stage at one higher rate.
     std::ostringstream ratemd;
@@ -789,7 +844,23 @@ int reproduce_command(const ReproduceOptions& o) {
                << " N ("
                << fixed(100 * (validation["mode1"]["peak_N"].get<double>() - P_lefm) / P_lefm, 1)
                << "%)";
-    report << ".\n\n![bending](mode1-mixed.png)\n\n"
+    report << ".\n\n";
+    if (!mixity_md.str().empty())
+        report << "Mode mixity at the notch tip, from the model itself: each bending case rerun to "
+                  "40% of its peak's "
+                  "apex displacement, and the mean displacement jump across the notch over the "
+                  "particle pairs within "
+                  "3 spacings below its tip (opening [u_x], sliding [u_y]). Near a crack tip "
+                  "sliding / opening "
+                  "estimates K_II / K_I; the maximum tangential stress criterion (Erdogan & Sih) "
+                  "turns that into the "
+                  "kink angle LEFM expects.\n\n"
+               << "| case | apex displacement (mm) | opening (um) | sliding (um) | sliding / "
+                  "opening | MTS kink angle "
+                  "(deg) | crack angle in this run (deg) | bonds broken by then "
+                  "|\n|---|---|---|---|---|---|---|---|\n"
+               << mixity_md.str() << "\n";
+    report << "![bending](mode1-mixed.png)\n\n"
            << "## In-plane tearing (Table 1)\n\n"
            << t1md.str() << "\n![tear-x](tear-x.png)\n\n";
     if (max_fx.size() == 4)

@@ -107,6 +107,7 @@ Peak peak_of(const std::vector<CurvePoint>& curve, std::size_t o, int stage) {
 struct TearXRow {
     double dx_stage1_m = 0;
     Peak peak;
+    double fx_first_N = 0;  // |F_x| at the tearing stage's first curve point: the drive's jolt
 };
 TearXRow tear_x_row(const Case& c, const std::vector<CurvePoint>& curve, std::size_t o) {
     TearXRow row;
@@ -114,6 +115,11 @@ TearXRow tear_x_row(const Case& c, const std::vector<CurvePoint>& curve, std::si
     for (const auto& p : curve)
         if (p.stage_index == tear_stage - 1) row.dx_stage1_m = p.displacement_m[o];
     row.peak = peak_of(curve, o, tear_stage);
+    for (const auto& p : curve)
+        if (p.stage_index == tear_stage) {
+            row.fx_first_N = std::fabs(p.force_N[o]);
+            break;
+        }
     return row;
 }
 
@@ -582,11 +588,12 @@ int reproduce_command(const ReproduceOptions& o) {
         rcsv.precision(10);
         rcsv << "rate_scale,delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_"
                 "at_max_mm,"
-                "study_max_fx_N,rel_diff,steps,wall_s\n";
+                "study_max_fx_N,rel_diff,fx_first_point_N,steps,wall_s\n";
         ratemd << "| rate scale | tearing rate (mm/min) | Delta_y (mm) | Delta_x stage 1 (mm) | "
                   "study | Delta_x at max F_x (mm) "
-                  "| study | max F_x (N) | study | rel. diff "
-                  "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+                  "| study | max F_x (N) | study | rel. diff | F_x at the tearing stage's first "
+                  "point (N) "
+                  "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
         std::map<double, std::vector<double>> fx_at, dx_at;  // per scale, per Delta_y
         std::vector<double> scales{runs.front().c.solver.rate_scale};
         scales.insert(scales.end(), o.rate_study.begin(), o.rate_study.end());
@@ -626,16 +633,22 @@ int reproduce_command(const ReproduceOptions& o) {
                 dx_at[scale].push_back(tx.peak.displacement_m * 1e3);
                 rcsv << scale << ',' << row.dy_mm << ',' << tx.dx_stage1_m * 1e3 << ','
                      << tx.peak.displacement_m * 1e3 << ',' << fx << ',' << row.dx_at_max_mm << ','
-                     << row.max_fx_N << ',' << rel << ',' << steps << ',' << wall << '\n';
+                     << row.max_fx_N << ',' << rel << ',' << tx.fx_first_N << ',' << steps << ','
+                     << wall << '\n';
                 ratemd << "| " << num(scale, 3) << (si == 0 ? " (main runs)" : "") << " | "
                        << num(20 * scale, 3) << " | " << row.dy_mm << " | "
                        << fixed(tx.dx_stage1_m * 1e3, 2) << " | " << fixed(row.dx_stage1_mm, 2)
                        << " | " << fixed(tx.peak.displacement_m * 1e3, 2) << " | "
                        << fixed(row.dx_at_max_mm, 2) << " | " << fixed(fx, 0) << " | "
-                       << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% |\n";
+                       << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% | "
+                       << fixed(tx.fx_first_N, 0) << " |\n";
             }
         }
-        ratemd << "\n";
+        ratemd << "\nThe last column is F_x one curve interval after the supports start to move: "
+                  "the reaction to "
+                  "the drive's sudden velocity (inertia), before any tearing. Where it is a large "
+                  "part of max F_x the "
+                  "peak is not a quasi-static strength.\n\n";
         for (const double scale : scales) {
             const auto& f = fx_at[scale];
             const auto& x = dx_at[scale];

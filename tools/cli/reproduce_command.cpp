@@ -644,11 +644,12 @@ int reproduce_command(const ReproduceOptions& o) {
                        << fixed(tx.fx_first_N, 0) << " |\n";
             }
         }
-        ratemd << "\nThe last column is F_x one curve interval after the supports start to move: "
-                  "the reaction to "
-                  "the drive's sudden velocity (inertia), before any tearing. Where it is a large "
-                  "part of max F_x the "
-                  "peak is not a quasi-static strength.\n\n";
+        ratemd
+            << "\nThe last column is F_x at the tearing stage's first curve point, one curve "
+               "interval after "
+               "the supports start to move: mostly the body's inertial reaction to the drive's "
+               "sudden velocity. "
+               "Where it is a large part of max F_x, the peak is not a quasi-static strength.\n\n";
         for (const double scale : scales) {
             const auto& f = fx_at[scale];
             const auto& x = dx_at[scale];

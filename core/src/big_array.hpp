@@ -13,6 +13,7 @@
 #include <sys/mman.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <cstdlib>
 #include <new>
 #include <utility>
@@ -61,5 +62,19 @@ struct BigArrayAllocator {
 
 template <class T>
 using BigVector = std::vector<T, BigArrayAllocator<T>>;
+
+// Returns to the system the whole huge pages among the first `count` elements
+// of v, which the caller will not read again (they read back as zero). A
+// no-op for buffers that did not come from the huge-page path. Lets a large
+// array be copied into another while the peak memory stays near one copy.
+template <class T>
+void release_prefix(BigVector<T>& v, std::size_t count) {
+    constexpr std::size_t page = BigArrayAllocator<T>::huge_page;
+    auto* base = reinterpret_cast<unsigned char*>(v.data());
+    if (reinterpret_cast<std::uintptr_t>(base) % page != 0 || v.capacity() * sizeof(T) < page)
+        return;
+    const std::size_t bytes = count * sizeof(T) / page * page;
+    if (bytes > 0) madvise(base, bytes, MADV_DONTNEED);
+}
 
 }  // namespace peridyn::detail

@@ -242,14 +242,23 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
     for (int t = 0; t < threads; ++t) {
         if (block[t] < block[t + 1]) {
             const std::int64_t at = bf.row_start[block[t]];
-            const auto& js = part_j[t];
-            const auto& rs = part_r[t];
-            for (std::size_t k = 0; k < js.size(); ++k) {
-                bf.neighbour[at + k] = js[k];
-                bf.length0[at + k] = rs[k];
-                // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
-                bf.weight[at + k] =
-                    static_cast<float>(partial ? partial_volume_fraction(rs[k], delta, h) : 1.0);
+            auto& js = part_j[t];
+            auto& rs = part_r[t];
+            // In chunks, handing each copied chunk's pages back: the block's two copies
+            // never coexist in full, so the peak stays near the final arrays' size.
+            constexpr std::size_t chunk = std::size_t(1) << 20;
+            for (std::size_t k0 = 0; k0 < js.size(); k0 += chunk) {
+                const std::size_t k1 = std::min(js.size(), k0 + chunk);
+                for (std::size_t k = k0; k < k1; ++k) {
+                    bf.neighbour[at + k] = js[k];
+                    bf.length0[at + k] = rs[k];
+                    // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in
+                    // part.
+                    bf.weight[at + k] = static_cast<float>(
+                        partial ? partial_volume_fraction(rs[k], delta, h) : 1.0);
+                }
+                release_prefix(js, k1);
+                release_prefix(rs, k1);
             }
             BigVector<std::int32_t>().swap(part_j[t]);
             BigVector<double>().swap(part_r[t]);

@@ -254,18 +254,24 @@ test('the server\'s errors appear next to the path and the field they name', { s
   await page.click('#tab-json');
 });
 
-test('the page rides out a server restart, then cancels the job', { skip }, async () => {
-  // A slower smoke run (grips pulled at a tenth of the speed), edited in the form.
+// The smoke case with its grips pulled at `speed` m/s (the preset pulls at 0.5),
+// edited in the form: a slower pull runs for longer.
+async function slowSmokeCase(speed) {
   await page.selectOption('#preset', 'smoke.json');
   await waitFor(() => document.getElementById('case-text').value.includes('"name": "smoke"'));
   await page.click('#tab-form');
   for (const k of [0, 1]) {
     const input = page.locator(`.form-row[data-path="/stages/0/drives/${k}/velocity"] input`);
-    await input.fill(k === 0 ? '-0.02' : '0.02');
+    await input.fill(String(k === 0 ? -speed : speed));
     await input.dispatchEvent('change');
   }
   await page.click('#tab-json');
-  assert.match(await page.inputValue('#case-text'), /"velocity": 0.02/);
+  assert.ok((await page.inputValue('#case-text')).includes(`"velocity": ${speed}`));
+}
+
+test('the page rides out a server restart, then cancels the job', { skip }, async () => {
+  // A slower smoke run (grips pulled at a 25th of the speed).
+  await slowSmokeCase(0.02);
   await page.click('#submit');
   await page.waitForURL((url) => /#job=\d+/.test(url.hash) && !url.hash.endsWith('=1'));
   const id = Number(/job=(\d+)/.exec(page.url())[1]);
@@ -297,7 +303,10 @@ test('the page rides out a server restart, then cancels the job', { skip }, asyn
 });
 
 test('a queued job is cancelled from the list', { skip }, async () => {
-  // Two submissions back to back: the second waits for the single worker.
+  // Two submissions back to back: the second waits for the single worker. At a
+  // 250th of the preset's speed the first runs far longer than this test,
+  // so it is still running (and the second still queued) when they are cancelled.
+  await slowSmokeCase(0.002);
   const submit = async () => {
     await page.click('#submit');
     await page.waitForFunction(() => /queued/.test(document.getElementById('submit-note').textContent), null, { timeout: TIMEOUT_MS });

@@ -40,6 +40,14 @@ struct Block {
         }
         return true;
     }
+    // Reference positions each moved by a uniform random amount in [-amplitude, amplitude].
+    std::vector<double> perturbed(double amplitude, std::uint64_t seed) const {
+        std::mt19937_64 rng(seed);
+        std::uniform_real_distribution<double> u(-1, 1);
+        std::vector<double> x(body.reference);
+        for (double& v : x) v += amplitude * u(rng);
+        return x;
+    }
     std::vector<double> stretched(double s) const {
         std::vector<double> x(body.reference);
         for (double& v : x) v *= 1 + s;
@@ -311,10 +319,7 @@ TEST(PmbForce, OneAndTwoThreadsAgree) {
     auto doc = test::box_case(14, 14, 14, kH);
     Block blk(doc);
     const double c = micromodulus(blk.cs), s0 = 3e-3;
-    std::mt19937_64 rng(11);
-    std::uniform_real_distribution<double> u(-1, 1);
-    std::vector<double> x(blk.body.reference);
-    for (double& v : x) v += s0 * kH * u(rng);
+    const std::vector<double> x = blk.perturbed(s0 * kH, 11);
     std::vector<std::vector<double>> L(2);
     std::vector<BondFamily> bonds(2, blk.bonds);
     std::int64_t broken[2];
@@ -345,10 +350,9 @@ TEST(PmbForce, SimdKernelMatchesTheScalarReference) {
     auto doc = test::box_case(13, 11, 9, kH);
     Block blk(doc);
     const double c = micromodulus(blk.cs), s0 = 3e-3;
-    std::mt19937_64 rng(5);
+    const std::vector<double> x = blk.perturbed(s0 * kH, 5);
+    std::mt19937_64 rng(6);
     std::uniform_real_distribution<double> u(-1, 1);
-    std::vector<double> x(blk.body.reference);
-    for (double& v : x) v += s0 * kH * u(rng);
     std::vector<double> varied(blk.body.volume);
     for (double& v : varied) v *= 1 + 0.3 * u(rng);
     for (const auto* volume : {&blk.body.volume, &varied}) {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -184,6 +185,8 @@ std::string fixed(double v, int decimals) {
     if (!std::isfinite(v)) return "n/a";
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+    if (buf[0] == '-' && std::strspn(buf + 1, "0.") == std::strlen(buf + 1))
+        return buf + 1;  // no "-0.0"
     return buf;
 }
 
@@ -226,7 +229,7 @@ void run_gnuplot(const fs::path& dir, const std::string& script) {
 
 // Each qualitative conclusion of the study, checked against this run's numbers.
 std::string comparison_with_study(const json& v, const std::vector<double>& max_fx,
-                                  bool thickness_study) {
+                                  bool thickness_study, bool rate_study) {
     std::ostringstream md;
     auto verdict = [](bool holds) { return holds ? "reproduced" : "**not reproduced**"; };
     md << "## Comparison with the study\n\n| the study's conclusion | this run | verdict "
@@ -283,8 +286,13 @@ std::string comparison_with_study(const json& v, const std::vector<double>& max_
           "coarse mode-I "
           "test shows curves at rate scales 375 and 750 within 5% of adaptive dynamic relaxation; "
           "faster runs "
-          "depart from it.\n"
-          "- **Pre-bending cracks the specimen.** With s0 = sigma_max / E the mode-I peak comes at "
+          "depart from it. "
+       << (rate_study
+               ? "The loading-rate study above shows what a higher rate alone does to the "
+                 "in-plane tearing curves: max F_x and Delta_x at max beside the study's, and the "
+                 "drive's inertial jolt.\n"
+               : "`--rate-study` shows what a higher rate alone does (not in this run).\n")
+       << "- **Pre-bending cracks the specimen.** With s0 = sigma_max / E the mode-I peak comes at "
           "about 1.4 mm of "
           "apex travel (quick) and the crack then runs to the apex, so Delta_y = 2-3 mm leaves "
           "little ligament for "
@@ -907,7 +915,7 @@ int reproduce_command(const ReproduceOptions& o) {
                   "figures: "
                   "`thickness-study.csv`.\n\n"
                << thickmd.str() << "\n";
-    report << comparison_with_study(validation, max_fx, o.thickness_study)
+    report << comparison_with_study(validation, max_fx, o.thickness_study, !o.rate_study.empty())
            << "## Run log\n\n| case | steps | wall (s) | broken bonds |\n|---|---|---|---|\n";
     for (const auto& r : runs)
         report << "| " << r.name << " | " << r.summary.steps << " | " << fixed(r.wall_s, 1) << " | "

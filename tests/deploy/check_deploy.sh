@@ -148,28 +148,40 @@ fi
 # A real nginx on a free port in front of the peridynd started above. It ignores
 # peridynd's X-Accel-Buffering: no, so only the site's proxy_buffering off lets
 # the event stream through.
+# Ports are drawn below the kernel's ephemeral range, so that no client socket of a test
+# running alongside holds one; a port taken anyway (bind: address in use) is drawn again.
 free_port() {
-  local p
+  local p low
+  low="$(cut -f1 /proc/sys/net/ipv4/ip_local_port_range 2>/dev/null || echo 32768)"
+  ((low > 12000)) || low=32768
   for _ in $(seq 1 50); do
-    p=$((20000 + RANDOM % 40000))
+    p=$((10000 + RANDOM % (low - 10000)))
     (exec 3<>"/dev/tcp/127.0.0.1/$p") 2>/dev/null || { echo "$p"; return 0; }
   done
   return 1
 }
 if [[ -n "$port" ]]; then
-  nport="$(free_port)"
   live="$tmp/nginx-live"
   mkdir -p "$live"
-  sed -e "s|/var/log/nginx/|$live/|g" -e "s|server 127\.0\.0\.1:8080;|server 127.0.0.1:$port;|" \
-      -e "s|^\(\s*\)listen 80;|\1listen 127.0.0.1:$nport;|" -e '/^\s*listen \[::\]:80;/d' \
-      -e '/^\s*server_name /a\    proxy_ignore_headers X-Accel-Buffering;' "$site" >"$live/site.conf"
-  nginx_conf "$live" "$live/site.conf"
-  nginx -p "$live/" -e "$live/error.log" -c "$live/nginx.conf" -g 'daemon off;' 2>>"$live/error.log" &
-  pids+=($!)
   up=0
-  for _ in $(seq 1 50); do
-    curl -sf -o /dev/null "http://127.0.0.1:$nport/api/v1/health" && { up=1; break; }
-    sleep 0.1
+  for _attempt in 1 2 3 4 5; do
+    nport="$(free_port)"
+    : >"$live/error.log"
+    sed -e "s|/var/log/nginx/|$live/|g" -e "s|server 127\.0\.0\.1:8080;|server 127.0.0.1:$port;|" \
+        -e "s|^\(\s*\)listen 80;|\1listen 127.0.0.1:$nport;|" -e '/^\s*listen \[::\]:80;/d' \
+        -e '/^\s*server_name /a\    proxy_ignore_headers X-Accel-Buffering;' "$site" >"$live/site.conf"
+    nginx_conf "$live" "$live/site.conf"
+    nginx -p "$live/" -e "$live/error.log" -c "$live/nginx.conf" -g 'daemon off;' 2>>"$live/error.log" &
+    nginx_pid=$!
+    pids+=($nginx_pid)
+    for _ in $(seq 1 50); do
+      curl -sf -o /dev/null "http://127.0.0.1:$nport/api/v1/health" && { up=1; break; }
+      grep -q 'Address already in use' "$live/error.log" && break
+      sleep 0.1
+    done
+    ((up == 1)) && break
+    grep -q 'Address already in use' "$live/error.log" || break  # another failure: report it
+    kill "$nginx_pid" 2>/dev/null; wait "$nginx_pid" 2>/dev/null
   done
   if ((up == 0)); then
     fail "nginx with peridyn.conf did not proxy /api/v1/health:"; sed 's/^/     /' "$live/error.log"

@@ -175,6 +175,19 @@ TEST(ValidateCli, MissingFileIsRejected) {
     EXPECT_NE(r.err.find("no-such-case.json"), std::string::npos) << r.err;
 }
 
+TEST(ReproduceCli, BadRateStudyScalesAreRefusedBeforeAnyWork) {
+    for (const std::string bad : {"-5", "0", "abc", "3e4,2e9"}) {
+        const auto out =
+            scratch_dir() / ("reproduce-refused-" + std::to_string(std::hash<std::string>{}(bad)));
+        const auto r =
+            run_cli({"reproduce", "--quick", "--out", out.string(), "--rate-study", bad});
+        EXPECT_EQ(r.exit_code, 64) << bad << ": " << r.err;  // a usage error
+        EXPECT_NE(r.err.find("--rate-study"), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find("> 0 and <= 1e9"), std::string::npos) << r.err;
+        EXPECT_FALSE(fs::exists(out)) << "nothing is written for a refused command line";
+    }
+}
+
 TEST(ValidateCli, MaxParticlesBelowTheCountRejectsAValidCase) {
     const auto file = (proto_dir() / "examples/valid/box-lattice-explicit.json").string();
     const auto sized = run_cli({"validate", file, "--json"});

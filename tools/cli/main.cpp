@@ -1,5 +1,6 @@
 // peridyn: run, validate and reproduce peridynamic fracture cases locally.
 #include <CLI/CLI.hpp>
+#include <cstdlib>
 
 #include "commands.hpp"
 
@@ -46,7 +47,16 @@ int main(int argc, char** argv) {
                      "Also run the in-plane tearing cases at these rate scales (comma-separated), "
                      "one rate for all cases, and tabulate them beside Table 1")
         ->delimiter(',')
-        ->check(CLI::PositiveNumber);
+        ->check(CLI::Validator(
+            [](std::string& value) -> std::string {
+                // The case format's bounds on solver.rate_scale: > 0 and <= 1e9.
+                char* end = nullptr;
+                const double v = std::strtod(value.c_str(), &end);
+                if (end == value.c_str() || *end != '\0' || !(v > 0 && v <= 1e9))
+                    return "a rate scale must be a number > 0 and <= 1e9, got '" + value + "'";
+                return {};
+            },
+            "SCALE"));
     reproduce->add_flag(
         "--thickness-study", po.thickness_study,
         "Also run the through-thickness tearing cases with a true 3D lattice through the thickness "

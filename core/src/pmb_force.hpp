@@ -16,7 +16,8 @@ public:
     // scalar: one bond at a time (the reference). simd: eight bonds per
     // iteration with AVX-512 when the build targets it, else scalar.
     enum class Kernel { scalar, simd };
-    PmbForce(double micromodulus, double critical_stretch, int threads, Kernel kernel = Kernel::simd);
+    PmbForce(double micromodulus, double critical_stretch, int threads,
+             Kernel kernel = Kernel::simd);
     static bool simd_available();
     Kernel kernel() const { return kernel_; }
 
@@ -30,13 +31,14 @@ public:
     // With breaking = false no bond breaks (relaxation iterations of ADR).
     // Any contiguous containers (std::vector, BigVector) of 3N, N and 3N doubles.
     template <class Position, class Volume, class Force>
-    std::int64_t compute(BondFamily& bonds, const Position& position, const Volume& volume, Force& force_density,
-                         bool breaking = true) {
-        return compute_raw(bonds, position.data(), volume.data(), static_cast<std::int64_t>(volume.size()),
-                           force_density.data(), breaking);
+    std::int64_t compute(BondFamily& bonds, const Position& position, const Volume& volume,
+                         Force& force_density, bool breaking = true) {
+        return compute_raw(bonds, position.data(), volume.data(),
+                           static_cast<std::int64_t>(volume.size()), force_density.data(),
+                           breaking);
     }
-    std::int64_t compute_raw(BondFamily& bonds, const double* position, const double* volume, std::int64_t n,
-                             double* force_density, bool breaking);
+    std::int64_t compute_raw(BondFamily& bonds, const double* position, const double* volume,
+                             std::int64_t n, double* force_density, bool breaking);
 
     // Breaks every intact bond stretched beyond s0 at `position`; returns how many.
     std::int64_t break_overstretched(BondFamily& bonds, const std::vector<double>& position) const;
@@ -49,9 +51,10 @@ private:
     double c_, s0_;
     int threads_;
     Kernel kernel_;
-    std::vector<std::int64_t> row_block_;           // threads+1 row boundaries
-    std::vector<BigVector<double>> scratch_;        // per thread > 0: private force density
-    int uniform_volume_ = -1;                       // -1 unknown, 0 no, 1 all particles share V
+    std::vector<std::int64_t> row_block_;      // threads+1 row boundaries
+    std::vector<BigVector<double>> scratch_;   // per thread > 0: private force density
+    std::vector<BigVector<double>> scratch4_;  // per thread: force density padded to 4 per particle
+    int uniform_volume_ = -1;                  // -1 unknown, 0 no, 1 all particles share V
 };
 
 // sum over both ends' bonds of (c / |xi|) V_other w: the stiffness bound per particle.

@@ -198,6 +198,15 @@ std::int64_t accumulate_rows_avx512(std::int64_t lo, std::int64_t hi, const std:
 }
 #endif
 
+// Calls rows(uniform_volume, breaking) with both flags as compile-time constants.
+template <class Rows>
+std::int64_t with_flags(bool uniform, bool breaking, Rows& rows) {
+    using yes = std::true_type;
+    using no = std::false_type;
+    if (uniform) return breaking ? rows(yes{}, yes{}) : rows(yes{}, no{});
+    return breaking ? rows(no{}, yes{}) : rows(no{}, no{});
+}
+
 }  // namespace
 
 std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, const double* volume,
@@ -233,12 +242,7 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
                 return accumulate_rows_avx512<U, B>(lo, hi, row, nbr, len0, weight, pos, vol, c_,
                                                     s0_, F);
             };
-            using yes = std::true_type;
-            using no = std::false_type;
-            if (uniform)
-                broken += breaking ? rows(yes{}, yes{}) : rows(yes{}, no{});
-            else
-                broken += breaking ? rows(no{}, yes{}) : rows(no{}, no{});
+            broken += with_flags(uniform, breaking, rows);
 #pragma omp barrier
 #pragma omp for schedule(static)
             for (std::int64_t p = 0; p < n; ++p) {
@@ -267,12 +271,7 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
             constexpr bool U = decltype(uniform_volume)::value, B = decltype(breaks)::value;
             return accumulate_rows<U, B>(lo, hi, row, nbr, len0, weight, pos, vol, c_, s0_, F);
         };
-        using yes = std::true_type;
-        using no = std::false_type;
-        if (uniform)
-            broken += breaking ? rows(yes{}, yes{}) : rows(yes{}, no{});
-        else
-            broken += breaking ? rows(no{}, yes{}) : rows(no{}, no{});
+        broken += with_flags(uniform, breaking, rows);
 #pragma omp barrier
         if (threads_ > 1) {
             // Fixed-order reduction of the private blocks: same result every run.

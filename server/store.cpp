@@ -3,7 +3,6 @@
 #include <chrono>
 #include <ctime>
 #include <filesystem>
-
 #include <nlohmann/json.hpp>
 
 #include "migrations.hpp"
@@ -14,7 +13,9 @@ using nlohmann::json;
 
 std::string now_iso8601() {
     auto now = std::chrono::system_clock::now();
-    auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+    auto ms =
+        std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() %
+        1000;
     std::time_t t = std::chrono::system_clock::to_time_t(now);
     std::tm tm{};
     gmtime_r(&t, &tm);
@@ -112,7 +113,8 @@ std::optional<JobRecord> load_job(Database& db, std::int64_t id) {
 
 StoredEvent append_job_event(Database& db, std::int64_t job_id, const std::string& kind,
                              const std::string& data) {
-    auto seq_st = db.prepare("UPDATE jobs SET last_seq = last_seq + 1 WHERE id = ? RETURNING last_seq");
+    auto seq_st =
+        db.prepare("UPDATE jobs SET last_seq = last_seq + 1 WHERE id = ? RETURNING last_seq");
     seq_st.bind(1, job_id);
     if (!seq_st.step()) throw SqliteError("job " + std::to_string(job_id) + " vanished", 0);
     std::int64_t seq = seq_st.int64(0);
@@ -143,8 +145,8 @@ void emit_state(Database& db, std::int64_t job_id, const std::string& reason,
                 std::vector<StoredEvent>& out) {
     auto job = load_job(db, job_id);
     if (!job) return;
-    json data = {{"id", job->id},           {"state", job->state},       {"attempt", job->attempt},
-                 {"owner", job->owner},     {"case_name", job->case_name}, {"at", now_iso8601()}};
+    json data = {{"id", job->id},       {"state", job->state},         {"attempt", job->attempt},
+                 {"owner", job->owner}, {"case_name", job->case_name}, {"at", now_iso8601()}};
     if (!reason.empty()) data["reason"] = reason;
     if (job->error) data["error"] = *job->error;
     if (job->cancel_requested && !job->terminal()) data["cancel_requested"] = true;
@@ -259,7 +261,7 @@ std::optional<CaseRecord> Store::get_case(std::int64_t id) {
         "FROM cases c JOIN users u ON u.id = c.owner_id WHERE c.id = ?");
     st.bind(1, id);
     if (!st.step()) return std::nullopt;
-    return CaseRecord{st.int64(0), st.int64(1), st.text(2), st.text(3),
+    return CaseRecord{st.int64(0), st.int64(1), st.text(2),  st.text(3),
                       st.text(4),  st.int64(5), st.int64(6), st.text(7)};
 }
 
@@ -366,7 +368,10 @@ std::vector<JobRecord> Store::list_jobs(const JobFilter& filter) {
     auto st = db->prepare(std::string(kJobColumns) +
                           "WHERE (?1 IS NULL OR j.state = ?1) AND (?2 IS NULL OR j.owner_id = ?2) "
                           "AND (?3 IS NULL OR j.id < ?3) ORDER BY j.id DESC LIMIT ?4");
-    st.bind(1, filter.state).bind(2, filter.owner_id).bind(3, filter.before_id).bind(4, filter.limit);
+    st.bind(1, filter.state)
+        .bind(2, filter.owner_id)
+        .bind(3, filter.before_id)
+        .bind(4, filter.limit);
     std::vector<JobRecord> out;
     while (st.step()) out.push_back(read_job(st));
     return out;
@@ -407,6 +412,24 @@ Store::DeleteOutcome Store::delete_job(std::int64_t id, std::vector<StoredEvent>
 
 namespace {
 
+// Stores one curve point at `index` of the job's curve (replacing one there).
+constexpr const char* kInsertCurvePoint =
+    "INSERT OR REPLACE INTO curve_points(job_id, idx, step, time_s, stage_index, "
+    "broken_bonds, displacement_m, force_N) VALUES(?,?,?,?,?,?,?,?)";
+void insert_curve_point(Statement& insert, std::int64_t job_id, std::int64_t index,
+                        const CurvePoint& p) {
+    insert.reset();
+    insert.bind(1, job_id)
+        .bind(2, index)
+        .bind(3, p.step)
+        .bind(4, p.time_s)
+        .bind(5, p.stage_index)
+        .bind(6, p.broken_bonds)
+        .bind(7, json(p.displacement_m).dump())
+        .bind(8, json(p.force_N).dump())
+        .run();
+}
+
 void delete_results(Database& db, std::int64_t job_id) {
     for (const char* table : {"curve_points", "snapshots", "job_bodies", "job_checkpoints"}) {
         db.prepare(std::string("DELETE FROM ") + table + " WHERE job_id = ?").bind(1, job_id).run();
@@ -415,7 +438,8 @@ void delete_results(Database& db, std::int64_t job_id) {
 
 }  // namespace
 
-std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events, int threads_if_new) {
+std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events,
+                                               int threads_if_new) {
     auto db = lease();
     Transaction tx(*db);
     auto st = db->prepare(
@@ -441,7 +465,8 @@ std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events,
     return job;
 }
 
-void Store::save_checkpoint(std::int64_t job_id, std::int64_t step, std::span<const std::byte> blob) {
+void Store::save_checkpoint(std::int64_t job_id, std::int64_t step,
+                            std::span<const std::byte> blob) {
     auto db = lease();
     Transaction tx(*db);
     // Only while the job runs: a checkpoint must not outlive a finished or deleted job.
@@ -475,31 +500,25 @@ ResumePoint Store::resume_from_checkpoint(std::int64_t job_id, std::int64_t step
         .bind(1, job_id)
         .bind(2, static_cast<std::int64_t>(curve.size()))
         .run();
-    auto insert = db->prepare(
-        "INSERT OR REPLACE INTO curve_points(job_id, idx, step, time_s, stage_index, "
-        "broken_bonds, displacement_m, force_N) VALUES(?,?,?,?,?,?,?,?)");
+    auto insert = db->prepare(kInsertCurvePoint);
     std::int64_t index = 0;
-    for (const auto& p : curve) {
-        insert.reset();
-        insert.bind(1, job_id)
-            .bind(2, index++)
-            .bind(3, p.step)
-            .bind(4, p.time_s)
-            .bind(5, p.stage_index)
-            .bind(6, p.broken_bonds)
-            .bind(7, json(p.displacement_m).dump())
-            .bind(8, json(p.force_N).dump())
-            .run();
-    }
-    db->prepare("DELETE FROM snapshots WHERE job_id = ? AND step > ?").bind(1, job_id).bind(2, step).run();
+    for (const auto& p : curve) insert_curve_point(insert, job_id, index++, p);
+    db->prepare("DELETE FROM snapshots WHERE job_id = ? AND step > ?")
+        .bind(1, job_id)
+        .bind(2, step)
+        .run();
     {
-        auto st = db->prepare("SELECT count(*), coalesce(max(step), -1) FROM snapshots WHERE job_id = ?");
+        auto st =
+            db->prepare("SELECT count(*), coalesce(max(step), -1) FROM snapshots WHERE job_id = ?");
         st.bind(1, job_id);
         st.step();
         result.snapshots_kept = st.int64(0);
         result.last_snapshot_step = st.int64(1);
     }
-    db->prepare("UPDATE jobs SET resumed_from_step = ? WHERE id = ?").bind(1, step).bind(2, job_id).run();
+    db->prepare("UPDATE jobs SET resumed_from_step = ? WHERE id = ?")
+        .bind(1, step)
+        .bind(2, job_id)
+        .run();
     json data = {{"message", "resumed from the checkpoint at step " + std::to_string(step)},
                  {"resumed_from_step", step}};
     result.events.push_back(append_job_event(*db, job_id, "message", data.dump()));
@@ -513,7 +532,8 @@ std::vector<StoredEvent> Store::discard_checkpoint(std::int64_t job_id, const st
     delete_results(*db, job_id);
     std::vector<StoredEvent> events{append_job_event(
         *db, job_id, "message",
-        json{{"message", "the checkpoint could not be used (" + why + "); running from the start"}}.dump())};
+        json{{"message", "the checkpoint could not be used (" + why + "); running from the start"}}
+            .dump())};
     tx.commit();
     return events;
 }
@@ -529,10 +549,10 @@ std::vector<StoredEvent> Store::requeue_interrupted(int max_attempts) {
     }
     for (auto [id, attempt] : running) {
         if (attempt >= max_attempts) {
-            auto more = finish_locked(*db, id, "failed", std::nullopt,
-                                      "the server stopped during each of " +
-                                          std::to_string(attempt) + " attempts",
-                                      "interrupted too often");
+            auto more = finish_locked(
+                *db, id, "failed", std::nullopt,
+                "the server stopped during each of " + std::to_string(attempt) + " attempts",
+                "interrupted too often");
             events.insert(events.end(), more.begin(), more.end());
         } else {
             db->prepare("UPDATE jobs SET state = 'queued', cancel_requested = 0 WHERE id = ?")
@@ -549,7 +569,9 @@ std::vector<StoredEvent> Store::requeue(std::int64_t job_id, const std::string& 
     auto db = lease();
     Transaction tx(*db);
     std::vector<StoredEvent> events;
-    db->prepare("UPDATE jobs SET state = 'queued', cancel_requested = 0 WHERE id = ? AND state = 'running'")
+    db->prepare(
+          "UPDATE jobs SET state = 'queued', cancel_requested = 0 WHERE id = ? AND state = "
+          "'running'")
         .bind(1, job_id)
         .run();
     if (db->changes() > 0) emit_state(*db, job_id, reason, events);
@@ -557,29 +579,19 @@ std::vector<StoredEvent> Store::requeue(std::int64_t job_id, const std::string& 
     return events;
 }
 
-std::vector<StoredEvent> Store::record_progress(std::int64_t job_id, const std::string& progress_json,
+std::vector<StoredEvent> Store::record_progress(std::int64_t job_id,
+                                                const std::string& progress_json,
                                                 std::span<const CurvePoint> new_points,
                                                 std::int64_t first_index) {
     auto db = lease();
     Transaction tx(*db);
     std::vector<StoredEvent> events;
     if (!new_points.empty()) {
-        auto st = db->prepare(
-            "INSERT OR REPLACE INTO curve_points(job_id, idx, step, time_s, stage_index, "
-            "broken_bonds, displacement_m, force_N) VALUES(?,?,?,?,?,?,?,?)");
+        auto st = db->prepare(kInsertCurvePoint);
         json points = json::array();
         std::int64_t index = first_index;
         for (const auto& p : new_points) {
-            st.reset();
-            st.bind(1, job_id)
-                .bind(2, index)
-                .bind(3, p.step)
-                .bind(4, p.time_s)
-                .bind(5, p.stage_index)
-                .bind(6, p.broken_bonds)
-                .bind(7, json(p.displacement_m).dump())
-                .bind(8, json(p.force_N).dump())
-                .run();
+            insert_curve_point(st, job_id, index, p);
             points.push_back({{"index", index},
                               {"step", p.step},
                               {"time_s", p.time_s},
@@ -592,14 +604,18 @@ std::vector<StoredEvent> Store::record_progress(std::int64_t job_id, const std::
         events.push_back(append_job_event(*db, job_id, "curve", json{{"points", points}}.dump()));
     }
     if (!progress_json.empty()) {
-        db->prepare("UPDATE jobs SET progress = ? WHERE id = ?").bind(1, progress_json).bind(2, job_id).run();
+        db->prepare("UPDATE jobs SET progress = ? WHERE id = ?")
+            .bind(1, progress_json)
+            .bind(2, job_id)
+            .run();
         events.push_back(append_job_event(*db, job_id, "progress", progress_json));
     }
     tx.commit();
     return events;
 }
 
-void Store::store_body(std::int64_t job_id, std::int64_t particles, std::span<const std::byte> positions) {
+void Store::store_body(std::int64_t job_id, std::int64_t particles,
+                       std::span<const std::byte> positions) {
     auto db = lease();
     Transaction tx(*db);
     db->prepare("INSERT OR REPLACE INTO job_bodies(job_id, particles, positions) VALUES(?,?,?)")
@@ -616,7 +632,8 @@ std::vector<StoredEvent> Store::store_snapshot(std::int64_t job_id, std::int64_t
     auto db = lease();
     Transaction tx(*db);
     db->prepare(
-          "INSERT OR REPLACE INTO snapshots(job_id, idx, step, time_s, stage_index, particles, data) "
+          "INSERT OR REPLACE INTO snapshots(job_id, idx, step, time_s, stage_index, particles, "
+          "data) "
           "VALUES(?,?,?,?,?,?,?)")
         .bind(1, job_id)
         .bind(2, index)
@@ -626,7 +643,9 @@ std::vector<StoredEvent> Store::store_snapshot(std::int64_t job_id, std::int64_t
         .bind(6, static_cast<std::int64_t>(meta.damage.size()))
         .bind_blob(7, blob)
         .run();
-    json data = {{"index", index}, {"step", meta.step}, {"time_s", meta.time_s},
+    json data = {{"index", index},
+                 {"step", meta.step},
+                 {"time_s", meta.time_s},
                  {"stage_index", meta.stage_index}};
     std::vector<StoredEvent> events{append_job_event(*db, job_id, "snapshot", data.dump())};
     tx.commit();
@@ -688,7 +707,8 @@ std::vector<StoredEvent> Store::job_events_after(std::int64_t job_id, std::int64
 
 std::vector<StoredEvent> Store::list_events_after(std::int64_t seq, int limit) {
     auto db = lease();
-    auto st = db->prepare("SELECT seq, kind, data FROM list_events WHERE seq > ? ORDER BY seq LIMIT ?");
+    auto st =
+        db->prepare("SELECT seq, kind, data FROM list_events WHERE seq > ? ORDER BY seq LIMIT ?");
     st.bind(1, seq).bind(2, limit);
     std::vector<StoredEvent> out;
     while (st.step()) out.push_back({0, st.int64(0), st.text(1), st.text(2)});
@@ -742,8 +762,8 @@ std::optional<std::vector<std::byte>> Store::snapshot_blob(std::int64_t job_id, 
     st.bind(1, job_id).bind(2, index);
     if (!st.step()) return std::nullopt;
     if (info) {
-        *info = {st.int64(0), st.int64(1), st.real(2), static_cast<int>(st.int64(3)), st.int64(4),
-                 st.int64(5)};
+        *info = {st.int64(0), st.int64(1), st.real(2), static_cast<int>(st.int64(3)),
+                 st.int64(4), st.int64(5)};
     }
     return st.blob(6);
 }
@@ -763,11 +783,16 @@ Store::Counts Store::job_counts() {
     while (st.step()) {
         auto state = st.text(0);
         auto n = st.int64(1);
-        if (state == "queued") c.queued = n;
-        else if (state == "running") c.running = n;
-        else if (state == "succeeded") c.succeeded = n;
-        else if (state == "failed") c.failed = n;
-        else if (state == "cancelled") c.cancelled = n;
+        if (state == "queued")
+            c.queued = n;
+        else if (state == "running")
+            c.running = n;
+        else if (state == "succeeded")
+            c.succeeded = n;
+        else if (state == "failed")
+            c.failed = n;
+        else if (state == "cancelled")
+            c.cancelled = n;
     }
     return c;
 }

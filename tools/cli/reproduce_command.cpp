@@ -610,10 +610,8 @@ int reproduce_command(const ReproduceOptions& o) {
             for (const auto& row : study_table1) {
                 CaseRun* base = find("tear-x-dy" + std::to_string(row.dy_mm));
                 if (!base) continue;
-                std::vector<CurvePoint> curve = base->curve;
-                std::int64_t steps = base->summary.steps;
-                double wall = base->wall_s;
-                Case c = base->c;
+                const CaseRun* r = base;  // the main run, or this scale's variant of it
+                CaseRun v;
                 if (si > 0) {
                     json doc = base->document;
                     doc["solver"]["rate_scale"] = scale;
@@ -623,26 +621,23 @@ int reproduce_command(const ReproduceOptions& o) {
                     const double every =
                         doc["outputs"].value("curve_every", 1) * scales.front() / scale;
                     doc["outputs"]["curve_every"] = std::max<std::int64_t>(1, std::llround(every));
-                    CaseRun v;
                     const std::string label = base->name + " x" + num(scale, 3);
                     if (const int rc = run_variant(doc, label, int(row.dy_mm), 4, v); rc != ok)
                         return rc;
-                    c = v.c;
-                    curve = v.curve;
-                    steps = v.summary.steps;
-                    wall = v.wall_s;
+                    r = &v;
                     write_curve(out / "curves" / (base->name + "-rate" + num(scale, 3) + ".csv"),
                                 v);
                 }
-                const TearXRow tx = tear_x_row(c, curve, observable_index(c, "right_support_Fx"));
+                const TearXRow tx =
+                    tear_x_row(r->c, r->curve, observable_index(r->c, "right_support_Fx"));
                 const double fx = std::fabs(tx.peak.force_N);
                 const double rel = (fx - row.max_fx_N) / row.max_fx_N;
                 fx_at[scale].push_back(fx);
                 dx_at[scale].push_back(tx.peak.displacement_m * 1e3);
                 rcsv << scale << ',' << row.dy_mm << ',' << tx.dx_stage1_m * 1e3 << ','
                      << tx.peak.displacement_m * 1e3 << ',' << fx << ',' << row.dx_at_max_mm << ','
-                     << row.max_fx_N << ',' << rel << ',' << tx.fx_first_N << ',' << steps << ','
-                     << wall << '\n';
+                     << row.max_fx_N << ',' << rel << ',' << tx.fx_first_N << ','
+                     << r->summary.steps << ',' << r->wall_s << '\n';
                 ratemd << "| " << num(scale, 3) << (si == 0 ? " (main runs)" : "") << " | "
                        << num(20 * scale, 3) << " | " << row.dy_mm << " | "
                        << fixed(tx.dx_stage1_m * 1e3, 2) << " | " << fixed(row.dx_stage1_mm, 2)

@@ -96,8 +96,8 @@ int main(int argc, char** argv) {
         pos[k] += 1e-3 * h * edge * std::sin(pos[k] / (7 * h) + double(k % 3));
 
     std::printf(
-        "block %d^3: %lld particles, %lld bonds (each once), %d B/bond, AVX-512 kernel %s\n", edge,
-        (long long)body.size(), (long long)bonds.bond_count(), detail::BondFamily::bytes_per_bond,
+        "block %d^3: %lld particles, %lld bonds (each once), %.2f B/bond, AVX-512 kernel %s\n", edge,
+        (long long)body.size(), (long long)bonds.bond_count(), bonds.bytes_per_bond(),
         PmbForce::simd_available() ? "built" : "not built (scalar only)");
     std::printf("threads  scalar bond-evals/s  simd bond-evals/s  simd/scalar  max |dF|/max |F|\n");
     for (int threads : {1, 2}) {

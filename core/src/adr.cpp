@@ -28,8 +28,7 @@ std::vector<double> fictitious_density(const SimulationState& s) {
     const double c = s.force.micromodulus();
     std::vector<double> lambda(3 * n, 0.0);
     for (std::int64_t i = 0; i < n; ++i) {
-        for (std::int64_t b = s.bonds.row_start[i]; b < s.bonds.row_start[i + 1]; ++b) {
-            const std::int32_t j = s.bonds.neighbour[b];
+        s.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             const double L = s.bonds.length0[b];
             const double k = c / L * s.bonds.weight[b];
             double e[3], l1 = 0;
@@ -42,7 +41,7 @@ std::vector<double> fictitious_density(const SimulationState& s) {
                 lambda[3 * i + m] += 2 * k * e[m] * l1 * s.body.volume[j];
                 lambda[3 * j + m] += 2 * k * e[m] * l1 * s.body.volume[i];
             }
-        }
+        });
     }
     // In force-density units (divide the equation by nothing: F is a force density here).
     for (auto& l : lambda) l = std::max(0.25 * l, 1e-300);

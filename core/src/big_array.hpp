@@ -7,7 +7,7 @@
 // microseconds; 1 GiB of bond arrays then takes seconds to touch. Blocks of
 // 2 MiB or more are therefore aligned to 2 MiB and offered to the kernel for
 // transparent huge pages (madvise; a no-op where THP is off). Huge pages also
-// cut TLB misses in the bond kernel's gathers.
+// cut TLB misses in the bond kernel.
 #pragma once
 
 #include <sys/mman.h>

@@ -9,13 +9,13 @@
 namespace peridyn::detail {
 
 namespace {
-std::uint64_t spread_bits(std::uint64_t v) {  // 21 bits -> every third bit
+std::uint64_t spread_bits(std::uint64_t v) {  // 21 bits -> every other bit
     v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffULL;
-    v = (v | v << 16) & 0x1f0000ff0000ffULL;
-    v = (v | v << 8) & 0x100f00f00f00f00fULL;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-    v = (v | v << 2) & 0x1249249249249249ULL;
+    v = (v | v << 16) & 0x0000ffff0000ffffULL;
+    v = (v | v << 8) & 0x00ff00ff00ff00ffULL;
+    v = (v | v << 4) & 0x0f0f0f0f0f0f0f0fULL;
+    v = (v | v << 2) & 0x3333333333333333ULL;
+    v = (v | v << 1) & 0x5555555555555555ULL;
     return v;
 }
 }  // namespace
@@ -25,18 +25,28 @@ Body build_body(const Case& c) {
     std::vector<double> x, y, z;
     lattice.generate(x, y, z);
     const std::int64_t n = static_cast<std::int64_t>(x.size());
+    const std::vector<double>* axis[3] = {&x, &y, &z};
 
-    // Morton order over cells of one spacing; ties keep lattice order (stable sort).
-    double lo[3] = {x.empty() ? 0 : *std::min_element(x.begin(), x.end()),
-                    y.empty() ? 0 : *std::min_element(y.begin(), y.end()),
-                    z.empty() ? 0 : *std::min_element(z.begin(), z.end())};
+    // Lattice cells of one spacing; the pencils run along the axis with the most cells.
     const double h = c.discretization.spacing;
+    double lo[3] = {0, 0, 0};
+    std::int64_t cells[3] = {1, 1, 1};
+    for (int a = 0; a < 3; ++a)
+        if (n > 0) {
+            const auto [mn, mx] = std::minmax_element(axis[a]->begin(), axis[a]->end());
+            lo[a] = *mn;
+            cells[a] = std::llround((*mx - *mn) / h) + 1;
+        }
+    const int along = static_cast<int>(std::max_element(cells, cells + 3) - cells);
+    const int across1 = (along + 1) % 3, across2 = (along + 2) % 3;
     std::vector<std::uint64_t> key(n);
     for (std::int64_t i = 0; i < n; ++i) {
-        auto cell = [&](double p, double l) { return static_cast<std::uint64_t>(std::llround((p - l) / h)); };
-        key[i] = spread_bits(cell(x[i], lo[0])) | spread_bits(cell(y[i], lo[1])) << 1 |
-                 spread_bits(cell(z[i], lo[2])) << 2;
+        auto cell = [&](int a) {
+            return static_cast<std::uint64_t>(std::llround(((*axis[a])[i] - lo[a]) / h)) & 0x1fffff;
+        };
+        key[i] = (spread_bits(cell(across1)) | spread_bits(cell(across2)) << 1) << 21 | cell(along);
     }
+    // Ties (sites closer than a spacing) keep lattice order.
     std::vector<std::int64_t> order(n);
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return key[a] < key[b]; });

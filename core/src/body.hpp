@@ -10,9 +10,11 @@
 
 namespace peridyn::detail {
 
-// Particles, ordered along a Morton (Z-order) curve so that neighbours in
-// space are neighbours in memory. Positions are stored packed (x, y, z per
-// particle) because the bond kernel gathers all three at once.
+// Particles, ordered in pencils: lines of lattice sites along the body's
+// longest axis, consecutive in memory, and the pencils along a Morton
+// (Z-order) curve over the other two axes. Partners of consecutive particles
+// then sit at the same index offsets (the bond family's slots), and pencils
+// near in space are near in memory.
 struct Body {
     std::int64_t size() const { return static_cast<std::int64_t>(volume.size()); }
     std::vector<double> reference;  // 3 per particle, m
@@ -22,23 +24,53 @@ struct Body {
     std::int64_t owned = 0;
 };
 
-// Builds the particles of the case (lattice sites inside the shape), in Morton order.
+// Builds the particles of the case (lattice sites inside the shape), in pencil order.
 Body build_body(const Case& c);
 
-// Every bond (i, j) with i < j is stored once, in the row of i.
-//   row_start[i] .. row_start[i+1]  indexes neighbour[], length0[], weight[]
-// weight = partial-volume fraction of V_j (and the surface correction factor),
-// set to 0 when the bond breaks; a broken bond never heals.
+// Every bond (i, j) with i < j is stored once, in the row of i, in SELL-8
+// form: particles are taken in groups of eight consecutive indices, and a
+// group's bonds sit in slots. Slot s of group g holds one index offset
+// d = offset[s] > 0 for all eight lanes: lane l is the bond
+// (8 g + l, 8 g + l + d) when bit l of mask[s] is set, and is empty
+// otherwise. The bond kernel thus loads the eight partners' positions and
+// updates their forces as contiguous vectors, with no gathers. Bond
+// b = 8 s + l indexes length0[] and weight[]; an empty lane has weight 0
+// and length 1. weight = partial-volume fraction of V_j (and the surface
+// correction factor), set to 0 when the bond breaks; a broken bond never heals.
 struct BondFamily {
-    std::vector<std::int64_t> row_start;  // size N+1
-    BigVector<std::int32_t> neighbour;  // j, 4 B per bond
-    BigVector<double> length0;          // |xi|, 8 B per bond
-    BigVector<float> weight;            // 4 B per bond
+    static constexpr int lanes = 8;
+    std::vector<std::int64_t> group_slot;  // size ceil(N / 8) + 1: slots of group g
+    BigVector<std::int32_t> offset;        // d per slot
+    BigVector<std::uint8_t> mask;          // per slot: lanes that hold a bond
+    BigVector<double> length0;             // |xi|, 8 per slot
+    BigVector<float> weight;               // 8 per slot
     std::vector<std::int32_t> initial_bonds;  // per particle, both directions
     std::vector<double> initial_weighted_volume;  // per particle: sum_j w V_j over initial bonds
-    std::int64_t bond_count() const { return static_cast<std::int64_t>(neighbour.size()); }
-    static constexpr int bytes_per_bond = sizeof(std::int32_t) + sizeof(double) + sizeof(float);
+    std::int64_t bonds = 0;                // bonds stored (empty lanes not counted)
     double neighbor_search_s = 0;
+
+    // For size estimates before the family exists: 12.6 B per filled lane
+    // and about 5 % empty lanes in lattice bodies.
+    static constexpr double estimated_bytes_per_bond = 13.2;
+    std::int64_t bond_count() const { return bonds; }
+    std::int64_t slot_count() const { return static_cast<std::int64_t>(offset.size()); }
+    std::int64_t group_count() const { return static_cast<std::int64_t>(group_slot.size()) - 1; }
+    // Bytes of bond storage per bond, empty lanes included: 8 + 4 per lane
+    // plus 4 + 1 per slot, divided by the bonds that fill them.
+    double bytes_per_bond() const {
+        return bonds ? double(slot_count()) * (lanes * (sizeof(double) + sizeof(float)) +
+                                               sizeof(std::int32_t) + sizeof(std::uint8_t)) /
+                           double(bonds)
+                     : 0.0;
+    }
+    // Calls f(b, j) for each bond (i, j) stored in row i (j > i), in slot order.
+    template <class F>
+    void for_each_in_row(std::int64_t i, F&& f) const {
+        const std::int64_t g = i / lanes;
+        const int l = static_cast<int>(i % lanes);
+        for (std::int64_t s = group_slot[g]; s < group_slot[g + 1]; ++s)
+            if (mask[s] >> l & 1u) f(lanes * s + l, static_cast<std::int32_t>(i + offset[s]));
+    }
 };
 
 // Neighbour search with a cell list of cell size delta: O(N). Bonds that

@@ -190,9 +190,42 @@ FamilyCount count_bonds(const Body& body, const Case& c, double micromodulus) {
     return {total, max_sum};
 }
 
+namespace {
+
+// One thread's share of the family: whole groups, slots in group order.
+struct FamilyPart {
+    std::vector<std::int64_t> group_slots;  // slots per group
+    BigVector<std::int32_t> offset;
+    BigVector<std::uint8_t> mask;
+    BigVector<double> length0;
+    BigVector<float> weight;
+    std::int64_t bonds = 0;
+};
+
+// Slot order within a group: the distinct offsets fall into runs of
+// consecutive values (the partners along one pencil), whose windows of eight
+// forces overlap. Taking the runs' first members, then their second members,
+// and so on puts about a run count of slots between two overlapping windows,
+// so a window's stores have left the core before the next window loads them.
+void interleave_runs(const std::vector<std::int32_t>& sorted, std::vector<std::int32_t>& order,
+                     std::vector<std::int32_t>& run_start) {
+    run_start.clear();
+    for (std::size_t k = 0; k < sorted.size(); ++k)
+        if (k == 0 || sorted[k] != sorted[k - 1] + 1) run_start.push_back(static_cast<std::int32_t>(k));
+    run_start.push_back(static_cast<std::int32_t>(sorted.size()));
+    order.clear();
+    for (std::int32_t p = 0; order.size() < sorted.size(); ++p)
+        for (std::size_t r = 0; r + 1 < run_start.size(); ++r)
+            if (run_start[r] + p < run_start[r + 1]) order.push_back(sorted[run_start[r] + p]);
+}
+
+}  // namespace
+
 BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::int64_t n = body.size();
+    constexpr int L = BondFamily::lanes;
+    const std::int64_t groups = (n + L - 1) / L;
     const auto cl = make_cells(body, c.discretization.horizon);
     const auto cracks = effective_precracks(c);
     const double delta2 = horizon_squared(c);
@@ -200,69 +233,113 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
     const double h = c.discretization.spacing;
     const bool partial = c.discretization.partial_volume;
 
-    // One pass: each thread fills its contiguous block of rows into its own
-    // arrays, which are then copied into place behind the block's row start.
-    // Every large array is a BigVector (huge pages, no value-initialisation):
-    // on virtual machines first-touch page faults otherwise cost more than
-    // the search itself.
+    // One pass: each thread searches its contiguous block of groups and packs
+    // each group into slots as soon as its eight rows are known, into its own
+    // arrays, which are then copied into place. Every large array is a
+    // BigVector (huge pages, no value-initialisation): on virtual machines
+    // first-touch page faults otherwise cost more than the search itself.
     BondFamily bf;
-    bf.row_start.assign(n + 1, 0);
     const int threads = threads_wanted > 0 ? threads_wanted : omp_get_max_threads();
-    std::vector<BigVector<std::int32_t>> part_j(threads);
-    std::vector<BigVector<double>> part_r(threads);
-    std::vector<std::int64_t> block(threads + 1, n);
+    std::vector<FamilyPart> part(threads);
+    std::vector<std::int64_t> block(threads + 1, groups);
 #pragma omp parallel num_threads(threads)
     {
         const int t = omp_get_thread_num();
         const int nt = omp_get_num_threads();
-        const std::int64_t lo = n * t / nt, hi = n * (t + 1) / nt;
-        block[t] = lo;
-        if (t == nt - 1) block[nt] = n;
-        std::vector<std::int32_t> scratch;
-        auto& js = part_j[t];
-        auto& rs = part_r[t];
-        js.reserve((hi - lo) * 64);
-        rs.reserve((hi - lo) * 64);
-        for (std::int64_t i = lo; i < hi; ++i) {
-            const std::size_t before = js.size();
-            for_each_partner(body, cl, cracks, delta2, i, scratch, [&](std::int32_t j, double r) {
-                js.push_back(j);
-                rs.push_back(r);
-            });
-            bf.row_start[i + 1] = static_cast<std::int64_t>(js.size() - before);
+        const std::int64_t g_lo = groups * t / nt, g_hi = groups * (t + 1) / nt;
+        block[t] = g_lo;
+        if (t == nt - 1)
+            for (int u = nt; u <= threads; ++u) block[u] = groups;
+        FamilyPart& P = part[t];
+        const std::size_t expect = static_cast<std::size_t>((g_hi - g_lo) * 72);
+        P.group_slots.reserve(g_hi - g_lo);
+        P.offset.reserve(expect);
+        P.mask.reserve(expect);
+        P.length0.reserve(expect * L);
+        P.weight.reserve(expect * L);
+        std::vector<std::int32_t> scratch, ds, order, runs, slot_of;
+        std::vector<std::int32_t> lane_j[L];
+        std::vector<double> lane_r[L];
+        for (std::int64_t g = g_lo; g < g_hi; ++g) {
+            ds.clear();
+            for (int l = 0; l < L; ++l) {
+                lane_j[l].clear();
+                lane_r[l].clear();
+                const std::int64_t i = g * L + l;
+                if (i >= n) continue;
+                for_each_partner(body, cl, cracks, delta2, i, scratch, [&](std::int32_t j, double r) {
+                    lane_j[l].push_back(j);
+                    lane_r[l].push_back(r);
+                    ds.push_back(static_cast<std::int32_t>(j - i));
+                }, /*upper_only=*/true, /*ascending=*/false);
+            }
+            std::sort(ds.begin(), ds.end());
+            ds.erase(std::unique(ds.begin(), ds.end()), ds.end());
+            interleave_runs(ds, order, runs);
+            // slot of the k-th smallest offset
+            slot_of.assign(ds.size(), 0);
+            for (std::size_t q = 0; q < order.size(); ++q)
+                slot_of[std::lower_bound(ds.begin(), ds.end(), order[q]) - ds.begin()] =
+                    static_cast<std::int32_t>(q);
+            const std::size_t base = P.offset.size();
+            P.group_slots.push_back(static_cast<std::int64_t>(order.size()));
+            P.offset.insert(P.offset.end(), order.begin(), order.end());
+            P.mask.resize(base + order.size(), 0);
+            P.length0.resize(L * (base + order.size()), 1.0);
+            P.weight.resize(L * (base + order.size()), 0.0f);
+            for (int l = 0; l < L; ++l) {
+                const std::int64_t i = g * L + l;
+                for (std::size_t k = 0; k < lane_j[l].size(); ++k) {
+                    const std::int32_t d = static_cast<std::int32_t>(lane_j[l][k] - i);
+                    const std::size_t s =
+                        base + slot_of[std::lower_bound(ds.begin(), ds.end(), d) - ds.begin()];
+                    const double r = lane_r[l][k];
+                    P.mask[s] = static_cast<std::uint8_t>(P.mask[s] | 1u << l);
+                    P.length0[L * s + l] = r;
+                    // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
+                    P.weight[L * s + l] =
+                        static_cast<float>(partial ? partial_volume_fraction(r, delta, h) : 1.0);
+                }
+                P.bonds += static_cast<std::int64_t>(lane_j[l].size());
+            }
         }
     }
-    for (std::int64_t i = 0; i < n; ++i) bf.row_start[i + 1] += bf.row_start[i];
-    const std::int64_t nb = bf.row_start[n];
-    bf.neighbour.resize(nb);
-    bf.length0.resize(nb);
-    bf.weight.resize(nb);
+    bf.group_slot.assign(groups + 1, 0);
+    std::vector<std::int64_t> slot_at(threads + 1, 0);
+    for (int t = 0; t < threads; ++t) {
+        for (std::int64_t g = block[t]; g < block[t + 1]; ++g)
+            bf.group_slot[g + 1] = bf.group_slot[g] + part[t].group_slots[g - block[t]];
+        slot_at[t + 1] = bf.group_slot[block[t + 1]];
+        bf.bonds += part[t].bonds;
+    }
+    const std::int64_t slots = bf.group_slot[groups];
+    bf.offset.resize(slots);
+    bf.mask.resize(slots);
+    bf.length0.resize(L * slots);
+    bf.weight.resize(L * slots);
     // Blocks are handed out by index, so a team smaller than asked for still covers them all.
 #pragma omp parallel for schedule(static, 1) num_threads(threads)
     for (int t = 0; t < threads; ++t) {
-        if (block[t] < block[t + 1]) {
-            const std::int64_t at = bf.row_start[block[t]];
-            auto& js = part_j[t];
-            auto& rs = part_r[t];
-            // In chunks, handing each copied chunk's pages back: the block's two copies
-            // never coexist in full, so the peak stays near the final arrays' size.
-            constexpr std::size_t chunk = std::size_t(1) << 20;
-            for (std::size_t k0 = 0; k0 < js.size(); k0 += chunk) {
-                const std::size_t k1 = std::min(js.size(), k0 + chunk);
-                for (std::size_t k = k0; k < k1; ++k) {
-                    bf.neighbour[at + k] = js[k];
-                    bf.length0[at + k] = rs[k];
-                    // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in
-                    // part.
-                    bf.weight[at + k] = static_cast<float>(
-                        partial ? partial_volume_fraction(rs[k], delta, h) : 1.0);
-                }
-                release_prefix(js, k1);
-                release_prefix(rs, k1);
-            }
-            BigVector<std::int32_t>().swap(part_j[t]);
-            BigVector<double>().swap(part_r[t]);
+        FamilyPart& P = part[t];
+        const std::int64_t at = slot_at[t];
+        // In chunks, handing each copied chunk's pages back: the block's two copies
+        // never coexist in full, so the peak stays near the final arrays' size.
+        constexpr std::size_t chunk = std::size_t(1) << 17;  // slots
+        for (std::size_t k0 = 0; k0 < P.offset.size(); k0 += chunk) {
+            const std::size_t k1 = std::min(P.offset.size(), k0 + chunk);
+            std::copy(P.offset.begin() + k0, P.offset.begin() + k1, bf.offset.begin() + at + k0);
+            std::copy(P.mask.begin() + k0, P.mask.begin() + k1, bf.mask.begin() + at + k0);
+            std::copy(P.length0.begin() + L * k0, P.length0.begin() + L * k1,
+                      bf.length0.begin() + L * (at + k0));
+            std::copy(P.weight.begin() + L * k0, P.weight.begin() + L * k1,
+                      bf.weight.begin() + L * (at + k0));
+            release_prefix(P.length0, L * k1);
+            release_prefix(P.weight, L * k1);
         }
+        BigVector<std::int32_t>().swap(P.offset);
+        BigVector<std::uint8_t>().swap(P.mask);
+        BigVector<double>().swap(P.length0);
+        BigVector<float>().swap(P.weight);
     }
     // Initial bond counts and weighted family volumes, both ends of each bond.
     // Row i's own sums are taken in its row; the j ends are gathered per
@@ -279,15 +356,16 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
             auto& vol = other_volume[t];
             cnt.assign(n, 0);
             vol.assign(n, 0.0);
-            for (std::int64_t i = block[t]; i < block[t + 1]; ++i) {
+            for (std::int64_t i = block[t] * L; i < std::min(n, block[t + 1] * L); ++i) {
                 double own = 0;
-                for (std::int64_t b = bf.row_start[i]; b < bf.row_start[i + 1]; ++b) {
-                    const std::int32_t j = bf.neighbour[b];
+                std::int32_t count = 0;
+                bf.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
                     own += bf.weight[b] * body.volume[j];
                     ++cnt[j];
                     vol[j] += bf.weight[b] * body.volume[i];
-                }
-                cnt[i] += static_cast<std::int32_t>(bf.row_start[i + 1] - bf.row_start[i]);
+                    ++count;
+                });
+                cnt[i] += count;
                 vol[i] += own;
             }
         }  // implicit barrier

@@ -13,15 +13,15 @@ namespace peridyn::detail {
 
 class PmbForce {
 public:
-    // scalar: one bond at a time (the reference). simd: eight bonds per
-    // iteration with AVX-512 when the build targets it, else scalar.
+    // scalar: one bond at a time (the reference). simd: one slot (eight
+    // bonds) per iteration with AVX-512 when the build targets it, else scalar.
     enum class Kernel { scalar, simd };
     PmbForce(double micromodulus, double critical_stretch, int threads,
              Kernel kernel = Kernel::simd);
     static bool simd_available();
     Kernel kernel() const { return kernel_; }
 
-    // Splits rows into contiguous, bond-balanced blocks, one per thread.
+    // Splits the groups into contiguous, slot-balanced blocks, one per thread.
     void partition(const BondFamily& bonds);
 
     // Internal force density L (3 per particle, N/m^3) at current positions
@@ -51,9 +51,9 @@ private:
     double c_, s0_;
     int threads_;
     Kernel kernel_;
-    std::vector<std::int64_t> row_block_;      // threads+1 row boundaries
-    std::vector<BigVector<double>> scratch_;   // per thread > 0: private force density
-    std::vector<BigVector<double>> scratch4_;  // per thread: force density padded to 4 per particle
+    std::vector<std::int64_t> group_block_;  // threads+1 group boundaries
+    std::vector<BigVector<double>> scratch_; // per thread: private force density, x | y | z
+    BigVector<double> soa_;                  // positions, x | y | z
     int uniform_volume_ = -1;                  // -1 unknown, 0 no, 1 all particles share V
 };
 

@@ -205,9 +205,8 @@ std::vector<double> SimulationState::damage() const {
     std::vector<double> intact(n, 0.0);
     const bool by_volume = cs.outputs.volume_weighted_damage;
     for (std::int64_t i = 0; i < n; ++i) {
-        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
-            if (bonds.weight[b] == 0.0f) continue;
-            const std::int32_t j = bonds.neighbour[b];
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            if (bonds.weight[b] == 0.0f) return;
             if (by_volume) {
                 const double w = initial_weight.empty() ? bonds.weight[b] : initial_weight[b];
                 intact[i] += w * body.volume[j];
@@ -216,7 +215,7 @@ std::vector<double> SimulationState::damage() const {
                 intact[i] += 1;
                 intact[j] += 1;
             }
-        }
+        });
     }
     std::vector<double> phi(n, 0.0);
     for (std::int64_t i = 0; i < n; ++i) {
@@ -246,9 +245,8 @@ Energies SimulationState::energies() const {
     }
     const double c = force.micromodulus();
     for (std::int64_t i = 0; i < n; ++i) {
-        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
-            if (bonds.weight[b] == 0.0f) continue;
-            const std::int32_t j = bonds.neighbour[b];
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            if (bonds.weight[b] == 0.0f) return;
             double r2 = 0;
             for (int k = 0; k < 3; ++k) {
                 const double d = position[3 * j + k] - position[3 * i + k];
@@ -256,7 +254,7 @@ Energies SimulationState::energies() const {
             }
             const double s = (std::sqrt(r2) - bonds.length0[b]) / bonds.length0[b];
             e.strain_J += 0.5 * c * s * s * bonds.length0[b] * body.volume[i] * body.volume[j] * bonds.weight[b];
-        }
+        });
     }
     return e;
 }
@@ -486,7 +484,7 @@ RunSummary Simulation::run(RunObserver& observer) {
     summary.dt = s.dt;
     summary.stable_dt = s.stable_dt;
     summary.neighbor_search_s = s.bonds.neighbor_search_s;
-    summary.bytes_per_bond = detail::BondFamily::bytes_per_bond;
+    summary.bytes_per_bond = s.bonds.bytes_per_bond();
     summary.threads = s.force.threads();
     summary.thickness_treatment = detail::thickness_text(s.cs);
     summary.integrator = s.cs.solver.type == Solver::Type::adr ? "adaptive dynamic relaxation (Kilic & Madenci 2010)"

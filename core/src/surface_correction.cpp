@@ -17,8 +17,7 @@ void SimulationState::apply_surface_correction() {
     const double eps = 1e-3;  // any small strain: the ratio does not depend on it to first order
     std::vector<double> W(3 * n, 0.0);
     for (std::int64_t i = 0; i < n; ++i) {
-        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
-            const std::int32_t j = bonds.neighbour[b];
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             const double L = bonds.length0[b];
             for (int k = 0; k < 3; ++k) {
                 double r2 = 0;
@@ -31,13 +30,12 @@ void SimulationState::apply_surface_correction() {
                 W[3 * i + k] += e * body.volume[j];
                 W[3 * j + k] += e * body.volume[i];
             }
-        }
+        });
     }
     const double classical = 0.6 * cs.material.E * eps * eps;
     initial_weight.assign(bonds.weight.begin(), bonds.weight.end());
     for (std::int64_t i = 0; i < n; ++i) {
-        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
-            const std::int32_t j = bonds.neighbour[b];
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             double sum = 0;
             for (int k = 0; k < 3; ++k) {
                 const double gi = W[3 * i + k] > 0 ? classical / W[3 * i + k] : 1.0;
@@ -47,7 +45,7 @@ void SimulationState::apply_surface_correction() {
                 sum += (nk / G) * (nk / G);
             }
             bonds.weight[b] = static_cast<float>(bonds.weight[b] / std::sqrt(sum));
-        }
+        });
     }
 }
 

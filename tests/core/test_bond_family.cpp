@@ -96,8 +96,7 @@ TEST_P(CellListSearch, MatchesBruteForce) {
     ASSERT_EQ(bonds.bond_count(), std::int64_t(expected.size()));
     for (std::int64_t i = 0; i < body.size(); ++i) {
         EXPECT_EQ(bonds.initial_bonds[i], degree[i]) << "particle " << i;
-        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
-            const std::int32_t j = bonds.neighbour[b];
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             EXPECT_GT(j, i) << "half list stores each bond in the row of its lower index";
             EXPECT_TRUE(expected.count({std::int32_t(i), j}))
                 << "bond " << i << "-" << j << " is not within delta";
@@ -107,7 +106,7 @@ TEST_P(CellListSearch, MatchesBruteForce) {
             EXPECT_NEAR(bonds.length0[b], std::sqrt(r2), 1e-15);
             EXPECT_FLOAT_EQ(bonds.weight[b],
                             float(detail::partial_volume_fraction(std::sqrt(r2), delta, h)));
-        }
+        });
     }
     // Every particle farther than delta from all faces has the full 122-site family.
     int interior = 0;
@@ -148,9 +147,8 @@ TEST(BondFamily, PrecrackRemovesExactlyTheBondsCrossingIt) {
 
     auto bond_set = [](const BondFamily& bf) {
         std::set<std::pair<std::int32_t, std::int32_t>> s;
-        for (std::int64_t i = 0; i + 1 < std::int64_t(bf.row_start.size()); ++i)
-            for (std::int64_t b = bf.row_start[i]; b < bf.row_start[i + 1]; ++b)
-                s.insert({std::int32_t(i), bf.neighbour[b]});
+        for (std::int64_t i = 0; i < std::int64_t(bf.initial_bonds.size()); ++i)
+            bf.for_each_in_row(i, [&](std::int64_t, std::int32_t j) { s.insert({std::int32_t(i), j}); });
         return s;
     };
     const auto before = bond_set(all), after = bond_set(cut);
@@ -187,15 +185,15 @@ TEST(BondFamily, ScbNotchCutsBondsBelowTheTipOnly) {
     const BondFamily bonds = detail::build_bond_family(body, c);
     std::int64_t above = 0;
     for (std::int64_t i = 0; i < body.size(); ++i)
-        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
+        bonds.for_each_in_row(i, [&](std::int64_t, std::int32_t j) {
             const double* p = &body.reference[3 * i];
-            const double* q = &body.reference[3 * std::int64_t(bonds.neighbour[b])];
-            if (p[0] * q[0] >= 0) continue;
+            const double* q = &body.reference[3 * std::int64_t(j)];
+            if (p[0] * q[0] >= 0) return;
             const double t = -p[0] / (q[0] - p[0]);
             const double y = p[1] + t * (q[1] - p[1]);
             EXPECT_GT(y, 0.02) << "a bond crosses the notch at y = " << y;
             ++above;
-        }
+        });
     EXPECT_GT(above, 0) << "the ligament above the notch must stay bonded";
 }
 

@@ -59,13 +59,13 @@ TEST(FractureEnergy, WorkToSeparateABlockAcrossAPlane) {
     double W_bonds = 0;
     std::int64_t crossing = 0;
     for (std::int64_t i = 0; i < body.size(); ++i)
-        for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
-            const std::int64_t j = bonds.neighbour[b];
-            if ((body.reference[3 * i] - 4 * kH) * (body.reference[3 * j] - 4 * kH) >= 0) continue;
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
+            const std::int64_t j = j32;
+            if ((body.reference[3 * i] - 4 * kH) * (body.reference[3 * j] - 4 * kH) >= 0) return;
             W_bonds += 0.5 * c * s0 * s0 * bonds.length0[b] * body.volume[i] * body.volume[j] *
                        bonds.weight[b];
             ++crossing;
-        }
+        });
 
     Simulation sim(cs, RunOptions{1});
     RunObserver quiet;

@@ -167,13 +167,13 @@ TEST(Output, DamageCountAndVolumeFormsOnAHandBrokenBond) {
         detail::SimulationState st(cs, RunOptions{1});
         ASSERT_EQ(st.body.size(), 4);
         ASSERT_EQ(st.bonds.bond_count(), 5);  // 0-1, 0-2, 1-2, 1-3, 2-3
-        // Particle index by position (the body is in Morton order).
+        // Particle index by position (the body is in pencil order).
         std::vector<int> at(4);
         for (int i = 0; i < 4; ++i) at[int(st.body.reference[3 * i] / h)] = i;
         bool found = false;
         for (std::int64_t i = 0; i < 4; ++i)
-            for (std::int64_t b = st.bonds.row_start[i]; b < st.bonds.row_start[i + 1]; ++b) {
-                const int j = st.bonds.neighbour[b];
+            st.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
+                const int j = j32;
                 const double w =
                     std::fabs(st.body.reference[3 * j] - st.body.reference[3 * i]) < 1.5 * h ? 1.0
                                                                                              : 0.7;
@@ -182,7 +182,7 @@ TEST(Output, DamageCountAndVolumeFormsOnAHandBrokenBond) {
                     st.bonds.weight[b] = 0.0f;
                     found = true;
                 }
-            }
+            });
         ASSERT_TRUE(found);
         const auto phi = st.damage();
         const bool volume = form == "volume";

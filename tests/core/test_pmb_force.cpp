@@ -57,15 +57,15 @@ struct Block {
     std::vector<double> energy_density(const std::vector<double>& x, double c) const {
         std::vector<double> W(body.size(), 0.0);
         for (std::int64_t i = 0; i < body.size(); ++i)
-            for (std::int64_t b = bonds.row_start[i]; b < bonds.row_start[i + 1]; ++b) {
-                const std::int64_t j = bonds.neighbour[b];
+            bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
+                const std::int64_t j = j32;
                 double r2 = 0;
                 for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
                 const double s = (std::sqrt(r2) - bonds.length0[b]) / bonds.length0[b];
                 const double e = 0.25 * c * s * s * bonds.length0[b] * bonds.weight[b];
                 W[i] += e * body.volume[j];
                 W[j] += e * body.volume[i];
-            }
+            });
         return W;
     }
 };
@@ -152,15 +152,15 @@ TEST(PmbForce, EnergySurfaceCorrectionRestoresClassicalUniaxialDensity) {
         for (std::int64_t i = 0; i < st.body.size(); ++i) x[3 * i + axis] *= 1 + eps;
         std::vector<double> W(st.body.size(), 0.0);
         for (std::int64_t i = 0; i < st.body.size(); ++i)
-            for (std::int64_t b = st.bonds.row_start[i]; b < st.bonds.row_start[i + 1]; ++b) {
-                const std::int64_t j = st.bonds.neighbour[b];
+            st.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
+                const std::int64_t j = j32;
                 double r2 = 0;
                 for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
                 const double s = (std::sqrt(r2) - st.bonds.length0[b]) / st.bonds.length0[b];
                 const double e = 0.25 * c * s * s * st.bonds.length0[b] * st.bonds.weight[b];
                 W[i] += e * st.body.volume[j];
                 W[j] += e * st.body.volume[i];
-            }
+            });
         const double classical = 0.6 * cs.material.E * eps * eps;
         double worst = 0, lo = 1e300, hi = 0;
         int deep = 0;
@@ -266,10 +266,17 @@ TEST(PmbForce, NoBondBreaksBelowCriticalStretchAndAllBreakAbove) {
 
     // Just below s0 (the stretch carries ~1e-13 round-off; 1% is far above it).
     EXPECT_EQ(force.compute(blk.bonds, blk.stretched(0.99 * s0), blk.body.volume, L), 0);
-    for (float w : blk.bonds.weight) ASSERT_GT(w, 0.0f);
+    auto weights = [&] {  // of the stored bonds (empty lanes of a slot hold no bond)
+        std::vector<float> w;
+        for (std::int64_t i = 0; i < blk.body.size(); ++i)
+            blk.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t) { w.push_back(blk.bonds.weight[b]); });
+        return w;
+    };
+    ASSERT_EQ(std::int64_t(weights().size()), nb);
+    for (float w : weights()) ASSERT_GT(w, 0.0f);
     // Just above: every bond of a uniformly stretched block has s = 1.01 s0.
     EXPECT_EQ(force.compute(blk.bonds, blk.stretched(1.01 * s0), blk.body.volume, L), nb);
-    for (float w : blk.bonds.weight) ASSERT_EQ(w, 0.0f);
+    for (float w : weights()) ASSERT_EQ(w, 0.0f);
     for (double f : L) ASSERT_EQ(f, 0.0) << "a broken bond carries no force";
     // Back below s0: broken bonds never heal, nothing is counted twice.
     EXPECT_EQ(force.compute(blk.bonds, blk.stretched(0.5 * s0), blk.body.volume, L), 0);
@@ -292,8 +299,8 @@ TEST(PmbForce, BondsBreakExactlyWhereTheirStretchExceedsS0) {
     const auto broken = force.compute(blk.bonds, x, blk.body.volume, L);
     std::int64_t expected = 0, near = 0;
     for (std::int64_t i = 0; i < blk.body.size(); ++i)
-        for (std::int64_t b = before.row_start[i]; b < before.row_start[i + 1]; ++b) {
-            const std::int64_t j = before.neighbour[b];
+        before.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
+            const std::int64_t j = j32;
             const double d[3] = {blk.body.reference[3 * j] - blk.body.reference[3 * i],
                                  blk.body.reference[3 * j + 1] - blk.body.reference[3 * i + 1],
                                  blk.body.reference[3 * j + 2] - blk.body.reference[3 * i + 2]};
@@ -301,12 +308,12 @@ TEST(PmbForce, BondsBreakExactlyWhereTheirStretchExceedsS0) {
             const double s = std::hypot(d[0] * (1 + eps), d[1], d[2]) / L0 - 1;
             if (std::fabs(s - s0) < 1e-12) {
                 ++near;
-                continue;
+                return;
             }  // too close to call at round-off
             const bool should_break = s > s0;
             expected += should_break;
             EXPECT_EQ(blk.bonds.weight[b] == 0.0f, should_break) << "bond with s = " << s;
-        }
+        });
     EXPECT_EQ(near, 0);
     EXPECT_EQ(broken, expected);
     std::printf("uniaxial strain %.3f, s0 %.3f: %lld of %lld bonds broke\n", eps, s0,

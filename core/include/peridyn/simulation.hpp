@@ -73,7 +73,7 @@ struct RunSummary {
     double bond_evaluations_per_s = 0;  // bonds (each counted once) x force evaluations / kernel_s
     int threads = 1;
     std::string integrator;
-    std::int64_t bytes_per_bond = 0;
+    double bytes_per_bond = 0;  // bond storage per bond, empty lanes included
     std::string thickness_treatment;  // e.g. "layers: 3 over 0.02 m, layer_spacing 0.00125 m"
     std::vector<ObservableSummary> observables;
     std::vector<std::int64_t> iterations_per_increment;  // adr

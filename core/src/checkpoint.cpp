@@ -12,7 +12,9 @@ namespace peridyn {
 
 namespace {
 
-constexpr char magic[8] = {'P', 'D', 'Y', 'N', 'C', 'K', 'P', '1'};
+// Version 2: particles in pencil order, one bond weight per slot lane (empty
+// lanes included). A version-1 file (Morton order, one weight per bond) is refused.
+constexpr char magic[8] = {'P', 'D', 'Y', 'N', 'C', 'K', 'P', '2'};
 constexpr std::uint64_t max_array = 1ull << 34;  // refuse absurd lengths from a corrupt file
 
 template <class T>

@@ -97,7 +97,17 @@ std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, std::int64_t n,
 // and divide, the same operations as the scalar kernel), the reactions are
 // three contiguous read-modify-writes, and the group's own forces stay in
 // registers until the group ends. Empty lanes are masked off.
-// Measured on AMD Zen 4 (bench/kernel_bench, same run): see bench/RESULTS.md.
+// Measured on AMD Zen 4 (bench/kernel_bench, same run): 5.1x the scalar
+// kernel at 1e6 particles, 1.1e9 bonds/s on one core; the row kernel with
+// gathered positions it replaces ran 1.2x. Of its time, the three reaction
+// read-modify-writes cost about 40 % (the kernel without them, a ceiling,
+// runs 1.6-1.9x) and sqrt + divide about 20 %. Tried and dropped: 1/r by
+// rsqrt14 and two Newton steps with 1/|xi| stored (no faster, and 10x the
+// round-off in the force); the reactions of a run of consecutive offsets
+// summed in registers and stored once per run (0.8x: the permutes and the
+// data-dependent run ends cost more than the stores); two slots unrolled
+// (0.9x); unmasked stores for full slots (no change). Slots in plain
+// ascending offset order instead of interleaved runs: 0.8x.
 // Only the order in which a particle's force is summed differs from the
 // scalar kernel.
 template <bool UniformVolume, bool Breaking>

@@ -123,6 +123,53 @@ TEST_P(CellListSearch, MatchesBruteForce) {
     EXPECT_GT(interior, 0);
 }
 
+// The slot layout itself: every lane is either one bond (i, i + d) with both
+// ends in the body, stored once, or empty (weight 0, length 1, so the kernel's
+// masked-off arithmetic stays finite). Pencil order keeps the slots nearly
+// full: consecutive particles of a pencil share their partners' offsets.
+TEST_P(CellListSearch, SlotsHoldEachBondOnceAtItsIndexOffset) {
+    const auto [nx, ny, nz, h] = GetParam();
+    const Case c = test::load_valid(test::box_case(nx, ny, nz, h));
+    const Body body = detail::build_body(c);
+    const BondFamily bonds = detail::build_bond_family(body, c, 2);
+    const std::int64_t n = body.size();
+    ASSERT_EQ(bonds.group_count(), (n + BondFamily::lanes - 1) / BondFamily::lanes);
+    ASSERT_EQ(std::int64_t(bonds.length0.size()), BondFamily::lanes * bonds.slot_count());
+    std::set<std::pair<std::int64_t, std::int64_t>> seen;
+    std::int64_t lanes_used = 0;
+    for (std::int64_t g = 0; g < bonds.group_count(); ++g) {
+        std::set<std::int32_t> offsets;
+        for (std::int64_t s = bonds.group_slot[g]; s < bonds.group_slot[g + 1]; ++s) {
+            EXPECT_GT(bonds.offset[s], 0) << "slot " << s;
+            EXPECT_TRUE(offsets.insert(bonds.offset[s]).second) << "offset repeated in group " << g;
+            EXPECT_NE(bonds.mask[s], 0) << "empty slot " << s;
+            for (int l = 0; l < BondFamily::lanes; ++l) {
+                const std::int64_t b = BondFamily::lanes * s + l;
+                const std::int64_t i = BondFamily::lanes * g + l, j = i + bonds.offset[s];
+                if (!(bonds.mask[s] >> l & 1u)) {
+                    EXPECT_EQ(bonds.weight[b], 0.0f);
+                    EXPECT_EQ(bonds.length0[b], 1.0);
+                    continue;
+                }
+                ++lanes_used;
+                ASSERT_LT(j, n);
+                EXPECT_TRUE(seen.insert({i, j}).second) << "bond " << i << "-" << j << " twice";
+                double r2 = 0;
+                for (int k = 0; k < 3; ++k)
+                    r2 += std::pow(body.reference[3 * j + k] - body.reference[3 * i + k], 2);
+                EXPECT_NEAR(bonds.length0[b], std::sqrt(r2), 1e-15);
+            }
+        }
+    }
+    EXPECT_EQ(lanes_used, bonds.bond_count());
+    const double filled = double(lanes_used) / double(BondFamily::lanes * bonds.slot_count());
+    std::printf("%lld particles: %lld slots, %.1f %% of lanes filled, %.2f B/bond\n", (long long)n,
+                (long long)bonds.slot_count(), 100 * filled, bonds.bytes_per_bond());
+    // Boxes this small are mostly surface (partial families), which empties lanes;
+    // the 1e6 block of the benchmark fills 98 %.
+    EXPECT_GT(filled, 0.6);
+}
+
 INSTANTIATE_TEST_SUITE_P(Boxes, CellListSearch,
                          ::testing::Values(std::make_tuple(9, 8, 7, 1e-3),
                                            std::make_tuple(16, 16, 16, 1e-3),

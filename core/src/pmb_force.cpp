@@ -210,12 +210,16 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
         const int t = omp_get_thread_num();
         const std::int64_t g_lo = group_block_[t], g_hi = group_block_[t + 1];
         auto& S = scratch_[t];
-        if (S.size() != std::size_t(3 * np)) S.resize(3 * np);
         double* FX = S.data();
         double* FY = FX + np;
         double* FZ = FY + np;
-        // Thread t writes only to particles >= 8 g_lo (j > i >= 8 g_lo).
-        for (std::int64_t p = std::min(n, Lanes * g_lo); p < np; ++p) FX[p] = FY[p] = FZ[p] = 0.0;
+        // Thread t writes only to particles >= 8 g_lo (j > i >= 8 g_lo). The
+        // reduction below hands those entries back zeroed for the next call.
+        if (S.size() != std::size_t(3 * np)) {
+            S.resize(3 * np);
+            FX = S.data(), FY = FX + np, FZ = FY + np;
+            for (std::int64_t p = 0; p < np; ++p) FX[p] = FY[p] = FZ[p] = 0.0;
+        }
 #pragma omp for schedule(static)
         for (std::int64_t p = 0; p < n; ++p) {
             X[p] = position[3 * p];
@@ -243,8 +247,9 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
             double sx = 0, sy = 0, sz = 0;
             for (int u = 0; u < threads_; ++u) {
                 if (p < Lanes * group_block_[u]) break;
-                const double* Q = scratch_[u].data();
+                double* Q = scratch_[u].data();
                 sx += Q[p], sy += Q[np + p], sz += Q[2 * np + p];
+                Q[p] = Q[np + p] = Q[2 * np + p] = 0.0;
             }
             force_density[3 * p] = sx;
             force_density[3 * p + 1] = sy;

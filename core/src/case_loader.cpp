@@ -468,9 +468,11 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
     CaseSize size;
     size.particles = particles;
     size.bonds = family.bonds;
-    // Bond arrays + row starts + per-particle state (reference, position, displacement,
-    // velocity, force per thread (2 assumed), volume, damage, stiffness).
-    size.memory_bytes = static_cast<std::int64_t>(family.bonds * detail::BondFamily::estimated_bytes_per_bond) + particles * (8 + 8 * 3 * 7 + 8 * 4);
+    // Bond slots + per-particle state (reference, position, displacement, velocity, force
+    // density, the kernel's position copy and force buffer per thread (2 assumed), volume,
+    // damage, stiffness).
+    size.memory_bytes = static_cast<std::int64_t>(family.bonds * detail::BondFamily::estimated_bytes_per_bond) +
+                        particles * (8 + 8 * 3 * 8 + 8 * 4);
     size.stable_dt = stable_dt;
     size.dt = c.solver.dt.value_or(c.solver.safety_factor * size.stable_dt);
     if (c.solver.type == Solver::Type::explicit_dynamics && c.solver.dt && *c.solver.dt > size.stable_dt &&

@@ -48,7 +48,7 @@ constexpr int Lanes = BondFamily::lanes;
 // (FX, FY, FZ: j > i, so only this block's particles and later ones are
 // touched). s = (r - L) / L and f = c s w / r are folded into one division.
 template <bool UniformVolume, bool Breaking>
-std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, std::int64_t n,
+std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, std::int64_t /*n*/,
                                const std::int64_t* group_slot, const std::int32_t* offset,
                                const std::uint8_t* mask, const double* len0, float* weight,
                                const double* X, const double* Y, const double* Z,
@@ -85,7 +85,6 @@ std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, std::int64_t n,
             }
         }
     }
-    (void)n;
     return broken;
 }
 

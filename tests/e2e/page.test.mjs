@@ -136,8 +136,9 @@ test('a new user signs in with a token and sees the study cases', { skip }, asyn
 });
 
 test('the smoke case runs live: progress, curve and damage grow, results download', { skip }, async () => {
-  await page.selectOption('#preset', 'smoke.json');
-  await waitFor(() => document.getElementById('case-text').value.includes('"name": "smoke"'));
+  // Pulled at a tenth of the preset's speed: the preset itself runs to fracture in
+  // about 0.2 s, faster than the page can be seen to change; this takes about 2 s.
+  await slowSmokeCase(0.05);
   // Every change of the progress figures and of the curve, as the page shows it.
   await page.evaluate(() => {
     window.seen = [];

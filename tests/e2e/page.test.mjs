@@ -271,8 +271,9 @@ async function slowSmokeCase(speed) {
 }
 
 test('the page rides out a server restart, then cancels the job', { skip }, async () => {
-  // A slower smoke run (grips pulled at a 25th of the speed).
-  await slowSmokeCase(0.02);
+  // A slower smoke run (grips pulled at a 100th of the speed, about 20 s of work): it
+  // must still be running after the restart, when it is cancelled.
+  await slowSmokeCase(0.005);
   await page.click('#submit');
   await page.waitForURL((url) => /#job=\d+/.test(url.hash) && !url.hash.endsWith('=1'));
   const id = Number(/job=(\d+)/.exec(page.url())[1]);

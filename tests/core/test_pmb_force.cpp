@@ -349,6 +349,33 @@ TEST(PmbForce, OneAndTwoThreadsAgree) {
     EXPECT_LT(diff, 1e-10 * scale);
 }
 
+// Deterministic for a given thread count, and every call starts from zero: the
+// per-thread force buffers are cleared by the reduction that reads them, so a
+// second call on the same object must give bit for bit the first call's forces,
+// as must a fresh object (1, 2 and 3 threads; both kernels).
+TEST(PmbForce, RepeatedCallsGiveBitwiseTheSameForces) {
+    auto doc = test::box_case(13, 11, 9, kH);
+    Block blk(doc);
+    const double c = micromodulus(blk.cs);
+    const std::vector<double> x = blk.perturbed(1e-3 * kH, 5);
+    for (auto kernel : {PmbForce::Kernel::scalar, PmbForce::Kernel::simd})
+        for (int threads : {1, 2, 3}) {
+            BondFamily bonds = blk.bonds;
+            PmbForce force(c, 1.0, threads, kernel);
+            force.partition(bonds);
+            std::vector<double> first(x.size()), again(x.size()), fresh(x.size());
+            force.compute(bonds, x, blk.body.volume, first, false);
+            force.compute(bonds, x, blk.body.volume, again, false);
+            force.compute(bonds, x, blk.body.volume, again, false);
+            PmbForce other(c, 1.0, threads, kernel);
+            other.partition(bonds);
+            other.compute(bonds, x, blk.body.volume, fresh, false);
+            EXPECT_EQ(first, again) << threads << " threads";
+            EXPECT_EQ(first, fresh) << threads << " threads";
+            EXPECT_GT(*std::max_element(first.begin(), first.end()), 0.0);
+        }
+}
+
 // The AVX-512 kernel against the scalar reference: same broken bonds, same
 // forces to round-off, with uniform and with per-particle volumes, and with
 // rows whose length is not a multiple of the vector width (partial blocks).

@@ -1,7 +1,8 @@
 // The bond kernel alone, both implementations in the same run: the scalar
-// reference and the AVX-512 one. Builds a simple-cubic block (the study's
-// material, delta = 3 h, partial volumes), displaces it by a smooth field so
-// every bond carries force, and times PmbForce::compute on 1 and 2 threads.
+// reference and the AVX-512 one. Builds the kernel tests' simple-cubic block
+// (tests/core/box_case.hpp: the study's material, delta = 3 h, partial
+// volumes), displaces it by a smooth field so every bond carries force, and
+// times PmbForce::compute on 1 and 2 threads.
 // Prints bond evaluations per second, the simd/scalar ratio, and the largest
 // difference between the two kernels' force densities.
 //
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "body.hpp"
+#include "box_case.hpp"
 #include "peridyn/case.hpp"
 #include "pmb_force.hpp"
 
@@ -57,29 +59,8 @@ int main(int argc, char** argv) {
     const int edge = argc > 1 ? std::atoi(argv[1]) : 60;
     const double budget = argc > 2 ? std::atof(argv[2]) : 2.0;
     const double h = 1.25e-3;
-    const nlohmann::json doc = {
-        {"schema_version", 1},
-        {"name", "kernel-bench"},
-        {"material",
-         {{"E", 227e6},
-          {"density", 200},
-          {"critical_stretch", {{"rule", "strength"}, {"sigma_max", 5.36e6}}}}},
-        {"geometry",
-         {{"shape", "box"}, {"min", {0.0, 0.0, 0.0}}, {"max", {edge * h, edge * h, edge * h}}}},
-        {"discretization",
-         {{"spacing", h},
-          {"horizon_factor", 3},
-          {"thickness", {{"mode", "lattice"}}},
-          {"volume_correction", "partial"}}},
-        {"stages",
-         nlohmann::json::array({{{"name", "run"}, {"end", {{"type", "steps"}, {"steps", 1}}}}})},
-        {"solver", {{"type", "explicit"}}},
-        {"outputs",
-         {{"observables",
-           nlohmann::json::array({{{"name", "all_x"},
-                                   {"force", {{"region", "all"}, {"component", "x"}}},
-                                   {"displacement", {{"region", "all"}, {"component", "x"}}}}})}}},
-    };
+    // The kernel tests' block (bonds that cannot break: s0 = 1 here as in PmbForce below).
+    const nlohmann::json doc = test::box_case(edge, edge, edge, h);
     const auto loaded = load_case(doc);
     if (!loaded.ok()) {
         for (const auto& e : loaded.errors) std::fprintf(stderr, "%s\n", e.to_string().c_str());

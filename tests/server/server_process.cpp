@@ -24,6 +24,14 @@ fs::path make_temp_dir(const std::string& prefix) {
     return pattern;
 }
 
+ScratchStore::ScratchStore(const std::string& prefix)
+    : dir(make_temp_dir(prefix)), db(dir / "store.db"), alice_token(add_token(db, "alice")) {}
+
+ScratchStore::~ScratchStore() {
+    std::error_code ignored;
+    fs::remove_all(dir, ignored);
+}
+
 int run_peridynd(const std::vector<std::string>& args, std::string* output) {
     std::string command = PERIDYND;
     for (const auto& a : args) command += " '" + a + "'";

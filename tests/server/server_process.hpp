@@ -16,6 +16,18 @@ std::filesystem::path make_temp_dir(const std::string& prefix);
 // Runs `peridynd token add NAME [--admin] --db DB`; returns its last output line.
 std::string add_token(const std::filesystem::path& db, const std::string& name, bool admin = false);
 
+// A temporary folder holding a store with user alice's token; removed, with
+// everything in it, when the test ends (also when an assertion ends it early).
+// Declare it before the servers that use it, so that they stop first.
+struct ScratchStore {
+    explicit ScratchStore(const std::string& prefix);
+    ~ScratchStore();
+    ScratchStore(const ScratchStore&) = delete;
+    ScratchStore& operator=(const ScratchStore&) = delete;
+    std::filesystem::path dir, db;
+    std::string alice_token;
+};
+
 // Runs peridynd with args, returning its exit status and what it printed.
 int run_peridynd(const std::vector<std::string>& args, std::string* output = nullptr);
 

@@ -78,9 +78,9 @@ std::vector<SseEvent> all_events(unsigned short port, const std::string& token, 
 
 TEST(CheckpointResume, AJobKilledAfterACheckpointResumesAndEndsWithTheUninterruptedCurve) {
     constexpr int kSteps = 60000;
-    auto dir = make_temp_dir("peridynd-resume");
-    auto db = dir / "store.db";
-    auto token = add_token(db, "alice");
+    const ScratchStore store("peridynd-resume");
+    const auto& db = store.db;
+    const auto& token = store.alice_token;
     const auto document = resumable_case(kSteps);
     std::int64_t id = 0, checkpoint_step = 0, last_seq_before_kill = 0;
     {
@@ -178,14 +178,13 @@ TEST(CheckpointResume, AJobKilledAfterACheckpointResumesAndEndsWithTheUninterrup
     }
     EXPECT_TRUE(told) << "a message event names the step it resumed from";
     EXPECT_EQ(second.terminate(), 0);
-    std::filesystem::remove_all(dir);
 }
 
 TEST(CheckpointResume, AnUnreadableCheckpointIsSetAsideAndTheJobRunsFromTheStart) {
     constexpr int kSteps = 30000;
-    auto dir = make_temp_dir("peridynd-badcheckpoint");
-    auto db = dir / "store.db";
-    auto token = add_token(db, "alice");
+    const ScratchStore store("peridynd-badcheckpoint");
+    const auto& db = store.db;
+    const auto& token = store.alice_token;
     std::int64_t id = 0;
     {
         ServerProcess first(db, kArgs);
@@ -215,14 +214,13 @@ TEST(CheckpointResume, AnUnreadableCheckpointIsSetAsideAndTheJobRunsFromTheStart
     }
     EXPECT_TRUE(told);
     EXPECT_EQ(second.terminate(), 0);
-    std::filesystem::remove_all(dir);
 }
 
 TEST(CheckpointResume, SigtermTakesAFinalCheckpointThatTheNextStartContinues) {
     constexpr int kSteps = 30000;
-    auto dir = make_temp_dir("peridynd-sigterm-checkpoint");
-    auto db = dir / "store.db";
-    auto token = add_token(db, "alice");
+    const ScratchStore store("peridynd-sigterm-checkpoint");
+    const auto& db = store.db;
+    const auto& token = store.alice_token;
     // No periodic checkpoint within the test: the one stored comes from the shutdown.
     std::vector<std::string> args = {
         "--workers", "1", "--threads", "1", "--progress-interval", "0.1", "--checkpoint-interval",
@@ -274,5 +272,4 @@ TEST(CheckpointResume, SigtermTakesAFinalCheckpointThatTheNextStartContinues) {
     ASSERT_EQ(curve.size(), static_cast<std::size_t>(kSteps / 1000));
     for (std::size_t k = 0; k < curve.size(); ++k) EXPECT_EQ(curve[k]["step"], 1000 * (k + 1));
     EXPECT_EQ(second.terminate(), 0);
-    std::filesystem::remove_all(dir);
 }

@@ -167,9 +167,9 @@ TEST_F(Jobs, CancelStopsARunningJobAndItsStreamEnds) {
 
 TEST(Restart, AJobRunningDuringKill9IsRequeuedAndFinishedAfterRestart) {
     constexpr int kSteps = 60000;
-    auto dir = make_temp_dir("peridynd-restart");
-    auto db = dir / "store.db";
-    auto token = add_token(db, "alice");
+    const ScratchStore store("peridynd-restart");
+    const auto& db = store.db;
+    const auto& token = store.alice_token;
     std::int64_t id = 0;
     std::int64_t seen_before_kill = 0;
     {
@@ -212,13 +212,12 @@ TEST(Restart, AJobRunningDuringKill9IsRequeuedAndFinishedAfterRestart) {
     EXPECT_EQ(job["attempt"], 2);
     EXPECT_EQ(alice.get("/api/v1/jobs/" + std::to_string(id) + "/summary").json()["steps"], kSteps);
     EXPECT_EQ(second.terminate(), 0);
-    std::filesystem::remove_all(dir);
 }
 
 TEST(Restart, SigtermStopsPromptlyAndPutsTheRunningJobBackInTheQueue) {
-    auto dir = make_temp_dir("peridynd-sigterm");
-    auto db = dir / "store.db";
-    auto token = add_token(db, "alice");
+    const ScratchStore store("peridynd-sigterm");
+    const auto& db = store.db;
+    const auto& token = store.alice_token;
     ServerProcess server(db, {"--workers", "1", "--threads", "1", "--heartbeat", "60"});
     server.start();
     Client alice(server.port(), token);
@@ -244,5 +243,4 @@ TEST(Restart, SigtermStopsPromptlyAndPutsTheRunningJobBackInTheQueue) {
     EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)), "queued");
     sqlite3_finalize(st);
     sqlite3_close(h);
-    std::filesystem::remove_all(dir);
 }

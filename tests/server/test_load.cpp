@@ -12,9 +12,9 @@ TEST(Load, HealthKeepsAnsweringWhileAHundredClientsReadAndTwoJobsRun) {
     constexpr int kClients = 100;
     constexpr double kBurstSeconds = 8;
     constexpr double kHealthBudgetSeconds = 2;
-    auto dir = make_temp_dir("peridynd-load");
-    auto db = dir / "store.db";
-    auto token = add_token(db, "alice");
+    const ScratchStore store("peridynd-load");
+    const auto& db = store.db;
+    const auto& token = store.alice_token;
     ServerProcess server(db, {"--workers", "2", "--threads", "1", "--progress-interval", "0.25"});
     server.start();
     Client alice(server.port(), token);
@@ -98,5 +98,4 @@ TEST(Load, HealthKeepsAnsweringWhileAHundredClientsReadAndTwoJobsRun) {
     for (auto id : ids) alice.request("POST", "/api/v1/jobs/" + std::to_string(id) + "/cancel");
     for (auto id : ids) wait_for_state(alice, id, {"cancelled"});
     EXPECT_EQ(server.terminate(), 0) << server.log();
-    std::filesystem::remove_all(dir);
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 
 #include "body.hpp"
 
@@ -205,8 +206,8 @@ struct FamilyPart {
 // Slot order within a group: the distinct offsets fall into runs of
 // consecutive values (the partners along one pencil), whose windows of eight
 // forces overlap. Taking the runs' first members, then their second members,
-// and so on puts about a run count of slots between two overlapping windows,
-// so a window's stores have left the core before the next window loads them.
+// and so on puts about a run count of slots between two overlapping windows
+// (measured 1.2x faster than ascending order; bench/RESULTS.md).
 void interleave_runs(const std::vector<std::int32_t>& sorted, std::vector<std::int32_t>& order,
                      std::vector<std::int32_t>& run_start) {
     run_start.clear();
@@ -251,7 +252,11 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
         if (t == nt - 1)
             for (int u = nt; u <= threads; ++u) block[u] = groups;
         FamilyPart& P = part[t];
-        const std::size_t expect = static_cast<std::size_t>((g_hi - g_lo) * 72);
+        // Slots per group: about half the lattice ball of radius delta / h, with a
+        // margin; reserved, not touched, so an overestimate costs no memory.
+        const double m = delta / h;
+        const double per_group = 1.3 * (2.0 / 3.0) * std::numbers::pi * m * m * m + 16;
+        const std::size_t expect = static_cast<std::size_t>(double(g_hi - g_lo) * per_group);
         P.group_slots.reserve(g_hi - g_lo);
         P.offset.reserve(expect);
         P.mask.reserve(expect);

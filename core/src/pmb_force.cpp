@@ -48,8 +48,7 @@ constexpr int Lanes = BondFamily::lanes;
 // (FX, FY, FZ: j > i, so only this block's particles and later ones are
 // touched). s = (r - L) / L and f = c s w / r are folded into one division.
 template <bool UniformVolume, bool Breaking>
-std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, std::int64_t /*n*/,
-                               const std::int64_t* group_slot, const std::int32_t* offset,
+std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, const std::int64_t* group_slot, const std::int32_t* offset,
                                const std::uint8_t* mask, const double* len0, float* weight,
                                const double* X, const double* Y, const double* Z,
                                const double* vol, double c, double s0, double* FX, double* FY,
@@ -233,7 +232,7 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
                     g_lo, g_hi, n, bonds.group_slot.data(), bonds.offset.data(), bonds.mask.data(),
                     bonds.length0.data(), bonds.weight.data(), X, Y, Z, volume, c_, s0_, FX, FY, FZ);
 #endif
-            return accumulate_groups<U, B>(g_lo, g_hi, n, bonds.group_slot.data(),
+            return accumulate_groups<U, B>(g_lo, g_hi, bonds.group_slot.data(),
                                            bonds.offset.data(), bonds.mask.data(),
                                            bonds.length0.data(), bonds.weight.data(), X, Y, Z,
                                            volume, c_, s0_, FX, FY, FZ);
@@ -260,26 +259,23 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
 
 std::int64_t PmbForce::break_overstretched(BondFamily& bonds,
                                            const std::vector<double>& position) const {
-    const std::int64_t groups = bonds.group_count();
+    const std::int64_t n = static_cast<std::int64_t>(position.size()) / 3;
     std::int64_t broken = 0;
+    // Rows write only their own lanes' weights: no two particles share a bond slot lane.
 #pragma omp parallel for schedule(static) num_threads(threads_) reduction(+ : broken)
-    for (std::int64_t g = 0; g < groups; ++g) {
-        for (std::int64_t s = bonds.group_slot[g]; s < bonds.group_slot[g + 1]; ++s) {
-            for (int l = 0; l < Lanes; ++l) {
-                const std::int64_t b = Lanes * s + l;
-                if (!(bonds.mask[s] >> l & 1u) || bonds.weight[b] == 0.0f) continue;
-                const std::int64_t i = Lanes * g + l, j = i + bonds.offset[s];
-                double r2 = 0;
-                for (int k = 0; k < 3; ++k) {
-                    const double d = position[3 * j + k] - position[3 * i + k];
-                    r2 += d * d;
-                }
-                if (std::sqrt(r2) - bonds.length0[b] > s0_ * bonds.length0[b]) {
-                    bonds.weight[b] = 0.0f;
-                    ++broken;
-                }
+    for (std::int64_t i = 0; i < n; ++i) {
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            if (bonds.weight[b] == 0.0f) return;
+            double r2 = 0;
+            for (int k = 0; k < 3; ++k) {
+                const double d = position[3 * std::int64_t(j) + k] - position[3 * i + k];
+                r2 += d * d;
             }
-        }
+            if (std::sqrt(r2) - bonds.length0[b] > s0_ * bonds.length0[b]) {
+                bonds.weight[b] = 0.0f;
+                ++broken;
+            }
+        });
     }
     return broken;
 }

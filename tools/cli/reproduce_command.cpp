@@ -78,6 +78,27 @@ private:
     std::string name_;
 };
 
+void print_errors(const std::string& label, const std::vector<CaseError>& errors) {
+    for (const auto& e : errors) std::fprintf(stderr, "%s: %s\n", label.c_str(), e.to_string().c_str());
+}
+
+// One line per finished run (status, size, time, padded to `width`) and its
+// warnings; false when it did not succeed, after saying why.
+bool report_run(const CaseRun& r, int width, const ReproduceObserver& obs) {
+    std::fprintf(stderr, "%-*s %s  %lld particles  %lld steps  %.1f s\n", width, r.name.c_str(),
+                 r.summary.to_json()["status"].get<std::string>().c_str(),
+                 static_cast<long long>(r.summary.particles),
+                 static_cast<long long>(r.summary.steps), r.wall_s);
+    for (const auto& m : obs.messages) std::fprintf(stderr, "  warning: %s\n", m.c_str());
+    if (r.summary.status == RunSummary::Status::succeeded) return true;
+    std::fprintf(stderr, "%s failed: %s\n", r.name.c_str(), r.summary.error.c_str());
+    return false;
+}
+
+// The through-thickness tearing cases, in the order of the report's tables.
+const std::vector<std::string> tear_z_cases = {"tear-z-dy0", "tear-z-dy1", "tear-z-dy2",
+                                               "tear-z-dy3", "tear-z-confined"};
+
 std::size_t observable_index(const Case& c, const std::string& name) {
     for (std::size_t k = 0; k < c.outputs.observables.size(); ++k)
         if (c.outputs.observables[k].name == name) return k;
@@ -387,8 +408,7 @@ int reproduce_command(const ReproduceOptions& o) {
         doc["outputs"]["snapshot_every"] = 0;
         auto loaded = load_case(doc);
         if (!loaded.ok()) {
-            for (const auto& e : loaded.errors)
-                std::fprintf(stderr, "%s: %s\n", file.c_str(), e.to_string().c_str());
+            print_errors(file.string(), loaded.errors);
             return invalid_case;
         }
         runs.push_back({name, doc, *loaded.value, {}, {}, {}, 0});
@@ -430,15 +450,7 @@ int reproduce_command(const ReproduceOptions& o) {
         }
         r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         bar.finish();
-        std::fprintf(stderr, "%-16s %s  %lld particles  %lld steps  %.1f s\n", r.name.c_str(),
-                     r.summary.to_json()["status"].get<std::string>().c_str(),
-                     static_cast<long long>(r.summary.particles),
-                     static_cast<long long>(r.summary.steps), r.wall_s);
-        for (const auto& m : obs.messages) std::fprintf(stderr, "  warning: %s\n", m.c_str());
-        if (r.summary.status != RunSummary::Status::succeeded) {
-            std::fprintf(stderr, "%s failed: %s\n", r.name.c_str(), r.summary.error.c_str());
-            return run_failed;
-        }
+        if (!report_run(r, 16, obs)) return run_failed;
         write_curve(out / "curves" / (r.name + ".csv"), r);
         write_damage_vtu(out / "damage" / (r.name + "-final.vtu"), r.final_state);
         write_damage_xy(out / "damage" / (r.name + "-final.xyd"), r.final_state);
@@ -473,8 +485,7 @@ int reproduce_command(const ReproduceOptions& o) {
                            CaseRun& v) -> int {
         auto loaded = load_case(doc);
         if (!loaded.ok()) {
-            for (const auto& e : loaded.errors)
-                std::fprintf(stderr, "%s: %s\n", label.c_str(), e.to_string().c_str());
+            print_errors(label, loaded.errors);
             return invalid_case;
         }
         v.name = label;
@@ -486,14 +497,7 @@ int reproduce_command(const ReproduceOptions& o) {
         v.summary = sim.run(obs);
         bar.finish();
         v.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::fprintf(stderr, "%-28s %s  %lld particles  %lld steps  %.1f s\n", label.c_str(),
-                     v.summary.to_json()["status"].get<std::string>().c_str(),
-                     static_cast<long long>(v.summary.particles),
-                     static_cast<long long>(v.summary.steps), v.wall_s);
-        if (v.summary.status != RunSummary::Status::succeeded) {
-            std::fprintf(stderr, "%s failed: %s\n", label.c_str(), v.summary.error.c_str());
-            return run_failed;
-        }
+        if (!report_run(v, 28, obs)) return run_failed;
         v.curve = sim.curve();
         v.final_state = sim.state();
         return ok;
@@ -674,8 +678,7 @@ int reproduce_command(const ReproduceOptions& o) {
     tzmd << "| case | Delta_y (mm) | confined | max F_z (N) | Delta_z at max (mm) | F_z at Delta_z "
             "= 20 mm (N) | first broken bond at Delta_z (mm) | separation at Delta_z (mm) |\n"
          << "|---|---|---|---|---|---|---|---|\n";
-    for (const std::string name :
-         {"tear-z-dy0", "tear-z-dy1", "tear-z-dy2", "tear-z-dy3", "tear-z-confined"}) {
+    for (const std::string& name : tear_z_cases) {
         CaseRun* r = find(name);
         if (!r) continue;
         const bool confined = name == "tear-z-confined";
@@ -709,8 +712,7 @@ int reproduce_command(const ReproduceOptions& o) {
                    "Delta_z = 20 mm (N) "
                    "| first broken bond at Delta_z (mm) | separation at Delta_z (mm) "
                    "|\n|---|---|---|---|---|---|---|---|\n";
-        const std::vector<std::string> names = {"tear-z-dy0", "tear-z-dy1", "tear-z-dy2",
-                                                "tear-z-dy3", "tear-z-confined"};
+        const std::vector<std::string>& names = tear_z_cases;
         std::map<std::string, std::map<std::string, TearZRow>> rows;  // thickness -> case -> row
         for (const std::string thickness : {"layers", "lattice"}) {
             for (std::size_t k = 0; k < names.size(); ++k) {

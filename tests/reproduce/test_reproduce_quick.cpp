@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <initializer_list>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -39,6 +40,17 @@ nlohmann::json validation() {
     return nlohmann::json::parse(in);
 }
 
+using Rows = std::vector<std::map<std::string, std::string>>;
+
+// A study file's first rows are the main runs and must carry the main table's
+// figures exactly: rows[k][col] == main[k][col] for every main row k.
+void expect_main_rows(const Rows& rows, const Rows& main, std::initializer_list<const char*> columns) {
+    ASSERT_GE(rows.size(), main.size());
+    for (std::size_t k = 0; k < main.size(); ++k)
+        for (const char* col : columns)
+            EXPECT_DOUBLE_EQ(std::stod(rows[k].at(col)), std::stod(main[k].at(col))) << col << ", row " << k;
+}
+
 TEST(ReproduceQuick, Table1HasTheDocumentedColumnsAndTheStudysRows) {
     const auto rows = read_csv(out + "/table1.csv");
     ASSERT_EQ(rows.size(), 4u);
@@ -66,9 +78,7 @@ TEST(ReproduceQuick, RateStudyRepeatsTable1AtTheMainRateAndAddsTheOtherRate) {
         EXPECT_GT(std::stod(rows[k].at("steps")), 0);
     }
     // The main rate's rows are the main runs, so they match Table 1 exactly.
-    for (int k = 0; k < 4; ++k)
-        for (const char* col : {"delta_x_stage1_mm", "delta_x_at_max_mm", "max_fx_N", "rel_diff"})
-            EXPECT_DOUBLE_EQ(std::stod(rows[k].at(col)), std::stod(table[k].at(col))) << col;
+    expect_main_rows(rows, table, {"delta_x_stage1_mm", "delta_x_at_max_mm", "max_fx_N", "rel_diff"});
     // Ten times the rate is a separate run: about a tenth of the steps.
     for (int k = 0; k < 4; ++k) {
         const double ratio = std::stod(rows[k + 4].at("steps")) / std::stod(rows[k].at("steps"));
@@ -88,9 +98,7 @@ TEST(ReproduceQuick, ThicknessStudyRepeatsTheTearZRunsOnATrue3DLattice) {
         EXPECT_GT(std::stod(rows[k].at("max_fz_N")), 0);
     }
     // The layered rows are the main runs: the same figures as tear-z.csv.
-    for (int k = 0; k < 2; ++k)
-        for (const char* col : {"max_fz_N", "delta_z_at_max_mm"})
-            EXPECT_DOUBLE_EQ(std::stod(rows[k].at(col)), std::stod(tearz[k].at(col))) << col;
+    expect_main_rows(rows, tearz, {"max_fz_N", "delta_z_at_max_mm"});
     // Quick spacing 2.5 mm: 3 layers against 20 mm / 2.5 mm = 8 lattice planes, same in-plane
     // sites.
     const double ratio = std::stod(rows[2].at("particles")) / std::stod(rows[0].at("particles"));

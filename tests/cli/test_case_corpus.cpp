@@ -7,6 +7,7 @@
 
 #include "corpus.hpp"
 #include "peridyn/case.hpp"
+#include "peridyn/json_schema.hpp"
 
 namespace {
 
@@ -194,6 +195,12 @@ TEST(CaseCorpus, LimitsAreConfigurable) {
     const auto r2 = peridyn::load_case(doc, bonds);
     ASSERT_FALSE(r2.ok());
     EXPECT_EQ(r2.errors.at(0).path, "/discretization/spacing") << all_errors(r2);
+}
+
+// A keyword the validator does not implement would be skipped silently; the schema must not
+// use one (schema_reference.py also compares every verdict with a reference validator).
+TEST(CaseCorpus, SchemaUsesOnlyKeywordsTheValidatorChecks) {
+    EXPECT_EQ(peridyn::unsupported_keywords(peridyn::case_schema()), std::vector<std::string>{});
 }
 
 TEST(CaseCorpus, SchemaErrorsAreReportedAllAtOnce) {

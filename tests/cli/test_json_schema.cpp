@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 
 #include "peridyn/json_schema.hpp"
 
@@ -52,7 +53,11 @@ TEST(JsonSchemaType, IntegerAcceptsWholeFloatsOnly) {
     EXPECT_TRUE(valid(schema, 3.0));
     EXPECT_FALSE(valid(schema, 3.5));
     EXPECT_FALSE(valid(schema, "3"));
-    EXPECT_FALSE(valid(schema, 1e300));  // beyond what an int64 holds exactly
+    EXPECT_FALSE(valid(schema, true));
+    // Any number with a zero fractional part (Core 2020-12, 4.2.1), however large; a bound
+    // is what keeps it within what a reader converts.
+    EXPECT_TRUE(valid(schema, 1e300));
+    EXPECT_FALSE(valid({{"type", "integer"}, {"maximum", 1000}}, 1e300));
     EXPECT_TRUE(valid({{"type", "number"}}, 3)) << "an integer is a number";
 }
 
@@ -98,6 +103,17 @@ TEST(JsonSchemaNumber, NonFiniteIsRejected) {
     EXPECT_FALSE(valid({{"type", "number"}}, json(NAN)));
 }
 
+TEST(JsonSchemaNumber, BoundsCompareExactlyAcrossRepresentations) {
+    // 2^53 + 1 is no double: compared as doubles it would equal the bound.
+    EXPECT_FALSE(valid({{"maximum", 9007199254740992.0}}, std::int64_t{9007199254740993}));
+    EXPECT_TRUE(valid({{"maximum", 9007199254740992.0}}, std::int64_t{9007199254740992}));
+    EXPECT_FALSE(valid({{"exclusiveMinimum", std::uint64_t{18446744073709551615u}}},
+                       std::uint64_t{18446744073709551615u}));
+    EXPECT_TRUE(valid({{"exclusiveMinimum", std::uint64_t{18446744073709551615u}}},
+                      18446744073709551616.0));
+    EXPECT_TRUE(valid({{"minimum", -1}}, -1.0));
+}
+
 TEST(JsonSchemaString, LengthAndPattern) {
     EXPECT_FALSE(valid({{"minLength", 1}}, ""));
     EXPECT_TRUE(valid({{"minLength", 1}}, "a"));
@@ -107,6 +123,46 @@ TEST(JsonSchemaString, LengthAndPattern) {
     EXPECT_TRUE(valid(pattern, "abc"));
     EXPECT_FALSE(valid(pattern, "ab c"));
     EXPECT_TRUE(valid({{"pattern", "b"}}, "abc")) << "a pattern matches anywhere unless anchored";
+    // ECMA-262's $ matches at the end of the input only, not before a final newline.
+    EXPECT_FALSE(valid(pattern, "abc\n"));
+}
+
+TEST(JsonSchemaString, LengthCountsCodePointsNotBytes) {
+    // "é" is 2 bytes in UTF-8, "中" 3, "😀" 4 (one code point each, Validation 2020-12, 6.3.1).
+    EXPECT_TRUE(valid({{"maxLength", 3}}, "é中😀"));
+    EXPECT_FALSE(valid({{"maxLength", 2}}, "é中😀"));
+    EXPECT_EQ(errors({{"maxLength", 2}}, "é中😀"),
+              (Paths{": must have at most 2 characters, got 3"}));
+    EXPECT_FALSE(valid({{"minLength", 2}}, "😀"));
+    EXPECT_TRUE(valid({{"minLength", 2}}, "e\u0301"))
+        << "a combining mark is a code point of its own";
+}
+
+TEST(JsonSchemaString, PatternMatchesPerCodePoint) {
+    EXPECT_TRUE(valid({{"pattern", "^.{3}$"}}, "é中😀"));
+    EXPECT_TRUE(valid({{"pattern", "^[^a]$"}}, "😀"));
+    EXPECT_TRUE(valid({{"pattern", "^[é-ë]+$"}}, "éêë"));
+    EXPECT_FALSE(valid({{"pattern", "^[A-Za-z]+$"}}, "café"));
+}
+
+TEST(JsonSchemaString, PatternHoldsOnLongStrings) {
+    // Long enough to overflow the stack of a matcher that recurses per character.
+    const std::string long_name(1000000, 'a');
+    EXPECT_TRUE(valid({{"pattern", "^[a-z]+$"}}, long_name));
+    EXPECT_FALSE(valid({{"pattern", "^[a-z]+$"}}, long_name + "!"));
+    EXPECT_FALSE(valid({{"propertyNames", {{"pattern", "^[a-z]{0,63}$"}}}}, {{long_name, 1}}));
+}
+
+TEST(JsonSchemaString, MessagesQuoteWholeCodePoints) {
+    // The quoted value is cut short; the message must stay valid UTF-8 to be sent as JSON.
+    std::string name;
+    for (int i = 0; i < 60; ++i) name += "中";
+    for (const char* prefix : {"", "a", "ab"}) {
+        const auto e = errors({{"pattern", "^[a-z]+$"}}, std::string(prefix) + name);
+        ASSERT_EQ(e.size(), 1u);
+        EXPECT_NE(e[0].find("..."), std::string::npos) << e[0];
+        EXPECT_NO_THROW((void)json(e[0]).dump()) << "not valid UTF-8: " << e[0];
+    }
 }
 
 TEST(JsonSchemaArray, ItemsAndCounts) {
@@ -222,6 +278,36 @@ TEST(JsonSchemaOneOf, DiscriminatedReportsAMissingOrUnknownDiscriminator) {
     EXPECT_EQ(errors(discriminated, "circle"), (Paths{": must be an object, got string"}));
 }
 
+// A const alone does not make a discriminator: the shortcut must give the verdict that
+// trying every branch gives.
+TEST(JsonSchemaOneOf, ConstThatIsNotRequiredIsNoDiscriminator) {
+    const json schema = json::parse(R"({"oneOf": [
+      {"type": "object", "required": ["a"], "properties": {"kind": {"const": "a"}}},
+      {"type": "object", "required": ["b"], "properties": {"kind": {"const": "b"}}}
+    ]})");
+    EXPECT_TRUE(valid(schema, {{"a", 1}})) << "no kind: the first branch matches";
+    EXPECT_FALSE(valid(schema, {{"a", 1}, {"b", 1}}));
+}
+
+TEST(JsonSchemaOneOf, BranchesPinningTheSameConstBothMatch) {
+    const json schema = json::parse(R"({"oneOf": [
+      {"type": "object", "required": ["k"], "properties": {"k": {"const": 1}}},
+      {"type": "object", "required": ["k"], "properties": {"k": {"const": 1}, "x": {"type": "string"}}}
+    ]})");
+    EXPECT_EQ(errors(schema, {{"k", 1}}), (Paths{": matches more than one alternative"}));
+    EXPECT_TRUE(valid(schema, {{"k", 1}, {"x", 2}})) << "only the first branch matches";
+}
+
+TEST(JsonSchemaOneOf, BranchWithoutObjectTypeMatchesNonObjects) {
+    const json schema = json::parse(R"({"oneOf": [
+      {"required": ["k"], "properties": {"k": {"const": "a"}}},
+      {"type": "object", "required": ["k"], "properties": {"k": {"const": "b"}}}
+    ]})");
+    EXPECT_TRUE(valid(schema, "s")) << "required and properties do not apply to a string";
+    EXPECT_TRUE(valid(schema, {{"k", "b"}}));
+    EXPECT_FALSE(valid(schema, {{"k", "c"}}));
+}
+
 TEST(JsonSchemaOneOf, NonDiscriminatedNeedsExactlyOneMatch) {
     const json schema = json::parse(R"({"oneOf": [
       {"type": "number", "minimum": 0},
@@ -247,6 +333,25 @@ TEST(JsonSchemaOneOf, NonDiscriminatedObjectsWithoutConst) {
     EXPECT_FALSE(valid(schema, json::parse(R"({"thing": {}})")));
     for (const auto& p : paths(schema, json::parse(R"({"thing": {"a": "one"}})")))
         EXPECT_EQ(p.rfind("/thing", 0), 0u) << p;
+}
+
+TEST(JsonSchemaKeywords, UnsupportedOnesAreNamedWithTheirPaths) {
+    const json schema = json::parse(R"({
+      "$schema": "https://json-schema.org/draft/2020-12/schema", "title": "t", "description": "d",
+      "type": "object",
+      "properties": {
+        "a": {"anyOf": [{"type": "string"}], "default": "x"},
+        "b": {"type": ["string", "null"], "format": "email"},
+        "c": {"items": {"uniqueItems": true}, "additionalProperties": {"not": {}}},
+        "d": {"oneOf": [{"minimum": 0}, {"multipleOf": 2}]}
+      },
+      "$defs": {"x": {"if": {}, "then": {}}, "y": {"$ref": "other.json#/z"}}
+    })");
+    EXPECT_EQ(peridyn::unsupported_keywords(schema),
+              (Paths{"/$defs/x/if", "/$defs/x/then", "/$defs/y/$ref", "/properties/a/anyOf",
+                     "/properties/b/type", "/properties/c/additionalProperties/not",
+                     "/properties/c/items/uniqueItems", "/properties/d/oneOf/1/multipleOf"}));
+    EXPECT_TRUE(peridyn::unsupported_keywords(discriminated).empty());
 }
 
 TEST(JsonSchemaAll, ErrorsAreCollectedNotStoppedAtTheFirst) {

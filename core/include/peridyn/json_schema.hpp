@@ -3,13 +3,13 @@
 // propertyNames, maxProperties, items, minItems, maxItems, minimum, maximum,
 // exclusiveMinimum, exclusiveMaximum, minLength, maxLength, pattern, oneOf,
 // $ref to local $defs. A oneOf whose branches pin a discriminator with const
-// reports the errors of the branch the instance names.
+// reports the errors of the branch the instance names. Held to a reference
+// implementation by tests/cli/schema_reference.py.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace peridyn {
 
@@ -18,6 +18,11 @@ struct SchemaError {
     std::string message;
 };
 
-std::vector<SchemaError> validate_json(const nlohmann::json& schema, const nlohmann::json& instance);
+std::vector<SchemaError> validate_json(const nlohmann::json& schema,
+                                       const nlohmann::json& instance);
+
+// JSON Pointers (into the schema) of the keywords validate_json neither checks nor
+// knows as annotations: it would validate as if they were absent.
+std::vector<std::string> unsupported_keywords(const nlohmann::json& schema);
 
 }  // namespace peridyn

@@ -13,3 +13,14 @@ add_executable(peridyn_case_loader_tests test_case_corpus.cpp test_json_schema.c
 target_link_libraries(peridyn_case_loader_tests PRIVATE peridyn::core GTest::gtest_main)
 target_compile_definitions(peridyn_case_loader_tests PRIVATE ${PERIDYN_TEST_DEFINES})
 gtest_discover_tests(peridyn_case_loader_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+
+# The schema step alone (peridyn::validate_json) against a reference JSON Schema
+# implementation, Debian's python3-jsonschema: the corpus and generated documents must get
+# the same verdict from both. /usr/bin first: that interpreter sees the Debian package.
+add_executable(peridyn_schema_verdicts schema_verdicts.cpp)
+target_link_libraries(peridyn_schema_verdicts PRIVATE peridyn::core)
+find_program(PERIDYN_REFERENCE_PYTHON NAMES python3 HINTS /usr/bin)
+add_test(NAME schema_reference
+         COMMAND ${PERIDYN_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/schema_reference.py
+                 --driver $<TARGET_FILE:peridyn_schema_verdicts> --proto ${PERIDYN_PROTO_DIR})
+set_tests_properties(schema_reference PROPERTIES TIMEOUT 600)

@@ -43,6 +43,12 @@ EDGE_COUNTS = {"quick": [22, 46, 67], "full": [22, 46, 100]}  # particles = edge
 TARGET_KERNEL_S = {"quick": 2.0, "full": 5.0}
 MIN_STEPS, MAX_STEPS = 3, 20000
 CORE_COUNTS = [1, 2]
+# The trajectory cross-check: final displacements after this many steps on the
+# smallest block, both codes on one core; they must agree to this fraction of
+# the largest displacement.
+CROSS_CHECK_STEPS = 400
+CROSS_CHECK_GOAL = 1e-10
+CROSS_CHECK_STRAIN_RATE = 100.0  # 1/s, beside STRAIN_RATE_PER_S (see cross_check)
 
 
 def log(msg):
@@ -61,8 +67,10 @@ def lattice_bond_count(edge, horizon_factor=HORIZON_FACTOR):
 
 
 class Problem:
-    def __init__(self, edge):
+    def __init__(self, edge, strain_rate=STRAIN_RATE_PER_S, shift_cells=0):
         self.edge = edge
+        self.strain_rate = strain_rate  # 1/s, the initial v_x gradient
+        self.shift_cells = shift_cells  # LAMMPS only: the block moved by this many spacings in x
         self.particles = edge**3
         self.bonds = lattice_bond_count(edge)
         self.h = SPACING_M
@@ -78,7 +86,8 @@ class Problem:
 
     def lammps_input(self, steps, dump_final=False):
         h, L = self.h, self.length
-        v_half = STRAIN_RATE_PER_S * L / 2
+        v_half = self.strain_rate * L / 2
+        x0 = self.shift_cells * h
         return f"""# {self.label} simple-cubic PMB block, written by bench/compare_with_lammps.py
 units           si
 boundary        s s s
@@ -86,7 +95,7 @@ atom_style      peri
 atom_modify     map array
 # Sites at cell centres (i + 1/2) h, i = 0..{self.edge - 1}, as peridyn's box geometry places them.
 lattice         sc {h!r} origin 0.5 0.5 0.5
-region          block block 0 {self.edge} 0 {self.edge} 0 {self.edge}
+region          block block {self.shift_cells} {self.shift_cells + self.edge} 0 {self.edge} 0 {self.edge}
 create_box      1 block
 create_atoms    1 region block
 pair_style      peri/pmb
@@ -94,7 +103,7 @@ pair_style      peri/pmb
 pair_coeff      * * {self.micromodulus!r} {self.delta!r} {self.s0!r} 0.0
 set             group all density {DENSITY_KG_PER_M3!r}
 set             group all volume {self.volume!r}
-velocity        all ramp vx {-v_half!r} {v_half!r} x 0.0 {L!r} sum no units box
+velocity        all ramp vx {-v_half!r} {v_half!r} x {x0!r} {x0 + L!r} sum no units box
 neighbor        {LAMMPS_SKIN_FACTOR * h!r} bin
 fix             integrate all nve
 thermo_style    custom step pe ke
@@ -140,7 +149,7 @@ run             0 post no
                 "type": "linear",
                 "origin": centre,
                 "value": [0.0, 0.0, 0.0],
-                "gradient": [[STRAIN_RATE_PER_S, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+                "gradient": [[self.strain_rate, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
             },
             "stages": [{"name": "free", "end": {"type": "steps", "steps": steps}, "max_steps": steps + 1}],
             "solver": {"type": "explicit", "dt": DT_S, "on_unstable": "error"},
@@ -473,15 +482,15 @@ def lattice_index(x, y, z):
     return tuple(int(round(c / SPACING_M - 0.5)) for c in (x, y, z))
 
 
-def lammps_final_displacements(dump_path):
-    """{lattice index: (ux, uy, uz)} from the last frame of the final.dump."""
+def lammps_final_displacements(dump_path, shift_m=0.0):
+    """{lattice index: (ux, uy, uz)} from the last frame of the final.dump (block moved by shift_m in x)."""
     lines = open(dump_path).read().splitlines()
     start = max(i for i, l in enumerate(lines) if l.startswith("ITEM: ATOMS")) + 1
     u = {}
     for line in lines[start:]:
         _, x, y, z, ux, uy, uz = line.split()
         x, y, z, ux, uy, uz = map(float, (x, y, z, ux, uy, uz))
-        u[lattice_index(x - ux, y - uy, z - uz)] = (ux, uy, uz)
+        u[lattice_index(x - ux - shift_m, y - uy, z - uz)] = (ux, uy, uz)
     return u
 
 
@@ -497,28 +506,58 @@ def peridyn_final_displacements(out_dir):
     return u
 
 
-def cross_check(problem, lammps, peridyn, steps, workdir):
-    """Same problem, same answer: final displacements of both codes, particle by particle."""
-    head = f"Cross-check, same problem in both codes ({problem.label}, {steps} steps, 1 core):"
-    if peridyn is None:
-        return [head, "  pending (no peridyn CLI)."]
-    try:
-        a = lammps.run(problem, 1, steps, os.path.join(workdir, "LAMMPS"), dump_final=True)
-        b = peridyn.run(problem, 1, steps, os.path.join(workdir, "peridyn"))
-        ua = lammps_final_displacements(os.path.join(workdir, "LAMMPS", "final.dump"))
-        ub = peridyn_final_displacements(b["out_dir"])
-    except Exception as e:  # noqa: BLE001 - reported in the output
-        return [head, f"  could not run: {e}"]
+def largest_difference(ua, ub):
+    """max |ua - ub| over common particles over max |ua|, or None when the particle sets differ."""
     if set(ua) != set(ub):
-        return [head, f"  particle sets differ: LAMMPS {len(ua)}, peridyn {len(ub)}, common {len(set(ua) & set(ub))}"]
+        return None
     worst = max(math.dist(ua[k], ub[k]) for k in ua)
     largest = max(math.hypot(*ua[k]) for k in ua)
-    rel = worst / largest if largest > 0 else float("inf")
-    verdict = "agree" if rel < 1e-6 else "DIFFER"
-    return [head,
-            f"  max over particles |u_peridyn - u_LAMMPS| = {worst:.3g} m, largest |u| = {largest:.3g} m: "
-            f"relative {rel:.2g} ({verdict}); broken bonds: LAMMPS damage sum {a['broken_or_damage']:g}, "
-            f"peridyn {b['broken_or_damage']}"]
+    return worst, largest, (worst / largest if largest > 0 else float("inf"))
+
+
+def cross_check(edge, lammps, peridyn, steps, workdir):
+    """Same problem, same answer: final displacements of both codes, particle by particle.
+
+    LAMMPS integrates positions, so its displacements carry its own round-off: about
+    sqrt(steps) ulps of the coordinates. The same LAMMPS run with the block moved by 80
+    spacings in x measures that floor. At the benchmark's initial strain rate (1/s) the
+    displacements are so small that this floor sits far above 1e-10 of them; the check is
+    therefore also run at 100/s (0.6 % strain after 400 steps, still far below s0).
+    """
+    head = f"Cross-check, same problem in both codes ({edge}^3, {steps} steps, 1 core):"
+    if peridyn is None:
+        return [head, "  pending (no peridyn CLI)."], False
+    lines, passed = [head], False
+    for rate in (STRAIN_RATE_PER_S, CROSS_CHECK_STRAIN_RATE):
+        problem = Problem(edge, rate)
+        shifted = Problem(edge, rate, shift_cells=80)
+        where = os.path.join(workdir, f"rate-{rate:g}")
+        try:
+            a = lammps.run(problem, 1, steps, os.path.join(where, "LAMMPS"), dump_final=True)
+            lammps.run(shifted, 1, steps, os.path.join(where, "LAMMPS-shifted"), dump_final=True)
+            b = peridyn.run(problem, 1, steps, os.path.join(where, "peridyn"))
+            ua = lammps_final_displacements(os.path.join(where, "LAMMPS", "final.dump"))
+            us = lammps_final_displacements(os.path.join(where, "LAMMPS-shifted", "final.dump"),
+                                            80 * SPACING_M)
+            ub = peridyn_final_displacements(b["out_dir"])
+        except Exception as e:  # noqa: BLE001 - reported in the output
+            lines.append(f"  initial v_x = {rate:g}/s * (x - centre): could not run: {e}")
+            continue
+        d, own = largest_difference(ua, ub), largest_difference(ua, us)
+        if d is None or own is None:
+            lines.append(f"  initial v_x = {rate:g}/s * (x - centre): particle sets differ: LAMMPS {len(ua)}, "
+                         f"peridyn {len(ub)}, shifted LAMMPS {len(us)}")
+            continue
+        worst, largest, rel = d
+        ok = rel <= CROSS_CHECK_GOAL
+        passed = passed or (ok and rate == CROSS_CHECK_STRAIN_RATE)
+        lines.append(
+            f"  initial v_x = {rate:g}/s * (x - centre): max over particles |u_peridyn - u_LAMMPS| = {worst:.3g} m, "
+            f"largest |u| = {largest:.3g} m: relative {rel:.2g} (goal <= {CROSS_CHECK_GOAL:g}: "
+            f"{'met' if ok else 'not met'}); LAMMPS against itself moved by 80 h: {own[0]:.3g} m, relative "
+            f"{own[2]:.2g}; broken bonds: LAMMPS damage sum {a['broken_or_damage']:g}, peridyn {b['broken_or_damage']}")
+    lines.append(f"  verdict: {'agree to round-off' if passed else 'DIFFER'} (goal met at {CROSS_CHECK_STRAIN_RATE:g}/s)")
+    return lines, passed
 
 
 def run_scb(peridyn, case_path, workdir, threads, block_rate=None):
@@ -598,6 +637,8 @@ def main():
     ap.add_argument("--wait-quiet", type=float, default=0, metavar="S",
                     help="before each run wait up to S seconds for other processes to go below 0.2 cores")
     ap.add_argument("--repeats", type=int, default=1, help="runs per code, size and core count; the fastest is reported")
+    ap.add_argument("--cross-check-only", action="store_true",
+                    help="only the trajectory cross-check on the smallest block; exit 1 unless it meets its goal")
     args = ap.parse_args()
 
     mode = "quick" if args.quick else "full"
@@ -610,6 +651,10 @@ def main():
 
     lammps = Lammps(args.lmp, args.mpirun)
     peridyn = Peridyn(args.peridyn) if args.peridyn and os.access(args.peridyn, os.X_OK) else None
+    if args.cross_check_only:
+        lines, passed = cross_check(edges[0], lammps, peridyn, CROSS_CHECK_STEPS, os.path.join(args.work, "cross-check"))
+        print("\n".join(lines), flush=True)
+        return 0 if passed else 1
 
     log("measuring memory bandwidth ...")
     if args.wait_quiet > 0:
@@ -674,7 +719,7 @@ def main():
             results[(p.edge, "peridyn_validate")] = peridyn.validate(os.path.join(b1["workdir"], "case.json"))
 
     log("cross-check: final displacements of both codes on the smallest block ...")
-    check = cross_check(problems[0], lammps, peridyn, 200, os.path.join(args.work, "cross-check"))
+    check, _ = cross_check(problems[0].edge, lammps, peridyn, CROSS_CHECK_STEPS, os.path.join(args.work, "cross-check"))
 
     report = [f"peridyn vs LAMMPS, PMB bond kernel — bench/run.sh{' --quick' if args.quick else ''}{' --scb' if args.scb else ''}",
               f"Problem: free simple-cubic block, spacing h = {SPACING_M * 1e3:g} mm, horizon delta = {HORIZON_FACTOR} h, "

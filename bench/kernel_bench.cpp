@@ -77,8 +77,13 @@ int main(int argc, char** argv) {
         pos[k] += 1e-3 * h * edge * std::sin(pos[k] / (7 * h) + double(k % 3));
 
     std::printf(
-        "block %d^3: %lld particles, %lld bonds (each once), %.2f B/bond, AVX-512 kernel %s\n", edge,
-        (long long)body.size(), (long long)bonds.bond_count(), bonds.bytes_per_bond(),
+        "block %d^3: %lld particles, %lld bonds (each once), %.2f B/bond, %lld slots (%.1f %% of "
+        "lanes "
+        "filled; %lld split off by bond class), %zu classes, AVX-512 kernel %s\n",
+        edge, (long long)body.size(), (long long)bonds.bond_count(), bonds.bytes_per_bond(),
+        (long long)bonds.slot_count(),
+        100.0 * double(bonds.bond_count()) / (8.0 * double(bonds.slot_count())),
+        (long long)bonds.split_slots, bonds.classes.size(),
         PmbForce::simd_available() ? "built" : "not built (scalar only)");
     std::printf("threads  scalar bond-evals/s  simd bond-evals/s  simd/scalar  max |dF|/max |F|\n");
     for (int threads : {1, 2}) {

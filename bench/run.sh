@@ -6,6 +6,9 @@
 #                           --scb-threads N, default 2)
 #   bench/run.sh --repeats N   each measurement the fastest of N runs (default 1)
 #   bench/run.sh --wait-quiet S   before each run wait up to S s for the shared machine to be idle
+#   bench/run.sh --cross-check    only the LAMMPS trajectory cross-check (22^3, 400 steps; exit 1
+#                                 unless the final displacements agree to 1e-10 of the largest)
+#   bench/run.sh --edges 100,159  blocks of these edges instead of the mode's
 # Installs LAMMPS, Open MPI and GNU time if missing, builds peridyn if its CLI is
 # missing, then runs bench/compare_with_lammps.py. Its last line reads
 #   ratio_1core=X ratio_2core=Y
@@ -25,8 +28,10 @@ while (($#)); do
     --repeats) py_args+=(--repeats "${2:?--repeats needs a count}"); shift ;;
     --wait-quiet) py_args+=(--wait-quiet "${2:?--wait-quiet needs seconds}"); shift ;;
     --scb-threads) py_args+=(--scb-threads "${2:?--scb-threads needs a count}"); shift ;;
-    -h|--help) sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    *) echo "run.sh: unknown option '$1' (expected --quick, --scb, --scb-threads N, --repeats N, --wait-quiet S)" >&2; exit 64 ;;
+    --cross-check) py_args+=(--cross-check-only); mode=cross-check ;;
+    --edges) py_args+=(--edges "${2:?--edges needs a list}"); shift ;;
+    -h|--help) sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "run.sh: unknown option '$1' (expected --quick, --scb, --scb-threads N, --repeats N, --wait-quiet S, --cross-check, --edges LIST)" >&2; exit 64 ;;
   esac
   shift
 done

@@ -29,8 +29,8 @@ std::vector<double> fictitious_density(const SimulationState& s) {
     std::vector<double> lambda(3 * n, 0.0);
     for (std::int64_t i = 0; i < n; ++i) {
         s.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            const double L = s.bonds.length0[b];
-            const double k = c / L * s.bonds.weight[b];
+            const double L = s.bonds.length0_of(b);
+            const double k = c / L * s.bonds.weight_of(b, i, j);
             double e[3], l1 = 0;
             for (int m = 0; m < 3; ++m) {
                 e[m] = std::fabs(s.body.reference[3 * j + m] - s.body.reference[3 * i + m]) / L;

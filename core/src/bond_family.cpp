@@ -1,9 +1,11 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <unordered_map>
 
 #include "body.hpp"
 
@@ -193,14 +195,36 @@ FamilyCount count_bonds(const Body& body, const Case& c, double micromodulus) {
 
 namespace {
 
-// One thread's share of the family: whole groups, slots in group order.
+// A bond class's key: what the force needs of xi, quantized finely enough
+// (2^-32 delta^2) that round-off in lattice coordinates never separates two
+// equal lattice vectors. With the surface correction the squared components
+// matter (the direction cosines); without it only |xi|^2. (Keying on the
+// exact bits of each lane's own |xi| instead splits a third to a half of the
+// lanes of small blocks into extra slots: measured 51 % of lanes filled at
+// 16^3 against 93 %.)
+struct ClassKey {
+    std::int64_t q[3];
+    auto operator<=>(const ClassKey&) const = default;
+};
+
+struct ClassKeyHash {
+    std::size_t operator()(const ClassKey& k) const {
+        return std::hash<std::int64_t>()(k.q[0] * 1000003 ^ k.q[1] * 7919 ^ k.q[2]);
+    }
+};
+
+// One thread's share of the family: whole groups, slots in group order, with
+// the classes it has met numbered in its own order (renumbered afterwards).
 struct FamilyPart {
     std::vector<std::int64_t> group_slots;  // slots per group
     BigVector<std::int32_t> offset;
+    BigVector<std::uint32_t> klass;  // local class numbers
     BigVector<std::uint8_t> mask;
-    BigVector<double> length0;
-    BigVector<float> weight;
+    std::unordered_map<ClassKey, std::uint32_t, ClassKeyHash> class_number;
+    std::vector<ClassKey> keys;  // by local number
+    std::vector<BondClass> classes;
     std::int64_t bonds = 0;
+    std::int64_t split_slots = 0;
 };
 
 // Slot order within a group: the distinct offsets fall into runs of
@@ -208,17 +232,26 @@ struct FamilyPart {
 // forces overlap. Taking the runs' first members, then their second members,
 // and so on puts about a run count of slots between two overlapping windows
 // (measured 1.2x faster than ascending order; bench/RESULTS.md).
+// Appends to `order` the positions in `sorted` in that order.
 void interleave_runs(const std::vector<std::int32_t>& sorted, std::vector<std::int32_t>& order,
                      std::vector<std::int32_t>& run_start) {
     run_start.clear();
     for (std::size_t k = 0; k < sorted.size(); ++k)
         if (k == 0 || sorted[k] != sorted[k - 1] + 1) run_start.push_back(static_cast<std::int32_t>(k));
     run_start.push_back(static_cast<std::int32_t>(sorted.size()));
-    order.clear();
-    for (std::int32_t p = 0; order.size() < sorted.size(); ++p)
+    const std::size_t base = order.size();
+    for (std::int32_t p = 0; order.size() - base < sorted.size(); ++p)
         for (std::size_t r = 0; r + 1 < run_start.size(); ++r)
-            if (run_start[r] + p < run_start[r + 1]) order.push_back(sorted[run_start[r] + p]);
+            if (run_start[r] + p < run_start[r + 1]) order.push_back(run_start[r] + p);
 }
+
+// One (offset, class) pair of a group and the lanes that hold it.
+struct LaneSet {
+    std::int32_t d;
+    std::uint32_t cls;  // local class number
+    std::uint8_t lanes;
+    int rank = 0;  // 0 for the offset's most filled class, 1 for the next, ...
+};
 
 }  // namespace
 
@@ -233,6 +266,8 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
     const double delta = c.discretization.horizon;
     const double h = c.discretization.spacing;
     const bool partial = c.discretization.partial_volume;
+    const bool by_direction = c.discretization.surface_correction;
+    const double quantum = std::ldexp(1.0, 32) / (delta * delta);
 
     // One pass: each thread searches its contiguous block of groups and packs
     // each group into slots as soon as its eight rows are known, into its own
@@ -240,6 +275,7 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
     // BigVector (huge pages, no value-initialisation): on virtual machines
     // first-touch page faults otherwise cost more than the search itself.
     BondFamily bf;
+    bf.particles = n;
     const int threads = threads_wanted > 0 ? threads_wanted : omp_get_max_threads();
     std::vector<FamilyPart> part(threads);
     std::vector<std::int64_t> block(threads + 1, groups);
@@ -255,60 +291,114 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
         // Slots per group: about half the lattice ball of radius delta / h, with a
         // margin; reserved, not touched, so an overestimate costs no memory.
         const double m = delta / h;
-        const double per_group = 1.3 * (2.0 / 3.0) * std::numbers::pi * m * m * m + 16;
+        const double per_group = 1.5 * (2.0 / 3.0) * std::numbers::pi * m * m * m + 16;
         const std::size_t expect = static_cast<std::size_t>(double(g_hi - g_lo) * per_group);
         P.group_slots.reserve(g_hi - g_lo);
         P.offset.reserve(expect);
+        P.klass.reserve(expect);
         P.mask.reserve(expect);
-        P.length0.reserve(expect * L);
-        P.weight.reserve(expect * L);
-        std::vector<std::int32_t> scratch, ds, order, runs, slot_of;
-        std::vector<std::int32_t> lane_j[L];
-        std::vector<double> lane_r[L];
+        std::vector<std::int32_t> scratch, ds, order;
+        std::vector<std::int32_t> runs;
+        std::vector<LaneSet> sets;
+        auto class_of = [&](const double* xi, double r) {
+            ClassKey key{};
+            if (by_direction)
+                for (int k = 0; k < 3; ++k) key.q[k] = std::llround(xi[k] * xi[k] * quantum);
+            else
+                key.q[0] = std::llround(r * r * quantum);
+            const auto [it, added] = P.class_number.try_emplace(key, std::uint32_t(P.keys.size()));
+            if (added) {
+                BondClass bc;
+                bc.length0 = r;
+                // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
+                bc.weight = partial ? partial_volume_fraction(r, delta, h) : 1.0;
+                for (int k = 0; k < 3; ++k) bc.n2[k] = (xi[k] / r) * (xi[k] / r);
+                P.keys.push_back(key);
+                P.classes.push_back(bc);
+            }
+            return it->second;
+        };
         for (std::int64_t g = g_lo; g < g_hi; ++g) {
-            ds.clear();
+            sets.clear();
             for (int l = 0; l < L; ++l) {
-                lane_j[l].clear();
-                lane_r[l].clear();
                 const std::int64_t i = g * L + l;
                 if (i >= n) continue;
-                for_each_partner(body, cl, cracks, delta2, i, scratch, [&](std::int32_t j, double r) {
-                    lane_j[l].push_back(j);
-                    lane_r[l].push_back(r);
-                    ds.push_back(static_cast<std::int32_t>(j - i));
-                }, /*upper_only=*/true, /*ascending=*/false);
+                const double* p = &body.reference[3 * i];
+                for_each_partner(
+                    body, cl, cracks, delta2, i, scratch,
+                    [&](std::int32_t j, double r) {
+                        const double* q = &body.reference[3 * std::int64_t(j)];
+                        const double xi[3] = {q[0] - p[0], q[1] - p[1], q[2] - p[2]};
+                        sets.push_back({static_cast<std::int32_t>(j - i), class_of(xi, r),
+                                        static_cast<std::uint8_t>(1u << l)});
+                        ++P.bonds;
+                    },
+                    /*upper_only=*/true, /*ascending=*/false);
             }
-            std::sort(ds.begin(), ds.end());
-            ds.erase(std::unique(ds.begin(), ds.end()), ds.end());
-            interleave_runs(ds, order, runs);
-            // slot of the k-th smallest offset
-            slot_of.assign(ds.size(), 0);
-            for (std::size_t q = 0; q < order.size(); ++q)
-                slot_of[std::lower_bound(ds.begin(), ds.end(), order[q]) - ds.begin()] =
-                    static_cast<std::int32_t>(q);
-            const std::size_t base = P.offset.size();
-            P.group_slots.push_back(static_cast<std::int64_t>(order.size()));
-            P.offset.insert(P.offset.end(), order.begin(), order.end());
-            P.mask.resize(base + order.size(), 0);
-            P.length0.resize(L * (base + order.size()), 1.0);
-            P.weight.resize(L * (base + order.size()), 0.0f);
-            for (int l = 0; l < L; ++l) {
-                const std::int64_t i = g * L + l;
-                for (std::size_t k = 0; k < lane_j[l].size(); ++k) {
-                    const std::int32_t d = static_cast<std::int32_t>(lane_j[l][k] - i);
-                    const std::size_t s =
-                        base + slot_of[std::lower_bound(ds.begin(), ds.end(), d) - ds.begin()];
-                    const double r = lane_r[l][k];
-                    P.mask[s] = static_cast<std::uint8_t>(P.mask[s] | 1u << l);
-                    P.length0[L * s + l] = r;
-                    // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
-                    P.weight[L * s + l] =
-                        static_cast<float>(partial ? partial_volume_fraction(r, delta, h) : 1.0);
+            // Merge the lanes of each (offset, class); rank an offset's classes by
+            // lanes held (then by key, so the layout does not depend on the threads).
+            std::sort(sets.begin(), sets.end(), [&](const LaneSet& a, const LaneSet& b) {
+                return a.d != b.d ? a.d < b.d : P.keys[a.cls] < P.keys[b.cls];
+            });
+            std::size_t kept = 0;
+            for (std::size_t k = 0; k < sets.size(); ++k) {
+                if (kept > 0 && sets[kept - 1].d == sets[k].d && sets[kept - 1].cls == sets[k].cls)
+                    sets[kept - 1].lanes =
+                        static_cast<std::uint8_t>(sets[kept - 1].lanes | sets[k].lanes);
+                else
+                    sets[kept++] = sets[k];
+            }
+            sets.resize(kept);
+            for (std::size_t a = 0; a < sets.size();) {
+                std::size_t b = a;
+                while (b < sets.size() && sets[b].d == sets[a].d) ++b;
+                std::stable_sort(sets.begin() + a, sets.begin() + b,
+                                 [](const LaneSet& x, const LaneSet& y) {
+                                     return std::popcount(x.lanes) > std::popcount(y.lanes);
+                                 });
+                for (std::size_t k = a; k < b; ++k) sets[k].rank = static_cast<int>(k - a);
+                P.split_slots += static_cast<std::int64_t>(b - a - 1);
+                a = b;
+            }
+            // Each rank's offsets in interleaved runs, rank after rank.
+            std::stable_sort(sets.begin(), sets.end(),
+                             [](const LaneSet& x, const LaneSet& y) { return x.rank < y.rank; });
+            order.clear();
+            for (std::size_t a = 0; a < sets.size();) {
+                std::size_t b = a;
+                ds.clear();
+                while (b < sets.size() && sets[b].rank == sets[a].rank) ds.push_back(sets[b++].d);
+                const std::size_t from = order.size();
+                interleave_runs(ds, order, runs);
+                for (std::size_t q = from; q < order.size(); ++q) {
+                    const LaneSet& e = sets[a + order[q]];
+                    P.offset.push_back(e.d);
+                    P.klass.push_back(e.cls);
+                    P.mask.push_back(e.lanes);
                 }
-                P.bonds += static_cast<std::int64_t>(lane_j[l].size());
+                a = b;
             }
+            P.group_slots.push_back(static_cast<std::int64_t>(order.size()));
         }
     }
+    // The classes of all threads, numbered in key order.
+    std::vector<std::pair<ClassKey, BondClass>> all;
+    for (const auto& P : part)
+        for (std::size_t k = 0; k < P.keys.size(); ++k) all.emplace_back(P.keys[k], P.classes[k]);
+    std::sort(all.begin(), all.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    all.erase(std::unique(all.begin(), all.end(),
+                          [](const auto& a, const auto& b) { return a.first == b.first; }),
+              all.end());
+    for (const auto& [key, bc] : all) bf.classes.push_back(bc);
+    std::vector<std::vector<std::uint32_t>> global_class(threads);
+    for (int t = 0; t < threads; ++t)
+        for (const auto& key : part[t].keys)
+            global_class[t].push_back(static_cast<std::uint32_t>(
+                std::lower_bound(all.begin(), all.end(), key,
+                                 [](const auto& e, const ClassKey& k) { return e.first < k; }) -
+                all.begin()));
+
     bf.group_slot.assign(groups + 1, 0);
     std::vector<std::int64_t> slot_at(threads + 1, 0);
     for (int t = 0; t < threads; ++t) {
@@ -316,35 +406,27 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
             bf.group_slot[g + 1] = bf.group_slot[g] + part[t].group_slots[g - block[t]];
         slot_at[t + 1] = bf.group_slot[block[t + 1]];
         bf.bonds += part[t].bonds;
+        bf.split_slots += part[t].split_slots;
     }
     const std::int64_t slots = bf.group_slot[groups];
     bf.offset.resize(slots);
+    bf.klass.resize(slots);
     bf.mask.resize(slots);
-    bf.length0.resize(L * slots);
-    bf.weight.resize(L * slots);
+    bf.intact_bits.resize(slots);
     // Blocks are handed out by index, so a team smaller than asked for still covers them all.
 #pragma omp parallel for schedule(static, 1) num_threads(threads)
     for (int t = 0; t < threads; ++t) {
         FamilyPart& P = part[t];
         const std::int64_t at = slot_at[t];
-        // In chunks, handing each copied chunk's pages back: the block's two copies
-        // never coexist in full, so the peak stays near the final arrays' size.
-        constexpr std::size_t chunk = std::size_t(1) << 17;  // slots
-        for (std::size_t k0 = 0; k0 < P.offset.size(); k0 += chunk) {
-            const std::size_t k1 = std::min(P.offset.size(), k0 + chunk);
-            std::copy(P.offset.begin() + k0, P.offset.begin() + k1, bf.offset.begin() + at + k0);
-            std::copy(P.mask.begin() + k0, P.mask.begin() + k1, bf.mask.begin() + at + k0);
-            std::copy(P.length0.begin() + L * k0, P.length0.begin() + L * k1,
-                      bf.length0.begin() + L * (at + k0));
-            std::copy(P.weight.begin() + L * k0, P.weight.begin() + L * k1,
-                      bf.weight.begin() + L * (at + k0));
-            release_prefix(P.length0, L * k1);
-            release_prefix(P.weight, L * k1);
+        const auto& to_global = global_class[t];
+        for (std::size_t k = 0; k < P.offset.size(); ++k) {
+            bf.offset[at + k] = P.offset[k];
+            bf.klass[at + k] = to_global[P.klass[k]];
+            bf.mask[at + k] = bf.intact_bits[at + k] = P.mask[k];
         }
         BigVector<std::int32_t>().swap(P.offset);
+        BigVector<std::uint32_t>().swap(P.klass);
         BigVector<std::uint8_t>().swap(P.mask);
-        BigVector<double>().swap(P.length0);
-        BigVector<float>().swap(P.weight);
     }
     // Initial bond counts and weighted family volumes, both ends of each bond.
     // Row i's own sums are taken in its row; the j ends are gathered per
@@ -365,9 +447,9 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
                 double own = 0;
                 std::int32_t count = 0;
                 bf.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-                    own += bf.weight[b] * body.volume[j];
+                    own += bf.partial_volume_of(b) * body.volume[j];
                     ++cnt[j];
-                    vol[j] += bf.weight[b] * body.volume[i];
+                    vol[j] += bf.partial_volume_of(b) * body.volume[i];
                     ++count;
                 });
                 cnt[i] += count;

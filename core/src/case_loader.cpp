@@ -1,5 +1,7 @@
 // JSON -> Case: the schema check (proto/schemas/case.schema.json, embedded),
 // then the checks a schema cannot express, then the problem's size.
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -367,7 +369,43 @@ BoundingGrid bounding_grid(const Case& c) {
     return grid;
 }
 
+// Solver memory per particle beside its bonds: reference, position,
+// displacement, velocity, force density, the kernel's position copy and one
+// force buffer per thread (2 assumed), volume, damage and stiffness (232 B),
+// and the bond family's per-particle counts and surface-correction factors.
+constexpr double bytes_per_particle =
+    8 + 8 * 3 * 8 + 8 * 4 + detail::BondFamily::bytes_per_particle;
+
+std::string mib(double bytes) { return fmt(std::round(bytes / 1048576.0)) + " MiB"; }
+
+// The memory check: refuses, naming the estimate and the limit.
+bool exceeds_memory(double estimate, const CaseLimits& limits, const std::string& what,
+                    std::vector<CaseError>& errors) {
+    if (limits.max_memory_bytes <= 0 || estimate <= static_cast<double>(limits.max_memory_bytes))
+        return false;
+    const bool machine = limits.max_memory_bytes == machine_memory_bytes();
+    errors.push_back(
+        {"/discretization/spacing",
+         what + " need an estimated " + mib(estimate) + " of memory, more than " +
+             (machine ? "this machine's " + mib(double(limits.max_memory_bytes)) + " (MemTotal)"
+                      : "the limit of " + mib(double(limits.max_memory_bytes)))});
+    return true;
+}
+
 }  // namespace
+
+std::int64_t machine_memory_bytes() {
+    static const std::int64_t bytes = [] {
+        std::ifstream in("/proc/meminfo");
+        std::string key, unit;
+        std::int64_t kib = 0;
+        while (in >> key >> kib >> unit)
+            if (key == "MemTotal:") return kib * 1024;
+        const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+        return pages > 0 && page > 0 ? std::int64_t(pages) * page : std::int64_t(0);
+    }();
+    return bytes;
+}
 
 CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limits) {
     CaseLoadResult result;
@@ -407,6 +445,12 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
         result.errors.push_back({"/discretization/spacing", "too many particles for 32-bit bond indices"});
         return result;
     }
+    // The particles alone, before any allocation for them.
+    if (exceeds_memory(particles * bytes_per_particle, limits,
+                       "at spacing " + fmt(c.discretization.spacing) + " m the specimen's " +
+                           std::to_string(particles) + " particles alone",
+                       result.errors))
+        return result;
     // Bond count bound before building: the lattice stencil per particle.
     const double ratio = c.discretization.horizon / c.discretization.spacing;
     const double stencil_bound = 4.19 * std::pow(ratio + 1, 3);  // (4/3) pi (ratio+1)^3 sites at most
@@ -468,11 +512,16 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
     CaseSize size;
     size.particles = particles;
     size.bonds = family.bonds;
-    // Bond slots + per-particle state (reference, position, displacement, velocity, force
-    // density, the kernel's position copy and force buffer per thread (2 assumed), volume,
-    // damage, stiffness).
-    size.memory_bytes = static_cast<std::int64_t>(family.bonds * detail::BondFamily::estimated_bytes_per_bond) +
-                        particles * (8 + 8 * 3 * 8 + 8 * 4);
+    // Bond slots + per-particle state.
+    size.memory_bytes = static_cast<std::int64_t>(double(family.bonds) *
+                                                      detail::BondFamily::estimated_bytes_per_bond +
+                                                  double(particles) * bytes_per_particle);
+    if (exceeds_memory(double(size.memory_bytes), limits,
+                       "at spacing " + fmt(c.discretization.spacing) + " m the specimen's " +
+                           std::to_string(particles) + " particles and " +
+                           std::to_string(family.bonds) + " bonds",
+                       result.errors))
+        return result;
     size.stable_dt = stable_dt;
     size.dt = c.solver.dt.value_or(c.solver.safety_factor * size.stable_dt);
     if (c.solver.type == Solver::Type::explicit_dynamics && c.solver.dt && *c.solver.dt > size.stable_dt &&

@@ -12,9 +12,12 @@ namespace peridyn {
 
 namespace {
 
-// Version 2: particles in pencil order, one bond weight per slot lane (empty
-// lanes included). A version-1 file (Morton order, one weight per bond) is refused.
-constexpr char magic[8] = {'P', 'D', 'Y', 'N', 'C', 'K', 'P', '2'};
+// Version 3: particles in pencil order, bonds in slots split by bond class,
+// one byte of intact bits per slot. Version 2 (one float weight per slot lane,
+// slots not split by class) and version 1 (Morton order, one weight per bond)
+// are refused: their bonds do not map onto this layout.
+constexpr char magic[8] = {'P', 'D', 'Y', 'N', 'C', 'K', 'P', '3'};
+constexpr std::size_t version_at = 7;
 constexpr std::uint64_t max_array = 1ull << 34;  // refuse absurd lengths from a corrupt file
 
 template <class T>
@@ -61,7 +64,7 @@ void Checkpoint::write(std::ostream& out) const {
     put(out, progress.load_increment);
     put_array(out, displacement);
     put_array(out, velocity);
-    put_array(out, bond_weight);
+    put_array(out, bond_intact);
     put_array(out, iterations_per_increment);
     put<std::uint64_t>(out, curve.size());
     for (const auto& p : curve) {
@@ -76,8 +79,13 @@ void Checkpoint::write(std::ostream& out) const {
 
 Checkpoint Checkpoint::read(std::istream& in) {
     char m[8];
-    if (!in.read(m, sizeof m) || std::memcmp(m, magic, sizeof m) != 0)
-        throw std::runtime_error("not a peridyn checkpoint (or another format version)");
+    if (!in.read(m, sizeof m) || std::memcmp(m, magic, version_at) != 0)
+        throw std::runtime_error("not a peridyn checkpoint");
+    if (m[version_at] != magic[version_at])
+        throw std::runtime_error(std::string("peridyn checkpoint of format version ") +
+                                 m[version_at] + ", this build reads only version " +
+                                 magic[version_at] +
+                                 " (bonds by lattice class); restart the case from its beginning");
     Checkpoint cp;
     cp.particles = get<std::int64_t>(in);
     cp.bonds = get<std::int64_t>(in);
@@ -94,7 +102,7 @@ Checkpoint Checkpoint::read(std::istream& in) {
     cp.progress.load_increment = get<std::int64_t>(in);
     cp.displacement = get_array<double>(in);
     cp.velocity = get_array<double>(in);
-    cp.bond_weight = get_array<float>(in);
+    cp.bond_intact = get_array<std::uint8_t>(in);
     cp.iterations_per_increment = get_array<std::int64_t>(in);
     const auto n = get<std::uint64_t>(in);
     if (n > max_array) throw std::runtime_error("checkpoint curve length is implausible");

@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <type_traits>
 
@@ -48,31 +49,28 @@ constexpr int Lanes = BondFamily::lanes;
 // (FX, FY, FZ: j > i, so only this block's particles and later ones are
 // touched). s = (r - L) / L and f = c s w / r are folded into one division.
 template <bool UniformVolume, bool Breaking>
-std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, const std::int64_t* group_slot, const std::int32_t* offset,
-                               const std::uint8_t* mask, const double* len0, float* weight,
-                               const double* X, const double* Y, const double* Z,
-                               const double* vol, double c, double s0, double* FX, double* FY,
-                               double* FZ) {
+std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, BondFamily& bonds, const double* X,
+                               const double* Y, const double* Z, const double* vol, double c,
+                               double s0, double* FX, double* FY, double* FZ) {
     std::int64_t broken = 0;
     const double cv = UniformVolume ? c * vol[0] : c;
     for (std::int64_t g = g0; g < g1; ++g) {
-        const std::int64_t i0 = Lanes * g;
-        for (std::int64_t s = group_slot[g]; s < group_slot[g + 1]; ++s) {
-            const std::int64_t d = offset[s];
-            for (int l = 0; l < Lanes; ++l) {
-                if (!(mask[s] >> l & 1u)) continue;
-                const std::int64_t i = i0 + l, j = i + d, b = Lanes * s + l;
+        for (std::int64_t l = 0; l < Lanes; ++l) {
+            const std::int64_t i = Lanes * g + l;
+            bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
+                if (!bonds.intact(b)) return;
+                const std::int64_t j = j32;
                 const double dx = X[j] - X[i], dy = Y[j] - Y[i], dz = Z[j] - Z[i];
                 const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-                const double L = len0[b];
+                const double L = bonds.length0_of(b);
                 const double stretch_num = r - L;  // s = stretch_num / L
-                const float w_old = weight[b];
-                const bool breaks =
-                    Breaking && stretch_num > s0 * L;  // mu: 1 -> 0 the first step s > s0, for good
-                broken += (breaks && w_old != 0.0f) ? 1 : 0;
-                const float w = breaks ? 0.0f : w_old;
-                if (Breaking) weight[b] = w;
-                const double k = cv * stretch_num * double(w) / (L * r);
+                // mu: 1 -> 0 the first step s > s0, for good
+                if (Breaking && stretch_num > s0 * L) {
+                    bonds.break_bond(b);
+                    ++broken;
+                    return;
+                }
+                const double k = cv * stretch_num * bonds.weight_of(b, i, j) / (L * r);
                 const double vi = UniformVolume ? 1.0 : vol[i];
                 const double vj = UniformVolume ? 1.0 : vol[j];
                 FX[i] += k * vj * dx;
@@ -81,7 +79,7 @@ std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, const std::int6
                 FX[j] -= k * vi * dx;
                 FY[j] -= k * vi * dy;
                 FZ[j] -= k * vi * dz;
-            }
+            });
         }
     }
     return broken;
@@ -89,12 +87,17 @@ std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, const std::int6
 
 #if defined(__AVX512F__)
 // The same groups, one slot (eight bonds of eight consecutive particles to
-// eight consecutive partners) per iteration in AVX-512 registers: the
-// partners' positions are three contiguous loads, the stretch, the break
-// test and the force factor are computed for eight bonds at once (IEEE sqrt
-// and divide, the same operations as the scalar kernel), the reactions are
-// three contiguous read-modify-writes, and the group's own forces stay in
-// registers until the group ends. Empty lanes are masked off.
+// eight consecutive partners, all of one bond class) per iteration in
+// AVX-512 registers: the partners' positions are three contiguous loads, |xi|
+// and the partial-volume fraction are the class's (two broadcasts), the
+// stretch, the break test and the force factor are computed for eight bonds
+// at once (IEEE sqrt and divide, the same operations as the scalar kernel),
+// the reactions are three contiguous read-modify-writes, and the group's own
+// forces stay in registers until the group ends. Only intact lanes are
+// loaded and stored; a lane that breaks is cleared in the slot's intact bits.
+// With the surface correction (Corrected) the factor of each lane is built
+// from both ends' per-particle factors: three more contiguous loads, one more
+// sqrt. Its value equals BondFamily::weight_of to round-off.
 // Measured on AMD Zen 4 (bench/kernel_bench, same run): 5.1x the scalar
 // kernel at 1e6 particles, 1.1e9 bonds/s on one core; the row kernel with
 // gathered positions it replaces ran 1.2x. Of its time, the three reaction
@@ -108,16 +111,24 @@ std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, const std::int6
 // ascending offset order instead of interleaved runs: 0.8x.
 // Only the order in which a particle's force is summed differs from the
 // scalar kernel.
-template <bool UniformVolume, bool Breaking>
+template <bool UniformVolume, bool Breaking, bool Corrected>
 std::int64_t accumulate_groups_avx512(std::int64_t g0, std::int64_t g1, std::int64_t n,
-                                      const std::int64_t* group_slot, const std::int32_t* offset,
-                                      const std::uint8_t* mask, const double* len0, float* weight,
-                                      const double* X, const double* Y, const double* Z,
-                                      const double* vol, double c, double s0, double* FX,
-                                      double* FY, double* FZ) {
+                                      BondFamily& bonds, const double* X, const double* Y,
+                                      const double* Z, const double* vol, double c, double s0,
+                                      double* FX, double* FY, double* FZ) {
     std::int64_t broken = 0;
+    const std::int64_t* group_slot = bonds.group_slot.data();
+    const std::int32_t* offset = bonds.offset.data();
+    const std::uint32_t* klass = bonds.klass.data();
+    std::uint8_t* intact = bonds.intact_bits.data();
+    const BondClass* classes = bonds.classes.data();
+    const std::int64_t np = bonds.padded_particles();
+    const double* GX = Corrected ? bonds.surface_factor.data() : nullptr;
+    const double* GY = Corrected ? GX + np : nullptr;
+    const double* GZ = Corrected ? GY + np : nullptr;
     const double cv = UniformVolume ? c * vol[0] : c;
-    const __m512d vcv = _mm512_set1_pd(cv), vs0 = _mm512_set1_pd(s0), one = _mm512_set1_pd(1.0);
+    const __m512d vcv = _mm512_set1_pd(cv), vs0 = _mm512_set1_pd(s0), one = _mm512_set1_pd(1.0),
+                  half = _mm512_set1_pd(0.5);
     for (std::int64_t g = g0; g < g1; ++g) {
         const std::int64_t i0 = Lanes * g;
         const __mmask8 gm = n - i0 >= Lanes ? __mmask8(0xff) : __mmask8((1u << (n - i0)) - 1u);
@@ -125,34 +136,58 @@ std::int64_t accumulate_groups_avx512(std::int64_t g0, std::int64_t g1, std::int
                       zi = _mm512_maskz_loadu_pd(gm, Z + i0);
         __m512d vi = one;
         if (!UniformVolume) vi = _mm512_mask_loadu_pd(one, gm, vol + i0);
+        __m512d gxi = one, gyi = one, gzi = one;
+        if (Corrected) {
+            gxi = _mm512_loadu_pd(GX + i0);
+            gyi = _mm512_loadu_pd(GY + i0);
+            gzi = _mm512_loadu_pd(GZ + i0);
+        }
         __m512d fx = _mm512_setzero_pd(), fy = _mm512_setzero_pd(), fz = _mm512_setzero_pd();
         for (std::int64_t s = group_slot[g]; s < group_slot[g + 1]; ++s) {
-            const __mmask8 k = mask[s];
+            __mmask8 k = intact[s];
             const std::int64_t j0 = i0 + offset[s];
+            const BondClass& bc = classes[klass[s]];
             const __m512d dx = _mm512_sub_pd(_mm512_maskz_loadu_pd(k, X + j0), xi);
             const __m512d dy = _mm512_sub_pd(_mm512_maskz_loadu_pd(k, Y + j0), yi);
             const __m512d dz = _mm512_sub_pd(_mm512_maskz_loadu_pd(k, Z + j0), zi);
             // |xi + eta|^2 in the operation order GCC gives the scalar kernel
             // (and the bond family's |xi|), so a rigidly moved bond has r == L.
-            // Empty lanes get r = L = 1 and w = 0: no force, no NaN.
-            const __m512d r = _mm512_mask_sqrt_pd(
-                one, k, _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy))));
-            const __m512d L = _mm512_loadu_pd(len0 + Lanes * s);
+            // Lanes not intact get r = 1: no NaN; their force is masked off.
+            const __m512d r2 =
+                _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)));
+            const __m512d r = _mm512_mask_sqrt_pd(one, k, r2);
+            const __m512d L = _mm512_set1_pd(bc.length0);
             const __m512d sn = _mm512_sub_pd(r, L);
-            __m512d w = _mm512_cvtps_pd(_mm256_loadu_ps(weight + Lanes * s));
             if (Breaking) {
                 const __mmask8 breaks =
                     _mm512_mask_cmp_pd_mask(k, sn, _mm512_mul_pd(vs0, L), _CMP_GT_OQ);
                 if (breaks) {
-                    const __mmask8 was_intact =
-                        _mm512_mask_cmp_pd_mask(k, w, _mm512_setzero_pd(), _CMP_NEQ_OQ);
-                    broken += __builtin_popcount(unsigned(breaks & was_intact));
-                    w = _mm512_mask_blend_pd(breaks, w, _mm512_setzero_pd());
-                    _mm256_storeu_ps(weight + Lanes * s, _mm512_cvtpd_ps(w));
+                    broken += __builtin_popcount(unsigned(breaks));
+                    k = static_cast<__mmask8>(k & ~breaks);
+                    intact[s] = k;
                 }
             }
-            const __m512d kk =
-                _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(vcv, sn), w), _mm512_mul_pd(L, r));
+            const __m512d w = _mm512_set1_pd(bc.weight);
+            __m512d denom = _mm512_mul_pd(L, r);
+            __m512d numer = _mm512_mul_pd(_mm512_mul_pd(vcv, sn), w);
+            if (Corrected) {
+                // G_k = (g_k,i + g_k,j) / 2; factor G_x G_y G_z / sqrt(sum_k n_k^2 G_l^2 G_m^2).
+                const __m512d G0 =
+                    _mm512_mul_pd(half, _mm512_add_pd(gxi, _mm512_mask_loadu_pd(one, k, GX + j0)));
+                const __m512d G1 =
+                    _mm512_mul_pd(half, _mm512_add_pd(gyi, _mm512_mask_loadu_pd(one, k, GY + j0)));
+                const __m512d G2 =
+                    _mm512_mul_pd(half, _mm512_add_pd(gzi, _mm512_mask_loadu_pd(one, k, GZ + j0)));
+                const __m512d a0 = _mm512_mul_pd(G0, G0), a1 = _mm512_mul_pd(G1, G1),
+                              a2 = _mm512_mul_pd(G2, G2);
+                const __m512d inner = _mm512_fmadd_pd(_mm512_set1_pd(bc.n2[1]), a2,
+                                                      _mm512_mul_pd(_mm512_set1_pd(bc.n2[2]), a1));
+                const __m512d sum = _mm512_fmadd_pd(_mm512_set1_pd(bc.n2[0]), _mm512_mul_pd(a1, a2),
+                                                    _mm512_mul_pd(a0, inner));
+                numer = _mm512_mul_pd(numer, _mm512_mul_pd(_mm512_mul_pd(G0, G1), G2));
+                denom = _mm512_mul_pd(denom, _mm512_mask_sqrt_pd(one, k, sum));
+            }
+            const __m512d kk = _mm512_maskz_div_pd(k, numer, denom);
             __m512d kj = kk, ki = kk;
             if (!UniformVolume) {
                 kj = _mm512_mul_pd(kk, _mm512_mask_loadu_pd(one, k, vol + j0));
@@ -228,14 +263,13 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
             constexpr bool U = decltype(uniform_volume)::value, B = decltype(breaks)::value;
 #if defined(__AVX512F__)
             if (kernel_ == Kernel::simd)
-                return accumulate_groups_avx512<U, B>(
-                    g_lo, g_hi, n, bonds.group_slot.data(), bonds.offset.data(), bonds.mask.data(),
-                    bonds.length0.data(), bonds.weight.data(), X, Y, Z, volume, c_, s0_, FX, FY, FZ);
+                return bonds.surface_factor.empty()
+                           ? accumulate_groups_avx512<U, B, false>(g_lo, g_hi, n, bonds, X, Y, Z,
+                                                                   volume, c_, s0_, FX, FY, FZ)
+                           : accumulate_groups_avx512<U, B, true>(g_lo, g_hi, n, bonds, X, Y, Z,
+                                                                  volume, c_, s0_, FX, FY, FZ);
 #endif
-            return accumulate_groups<U, B>(g_lo, g_hi, bonds.group_slot.data(),
-                                           bonds.offset.data(), bonds.mask.data(),
-                                           bonds.length0.data(), bonds.weight.data(), X, Y, Z,
-                                           volume, c_, s0_, FX, FY, FZ);
+            return accumulate_groups<U, B>(g_lo, g_hi, bonds, X, Y, Z, volume, c_, s0_, FX, FY, FZ);
         };
         broken += with_flags(uniform, breaking, groups);
 #pragma omp barrier
@@ -261,21 +295,25 @@ std::int64_t PmbForce::break_overstretched(BondFamily& bonds,
                                            const std::vector<double>& position) const {
     const std::int64_t n = static_cast<std::int64_t>(position.size()) / 3;
     std::int64_t broken = 0;
-    // Rows write only their own lanes' weights: no two particles share a bond slot lane.
+    // Whole groups per thread: the rows of a group share their slots' intact bits.
+    const std::int64_t groups = bonds.group_count();
 #pragma omp parallel for schedule(static) num_threads(threads_) reduction(+ : broken)
-    for (std::int64_t i = 0; i < n; ++i) {
-        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            if (bonds.weight[b] == 0.0f) return;
-            double r2 = 0;
-            for (int k = 0; k < 3; ++k) {
-                const double d = position[3 * std::int64_t(j) + k] - position[3 * i + k];
-                r2 += d * d;
-            }
-            if (std::sqrt(r2) - bonds.length0[b] > s0_ * bonds.length0[b]) {
-                bonds.weight[b] = 0.0f;
-                ++broken;
-            }
-        });
+    for (std::int64_t g = 0; g < groups; ++g) {
+        for (std::int64_t i = Lanes * g; i < std::min(n, Lanes * (g + 1)); ++i) {
+            bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+                if (!bonds.intact(b)) return;
+                double r2 = 0;
+                for (int k = 0; k < 3; ++k) {
+                    const double d = position[3 * std::int64_t(j) + k] - position[3 * i + k];
+                    r2 += d * d;
+                }
+                const double L = bonds.length0_of(b);
+                if (std::sqrt(r2) - L > s0_ * L) {
+                    bonds.break_bond(b);
+                    ++broken;
+                }
+            });
+        }
     }
     return broken;
 }
@@ -285,7 +323,7 @@ std::vector<double> stiffness_sum(const BondFamily& bonds, const Body& body, dou
     std::vector<double> sum(n, 0.0);
     for (std::int64_t i = 0; i < n; ++i) {
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            const double k = micromodulus / bonds.length0[b] * bonds.weight[b];
+            const double k = micromodulus / bonds.length0_of(b) * bonds.weight_of(b, i, j);
             sum[i] += k * body.volume[j];
             sum[j] += k * body.volume[i];
         });

@@ -206,9 +206,9 @@ std::vector<double> SimulationState::damage() const {
     const bool by_volume = cs.outputs.volume_weighted_damage;
     for (std::int64_t i = 0; i < n; ++i) {
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            if (bonds.weight[b] == 0.0f) return;
+            if (!bonds.intact(b)) return;
             if (by_volume) {
-                const double w = initial_weight.empty() ? bonds.weight[b] : initial_weight[b];
+                const double w = bonds.partial_volume_of(b);  // as in initial_weighted_volume
                 intact[i] += w * body.volume[j];
                 intact[j] += w * body.volume[i];
             } else {
@@ -246,14 +246,16 @@ Energies SimulationState::energies() const {
     const double c = force.micromodulus();
     for (std::int64_t i = 0; i < n; ++i) {
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            if (bonds.weight[b] == 0.0f) return;
+            if (!bonds.intact(b)) return;
             double r2 = 0;
             for (int k = 0; k < 3; ++k) {
                 const double d = position[3 * j + k] - position[3 * i + k];
                 r2 += d * d;
             }
-            const double s = (std::sqrt(r2) - bonds.length0[b]) / bonds.length0[b];
-            e.strain_J += 0.5 * c * s * s * bonds.length0[b] * body.volume[i] * body.volume[j] * bonds.weight[b];
+            const double L = bonds.length0_of(b);
+            const double s = (std::sqrt(r2) - L) / L;
+            e.strain_J +=
+                0.5 * c * s * s * L * body.volume[i] * body.volume[j] * bonds.weight_of(b, i, j);
         });
     }
     return e;
@@ -423,7 +425,7 @@ Checkpoint SimulationState::checkpoint() const {
     cp.progress = progress;
     cp.displacement = displacement;
     cp.velocity = velocity;
-    cp.bond_weight.assign(bonds.weight.begin(), bonds.weight.end());
+    cp.bond_intact.assign(bonds.intact_bits.begin(), bonds.intact_bits.end());
     cp.curve = curve;
     cp.iterations_per_increment = iterations_per_increment;
     return cp;
@@ -432,7 +434,7 @@ Checkpoint SimulationState::checkpoint() const {
 void SimulationState::restore(const Checkpoint& cp) {
     if (cp.particles != body.size() || cp.bonds != bonds.bond_count() ||
         cp.displacement.size() != displacement.size() || cp.velocity.size() != velocity.size() ||
-        cp.bond_weight.size() != bonds.weight.size())
+        cp.bond_intact.size() != bonds.intact_bits.size())
         throw std::invalid_argument("checkpoint of " + std::to_string(cp.particles) + " particles and " +
                                     std::to_string(cp.bonds) + " bonds does not fit this body (" +
                                     std::to_string(body.size()) + " particles, " +
@@ -450,9 +452,9 @@ void SimulationState::restore(const Checkpoint& cp) {
     progress = cp.progress;
     displacement = cp.displacement;
     velocity = cp.velocity;
-    // Bonds broken in the checkpoint stay broken; the (surface-corrected) weights of intact ones are this body's.
-    for (std::size_t b = 0; b < bonds.weight.size(); ++b)
-        if (cp.bond_weight[b] == 0.0f) bonds.weight[b] = 0.0f;
+    // Bonds broken in the checkpoint stay broken (and only bonds this body has count as intact).
+    for (std::size_t s = 0; s < bonds.intact_bits.size(); ++s)
+        bonds.intact_bits[s] = static_cast<std::uint8_t>(bonds.intact_bits[s] & cp.bond_intact[s]);
     curve = cp.curve;
     iterations_per_increment = cp.iterations_per_increment;
     for (std::size_t d = 0; d < position.size(); ++d) position[d] = body.reference[d] + displacement[d];

@@ -19,7 +19,6 @@ struct SimulationState {
     Body body;
     BondFamily bonds;
     PmbForce force;
-    std::vector<float> initial_weight;  // partial-volume weights before the surface correction
     std::map<std::string, std::vector<std::int32_t>> regions;
 
     // Per degree of freedom (3 per particle).

@@ -6,7 +6,10 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <sstream>
 
 #include "corpus.hpp"
@@ -216,6 +219,41 @@ TEST(ValidateCli, ParticleCountBombIsRejectedWithinASecond) {
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_TRUE(reports(r.err, "/discretization/spacing", "particle limit")) << r.err;
     EXPECT_LT(r.wall_s, 1.0);
+}
+
+// A case whose memory estimate exceeds this machine's memory (MemTotal) is
+// refused at the spacing, naming the estimate and the limit, before any
+// allocation for its particles.
+TEST(ValidateCli, CaseLargerThanTheMachinesMemoryIsRefused) {
+    std::ifstream meminfo("/proc/meminfo");
+    std::string key, unit;
+    std::int64_t kib = 0;
+    while (meminfo >> key >> kib >> unit && key != "MemTotal:") {
+    }
+    ASSERT_EQ(key, "MemTotal:");
+    const double mem_mib = std::round(double(kib) / 1024.0);
+    // The SCB study case at a spacing whose particles alone (3 layers, ~270 B each) need
+    // about twice the memory.
+    auto doc = json::parse(read_text(proto_dir() / "cases/scb-mode1.json"));
+    const double h = doc.at("discretization").at("spacing").get<double>();
+    const double particles_now = 19338, wanted = 2.0 * double(kib) * 1024.0 / 270.0;
+    const double fine = h * std::sqrt(particles_now / wanted);
+    doc["discretization"]["spacing"] = fine;
+    doc["discretization"]["thickness"]["layer_spacing"] = fine;
+    const auto file = write_scratch("too-big.json", doc.dump()).string();
+    const auto r = run_cli({"validate", file, "--max-particles", "2000000000"});
+    EXPECT_EQ(r.exit_code, 2) << r.out;
+    EXPECT_TRUE(reports(r.err, "/discretization/spacing", "need an estimated")) << r.err;
+    char limit[64];
+    std::snprintf(limit, sizeof limit, "this machine's %.0f MiB (MemTotal)", mem_mib);
+    EXPECT_NE(r.err.find(limit), std::string::npos) << r.err;
+    EXPECT_LT(r.wall_s, 20.0) << "refused before building the body";
+
+    // The study case itself fits, and its estimate is printed.
+    const auto ok =
+        run_cli({"validate", (proto_dir() / "cases/scb-mode1.json").string(), "--json"});
+    ASSERT_EQ(ok.exit_code, 0) << ok.err;
+    EXPECT_LT(json::parse(ok.out).at("memory_bytes").get<double>(), double(kib) * 1024.0);
 }
 
 TEST(ValidateCli, EveryErrorIsPrinted) {

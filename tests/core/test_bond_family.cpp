@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <numbers>
 #include <set>
 #include <tuple>
@@ -51,8 +52,9 @@ TEST(BondFamily, InteriorParticleFamilyIsTheLatticeBall) {
         });
         EXPECT_EQ(expected, factor == 2.0 ? 32 : factor == 3.0 ? 122 : 256);
         EXPECT_EQ(bonds.initial_bonds[centre], expected) << "horizon factor " << factor;
-        // Weights are floats: 1e-7 relative.
-        EXPECT_NEAR(bonds.initial_weighted_volume[centre], expected_volume, 1e-7 * expected_volume);
+        // Weights are exact doubles, summed in another order: 1e-13 relative.
+        EXPECT_NEAR(bonds.initial_weighted_volume[centre], expected_volume,
+                    1e-13 * expected_volume);
 
         // The weighted family volume against the horizon sphere. LAMMPS's rule only
         // counts sites with |xi| <= delta and gives cut cells at least half their volume,
@@ -103,9 +105,12 @@ TEST_P(CellListSearch, MatchesBruteForce) {
             double r2 = 0;
             for (int k = 0; k < 3; ++k)
                 r2 += std::pow(body.reference[3 * j + k] - body.reference[3 * i + k], 2);
-            EXPECT_NEAR(bonds.length0[b], std::sqrt(r2), 1e-15);
-            EXPECT_FLOAT_EQ(bonds.weight[b],
-                            float(detail::partial_volume_fraction(std::sqrt(r2), delta, h)));
+            // The class's |xi| and weight in double: a bond of the class other than the one
+            // that defined it differs from its own coordinates' |xi| by round-off only.
+            EXPECT_NEAR(bonds.length0_of(b), std::sqrt(r2), 1e-15);
+            EXPECT_NEAR(bonds.partial_volume_of(b),
+                        detail::partial_volume_fraction(std::sqrt(r2), delta, h), 1e-12);
+            EXPECT_EQ(bonds.weight_of(b, i, j), bonds.partial_volume_of(b));  // no correction
         });
     }
     // Every particle farther than delta from all faces has the full 122-site family.
@@ -124,50 +129,69 @@ TEST_P(CellListSearch, MatchesBruteForce) {
 }
 
 // The slot layout itself: every lane is either one bond (i, i + d) with both
-// ends in the body, stored once, or empty (weight 0, length 1, so the kernel's
-// masked-off arithmetic stays finite). Pencil order keeps the slots nearly
-// full: consecutive particles of a pencil share their partners' offsets.
-TEST_P(CellListSearch, SlotsHoldEachBondOnceAtItsIndexOffset) {
+// ends in the body, stored once, whose bond vector is of the slot's class, or
+// empty. An offset repeats within a group only for another class, on other
+// lanes. Pencil order keeps the slots nearly full: consecutive particles of a
+// pencil share their partners' offsets and bond vectors.
+TEST_P(CellListSearch, SlotsHoldEachBondOnceAtItsIndexOffsetAndClass) {
     const auto [nx, ny, nz, h] = GetParam();
-    const Case c = test::load_valid(test::box_case(nx, ny, nz, h));
+    Case c = test::load_valid(test::box_case(nx, ny, nz, h));
     const Body body = detail::build_body(c);
-    const BondFamily bonds = detail::build_bond_family(body, c, 2);
-    const std::int64_t n = body.size();
-    ASSERT_EQ(bonds.group_count(), (n + BondFamily::lanes - 1) / BondFamily::lanes);
-    ASSERT_EQ(std::int64_t(bonds.length0.size()), BondFamily::lanes * bonds.slot_count());
-    std::set<std::pair<std::int64_t, std::int64_t>> seen;
-    std::int64_t lanes_used = 0;
-    for (std::int64_t g = 0; g < bonds.group_count(); ++g) {
-        std::set<std::int32_t> offsets;
-        for (std::int64_t s = bonds.group_slot[g]; s < bonds.group_slot[g + 1]; ++s) {
-            EXPECT_GT(bonds.offset[s], 0) << "slot " << s;
-            EXPECT_TRUE(offsets.insert(bonds.offset[s]).second) << "offset repeated in group " << g;
-            EXPECT_NE(bonds.mask[s], 0) << "empty slot " << s;
-            for (int l = 0; l < BondFamily::lanes; ++l) {
-                const std::int64_t b = BondFamily::lanes * s + l;
-                const std::int64_t i = BondFamily::lanes * g + l, j = i + bonds.offset[s];
-                if (!(bonds.mask[s] >> l & 1u)) {
-                    EXPECT_EQ(bonds.weight[b], 0.0f);
-                    EXPECT_EQ(bonds.length0[b], 1.0);
-                    continue;
+    for (const bool by_direction : {false, true}) {
+        c.discretization.surface_correction = by_direction;  // classes by n_k^2 (else by |xi|)
+        const BondFamily bonds = detail::build_bond_family(body, c, 2);
+        const std::int64_t n = body.size();
+        ASSERT_EQ(bonds.group_count(), (n + BondFamily::lanes - 1) / BondFamily::lanes);
+        ASSERT_EQ(std::int64_t(bonds.klass.size()), bonds.slot_count());
+        std::set<std::pair<std::int64_t, std::int64_t>> seen;
+        std::int64_t lanes_used = 0, repeated = 0;
+        for (std::int64_t g = 0; g < bonds.group_count(); ++g) {
+            std::map<std::int32_t, std::pair<unsigned, std::set<std::uint32_t>>> offsets;
+            for (std::int64_t s = bonds.group_slot[g]; s < bonds.group_slot[g + 1]; ++s) {
+                EXPECT_GT(bonds.offset[s], 0) << "slot " << s;
+                EXPECT_NE(bonds.mask[s], 0) << "empty slot " << s;
+                EXPECT_EQ(bonds.intact_bits[s], bonds.mask[s]) << "every bond starts intact";
+                auto& [lanes, classes] = offsets[bonds.offset[s]];
+                EXPECT_EQ(lanes & bonds.mask[s], 0u)
+                    << "lane held twice at one offset in group " << g;
+                EXPECT_TRUE(classes.insert(bonds.klass[s]).second)
+                    << "offset and class repeated in group " << g;
+                repeated += classes.size() > 1;
+                lanes |= bonds.mask[s];
+                ASSERT_LT(bonds.klass[s], bonds.classes.size());
+                const auto& k = bonds.classes[bonds.klass[s]];
+                for (int l = 0; l < BondFamily::lanes; ++l) {
+                    const std::int64_t i = BondFamily::lanes * g + l, j = i + bonds.offset[s];
+                    if (!(bonds.mask[s] >> l & 1u)) continue;
+                    ++lanes_used;
+                    ASSERT_LT(j, n);
+                    EXPECT_TRUE(seen.insert({i, j}).second) << "bond " << i << "-" << j << " twice";
+                    double r2 = 0, xi[3];
+                    for (int m = 0; m < 3; ++m) {
+                        xi[m] = body.reference[3 * j + m] - body.reference[3 * i + m];
+                        r2 += xi[m] * xi[m];
+                    }
+                    EXPECT_NEAR(k.length0, std::sqrt(r2), 1e-15);
+                    if (by_direction) {
+                        for (int m = 0; m < 3; ++m) EXPECT_NEAR(k.n2[m], xi[m] * xi[m] / r2, 1e-12);
+                    }
                 }
-                ++lanes_used;
-                ASSERT_LT(j, n);
-                EXPECT_TRUE(seen.insert({i, j}).second) << "bond " << i << "-" << j << " twice";
-                double r2 = 0;
-                for (int k = 0; k < 3; ++k)
-                    r2 += std::pow(body.reference[3 * j + k] - body.reference[3 * i + k], 2);
-                EXPECT_NEAR(bonds.length0[b], std::sqrt(r2), 1e-15);
             }
         }
+        EXPECT_EQ(repeated, bonds.split_slots);
+        EXPECT_EQ(lanes_used, bonds.bond_count());
+        const double filled = double(lanes_used) / double(BondFamily::lanes * bonds.slot_count());
+        std::printf(
+            "%lld particles, classes by %s: %zu classes, %lld slots (%lld split off by class), "
+            "%.1f %% of lanes filled, %.2f B/bond\n",
+            (long long)n, by_direction ? "direction" : "length", bonds.classes.size(),
+            (long long)bonds.slot_count(), (long long)bonds.split_slots, 100 * filled,
+            bonds.bytes_per_bond());
+        // Boxes this small are mostly surface (partial families) and their pencils
+        // are short (groups of eight span two or three), which empties lanes.
+        EXPECT_GT(filled, 0.3);
+        EXPECT_LT(bonds.bytes_per_bond(), 5.0);
     }
-    EXPECT_EQ(lanes_used, bonds.bond_count());
-    const double filled = double(lanes_used) / double(BondFamily::lanes * bonds.slot_count());
-    std::printf("%lld particles: %lld slots, %.1f %% of lanes filled, %.2f B/bond\n", (long long)n,
-                (long long)bonds.slot_count(), 100 * filled, bonds.bytes_per_bond());
-    // Boxes this small are mostly surface (partial families), which empties lanes;
-    // the 1e6 block of the benchmark fills 98 %.
-    EXPECT_GT(filled, 0.6);
 }
 
 INSTANTIATE_TEST_SUITE_P(Boxes, CellListSearch,
@@ -242,6 +266,33 @@ TEST(BondFamily, ScbNotchCutsBondsBelowTheTipOnly) {
             ++above;
         });
     EXPECT_GT(above, 0) << "the ligament above the notch must stay bonded";
+}
+
+// The memory estimate against a limit: exactly at the estimate accepted, one
+// byte below refused at the spacing with both figures in the message.
+TEST(BondFamily, CaseAboveTheMemoryLimitIsRefusedNamingEstimateAndLimit) {
+    const json doc = test::box_case(20, 20, 20, 1e-3);
+    CaseLimits unlimited;
+    unlimited.max_memory_bytes = 0;
+    const auto sized = load_case(doc, unlimited);
+    ASSERT_TRUE(sized.ok());
+    const std::int64_t estimate = sized.size.memory_bytes;
+    EXPECT_GT(estimate, sized.size.bonds * 1);
+    CaseLimits at = unlimited, below = unlimited;
+    at.max_memory_bytes = estimate;
+    below.max_memory_bytes = estimate - 1;
+    EXPECT_TRUE(load_case(doc, at).ok());
+    const auto refused = load_case(doc, below);
+    ASSERT_FALSE(refused.ok());
+    ASSERT_EQ(refused.errors.size(), 1u);
+    EXPECT_EQ(refused.errors[0].path, "/discretization/spacing");
+    const std::string& m = refused.errors[0].message;
+    EXPECT_NE(m.find("need an estimated"), std::string::npos) << m;
+    EXPECT_NE(m.find("the limit of"), std::string::npos) << m;
+    EXPECT_NE(m.find(std::to_string(sized.size.bonds) + " bonds"), std::string::npos) << m;
+    // The default limit is this machine's memory.
+    EXPECT_EQ(CaseLimits{}.max_memory_bytes, machine_memory_bytes());
+    EXPECT_GT(machine_memory_bytes(), 0);
 }
 
 // The study's SCB at 1.25 mm with 3 layers has 19,176 particles; the lattice of

@@ -74,5 +74,23 @@ TEST(Checkpoint, RefusesACheckpointOfAnotherBody) {
     EXPECT_THROW(Checkpoint::read(garbage), std::runtime_error);
 }
 
+TEST(Checkpoint, RefusesAnOlderFormatVersionByName) {
+    // A version-2 file (one float weight per slot lane) starts with this magic word.
+    std::stringstream old(std::string("PDYNCKP2") + std::string(64, '\0'));
+    try {
+        Checkpoint::read(old);
+        ADD_FAILURE() << "a version-2 checkpoint was read";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("format version 2"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("only version 3"), std::string::npos) << e.what();
+    }
+    // The current version round-trips its per-slot intact bits.
+    Checkpoint cp;
+    cp.bond_intact = {0xff, 0x0f, 0x00};
+    std::stringstream file;
+    cp.write(file);
+    EXPECT_EQ(Checkpoint::read(file).bond_intact, cp.bond_intact);
+}
+
 }  // namespace
 }  // namespace peridyn::test

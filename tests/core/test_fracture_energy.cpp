@@ -62,8 +62,8 @@ TEST(FractureEnergy, WorkToSeparateABlockAcrossAPlane) {
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
             const std::int64_t j = j32;
             if ((body.reference[3 * i] - 4 * kH) * (body.reference[3 * j] - 4 * kH) >= 0) return;
-            W_bonds += 0.5 * c * s0 * s0 * bonds.length0[b] * body.volume[i] * body.volume[j] *
-                       bonds.weight[b];
+            W_bonds += 0.5 * c * s0 * s0 * bonds.length0_of(b) * body.volume[i] * body.volume[j] *
+                       bonds.weight_of(b, i, j);
             ++crossing;
         });
 
@@ -78,7 +78,10 @@ TEST(FractureEnergy, WorkToSeparateABlockAcrossAPlane) {
         f_peak = std::max(f_peak, p.force_N[0]);
     }
     EXPECT_EQ(summary.broken_bonds, crossing) << "exactly the bonds crossing the plane break";
-    EXPECT_EQ(sim.curve().back().force_N[0], 0.0) << "separated halves carry no force";
+    // A rigidly moved half carries no force up to round-off: |xi| is its bond class's,
+    // which can differ from |x_j - x_i| of the lane's own coordinates in the last bit.
+    EXPECT_LE(std::fabs(sim.curve().back().force_N[0]), 1e-20 * f_peak)
+        << "separated halves carry no force";
 
     // Continuum work for a finite a x b section (both > delta): integrating the
     // crossing-bond energy with the in-plane overlap (a - |xi_y|)(b - |xi_z|) gives

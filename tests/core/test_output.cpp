@@ -177,9 +177,9 @@ TEST(Output, DamageCountAndVolumeFormsOnAHandBrokenBond) {
                 const double w =
                     std::fabs(st.body.reference[3 * j] - st.body.reference[3 * i]) < 1.5 * h ? 1.0
                                                                                              : 0.7;
-                EXPECT_NEAR(st.bonds.weight[b], w, 1e-7);
+                EXPECT_NEAR(st.bonds.weight_of(b, i, j), w, 1e-7);
                 if ((i == at[0] && j == at[1]) || (i == at[1] && j == at[0])) {
-                    st.bonds.weight[b] = 0.0f;
+                    st.bonds.break_bond(b);
                     found = true;
                 }
             });

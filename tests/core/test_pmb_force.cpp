@@ -61,8 +61,9 @@ struct Block {
                 const std::int64_t j = j32;
                 double r2 = 0;
                 for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
-                const double s = (std::sqrt(r2) - bonds.length0[b]) / bonds.length0[b];
-                const double e = 0.25 * c * s * s * bonds.length0[b] * bonds.weight[b];
+                const double L0 = bonds.length0_of(b);
+                const double s = (std::sqrt(r2) - L0) / L0;
+                const double e = 0.25 * c * s * s * L0 * bonds.weight_of(b, i, j);
                 W[i] += e * body.volume[j];
                 W[j] += e * body.volume[i];
             });
@@ -156,8 +157,9 @@ TEST(PmbForce, EnergySurfaceCorrectionRestoresClassicalUniaxialDensity) {
                 const std::int64_t j = j32;
                 double r2 = 0;
                 for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
-                const double s = (std::sqrt(r2) - st.bonds.length0[b]) / st.bonds.length0[b];
-                const double e = 0.25 * c * s * s * st.bonds.length0[b] * st.bonds.weight[b];
+                const double L0 = st.bonds.length0_of(b);
+                const double s = (std::sqrt(r2) - L0) / L0;
+                const double e = 0.25 * c * s * s * L0 * st.bonds.weight_of(b, i, j);
                 W[i] += e * st.body.volume[j];
                 W[j] += e * st.body.volume[i];
             });
@@ -267,16 +269,18 @@ TEST(PmbForce, NoBondBreaksBelowCriticalStretchAndAllBreakAbove) {
     // Just below s0 (the stretch carries ~1e-13 round-off; 1% is far above it).
     EXPECT_EQ(force.compute(blk.bonds, blk.stretched(0.99 * s0), blk.body.volume, L), 0);
     auto weights = [&] {  // of the stored bonds (empty lanes of a slot hold no bond)
-        std::vector<float> w;
+        std::vector<double> w;
         for (std::int64_t i = 0; i < blk.body.size(); ++i)
-            blk.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t) { w.push_back(blk.bonds.weight[b]); });
+            blk.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+                w.push_back(blk.bonds.weight_of(b, i, j));
+            });
         return w;
     };
     ASSERT_EQ(std::int64_t(weights().size()), nb);
-    for (float w : weights()) ASSERT_GT(w, 0.0f);
+    for (double w : weights()) ASSERT_GT(w, 0.0);
     // Just above: every bond of a uniformly stretched block has s = 1.01 s0.
     EXPECT_EQ(force.compute(blk.bonds, blk.stretched(1.01 * s0), blk.body.volume, L), nb);
-    for (float w : weights()) ASSERT_EQ(w, 0.0f);
+    for (double w : weights()) ASSERT_EQ(w, 0.0);
     for (double f : L) ASSERT_EQ(f, 0.0) << "a broken bond carries no force";
     // Back below s0: broken bonds never heal, nothing is counted twice.
     EXPECT_EQ(force.compute(blk.bonds, blk.stretched(0.5 * s0), blk.body.volume, L), 0);
@@ -312,7 +316,7 @@ TEST(PmbForce, BondsBreakExactlyWhereTheirStretchExceedsS0) {
             }  // too close to call at round-off
             const bool should_break = s > s0;
             expected += should_break;
-            EXPECT_EQ(blk.bonds.weight[b] == 0.0f, should_break) << "bond with s = " << s;
+            EXPECT_EQ(!blk.bonds.intact(b), should_break) << "bond with s = " << s;
         });
     EXPECT_EQ(near, 0);
     EXPECT_EQ(broken, expected);
@@ -338,7 +342,7 @@ TEST(PmbForce, OneAndTwoThreadsAgree) {
     }
     EXPECT_EQ(broken[0], broken[1]);
     EXPECT_GT(broken[0], 0);
-    EXPECT_EQ(bonds[0].weight, bonds[1].weight);
+    EXPECT_EQ(bonds[0].intact_bits, bonds[1].intact_bits);
     double diff = 0, scale = 0;
     for (std::size_t d = 0; d < x.size(); ++d) {
         diff = std::max(diff, std::fabs(L[0][d] - L[1][d]));
@@ -405,7 +409,7 @@ TEST(PmbForce, SimdKernelMatchesTheScalarReference) {
             EXPECT_GT(broken[0], 0);
             EXPECT_LT(broken[0], blk.bonds.bond_count());
             EXPECT_EQ(broken[0], broken[1]);
-            EXPECT_EQ(bonds[0].weight, bonds[1].weight);
+            EXPECT_EQ(bonds[0].intact_bits, bonds[1].intact_bits);
             double diff = 0, scale = 0;
             for (std::size_t d = 0; d < x.size(); ++d) {
                 diff = std::max(diff, std::fabs(L[0][d] - L[1][d]));

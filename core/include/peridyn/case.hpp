@@ -148,9 +148,15 @@ struct CaseError {
     std::string to_string() const { return (path.empty() ? std::string("/") : path) + ": " + message; }
 };
 
+// This machine's memory in bytes: MemTotal of /proc/meminfo, else
+// sysconf(_SC_PHYS_PAGES) x the page size; 0 when neither is known.
+std::int64_t machine_memory_bytes();
+
 struct CaseLimits {
     std::int64_t max_particles = 5'000'000;
     std::int64_t max_bonds = 400'000'000;
+    // A case whose memory estimate exceeds this is refused (0: no limit).
+    std::int64_t max_memory_bytes = machine_memory_bytes();
 };
 
 // What a valid case discretizes to, computed without building bonds.

@@ -42,7 +42,8 @@ struct Checkpoint {
     std::int64_t broken_bonds = 0;
     StageProgress progress;
     std::vector<double> displacement, velocity;  // 3 per particle
-    std::vector<float> bond_weight;              // 0: broken
+    std::vector<std::uint8_t>
+        bond_intact;  // per bond slot: bit l set while lane l's bond is intact
     std::vector<CurvePoint> curve;
     std::vector<std::int64_t> iterations_per_increment;
 

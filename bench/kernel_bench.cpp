@@ -7,6 +7,8 @@
 // difference between the two kernels' force densities.
 //
 //   kernel_bench [edge=60] [seconds=2]
+//   kernel_bench CASE.json [seconds=2]   the case's body and bonds, with its surface
+//                                         correction (the kernel's corrected variant) if set
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -19,6 +21,7 @@
 #include "box_case.hpp"
 #include "peridyn/case.hpp"
 #include "pmb_force.hpp"
+#include "simulation_impl.hpp"
 
 using namespace peridyn;
 using detail::PmbForce;
@@ -53,11 +56,75 @@ Timing time_kernel(detail::BondFamily& bonds, const std::vector<double>& pos,
     return t;
 }
 
+void print_family(const char* what, const detail::Body& body, const detail::BondFamily& bonds) {
+    std::printf(
+        "%s: %lld particles, %lld bonds (each once), %.2f B/bond, %lld slots (%.1f %% of lanes "
+        "filled; %lld "
+        "split off by bond class), %zu classes, surface correction %s, AVX-512 kernel %s\n",
+        what, (long long)body.size(), (long long)bonds.bond_count(), bonds.bytes_per_bond(),
+        (long long)bonds.slot_count(),
+        100.0 * double(bonds.bond_count()) / (8.0 * double(bonds.slot_count())),
+        (long long)bonds.split_slots, bonds.classes.size(),
+        bonds.surface_factor.empty() ? "off" : "on",
+        PmbForce::simd_available() ? "built" : "not built (scalar only)");
+}
+
+void compare_kernels(detail::BondFamily& bonds, const std::vector<double>& pos,
+                     const std::vector<double>& vol, double micromodulus, double budget) {
+    std::printf("threads  scalar bond-evals/s  simd bond-evals/s  simd/scalar  max |dF|/max |F|\n");
+    for (int threads : {1, 2}) {
+        const Timing s =
+            time_kernel(bonds, pos, vol, micromodulus, threads, PmbForce::Kernel::scalar, budget);
+        const Timing v =
+            time_kernel(bonds, pos, vol, micromodulus, threads, PmbForce::Kernel::simd, budget);
+        double diff = 0, scale = 0;
+        for (std::size_t k = 0; k < s.force.size(); ++k) {
+            diff = std::max(diff, std::abs(s.force[k] - v.force[k]));
+            scale = std::max(scale, std::abs(s.force[k]));
+        }
+        std::printf("%7d  %19.3e  %17.3e  %11.2f  %.2e\n", threads, s.bond_evals_per_s,
+                    v.bond_evals_per_s, v.bond_evals_per_s / s.bond_evals_per_s, diff / scale);
+    }
+}
+
+// A smooth displacement of 1e-3 strain amplitude over `extent`: below s0, so no bond breaks.
+std::vector<double> displaced(const std::vector<double>& reference, double h, double extent) {
+    std::vector<double> pos = reference;
+    for (std::size_t k = 0; k < pos.size(); ++k)
+        pos[k] += 1e-3 * extent * std::sin(pos[k] / (7 * h) + double(k % 3));
+    return pos;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-    const int edge = argc > 1 ? std::atoi(argv[1]) : 60;
+    const std::string first = argc > 1 ? argv[1] : "60";
     const double budget = argc > 2 ? std::atof(argv[2]) : 2.0;
+    if (first.size() > 5 && first.substr(first.size() - 5) == ".json") {
+        const auto loaded = load_case_file(first);
+        if (!loaded.ok()) {
+            for (const auto& e : loaded.errors) std::fprintf(stderr, "%s\n", e.to_string().c_str());
+            return 2;
+        }
+        detail::SimulationState st(*loaded.value, RunOptions{2});
+        print_family(first.c_str(), st.body, st.bonds);
+        const double h = loaded.value->discretization.spacing;
+        const auto pos = displaced(st.body.reference, h, 10 * h);
+        compare_kernels(st.bonds, pos, st.body.volume, st.force.micromodulus(), budget);
+        if (!st.bonds.surface_factor.empty()) {
+            // The cost of the correction: the same family without it, in the same run.
+            std::vector<double> factors;
+            factors.swap(st.bonds.surface_factor);
+            std::printf("threads  simd bond-evals/s without the surface correction\n");
+            for (int threads : {1, 2})
+                std::printf("%7d  %17.3e\n", threads,
+                            time_kernel(st.bonds, pos, st.body.volume, st.force.micromodulus(),
+                                        threads, PmbForce::Kernel::simd, budget)
+                                .bond_evals_per_s);
+        }
+        return 0;
+    }
+    const int edge = std::atoi(first.c_str());
     const double h = 1.25e-3;
     // The kernel tests' block (bonds that cannot break: s0 = 1 here as in PmbForce below).
     const nlohmann::json doc = test::box_case(edge, edge, edge, h);
@@ -71,33 +138,8 @@ int main(int argc, char** argv) {
     detail::BondFamily bonds = detail::build_bond_family(body, c);
     const double delta = c.discretization.horizon;
     const double micromodulus = 12 * c.material.E / (M_PI * std::pow(delta, 4));
-    // A smooth displacement, 1e-3 strain amplitude: below s0, so no bond breaks.
-    std::vector<double> pos = body.reference;
-    for (std::size_t k = 0; k < pos.size(); ++k)
-        pos[k] += 1e-3 * h * edge * std::sin(pos[k] / (7 * h) + double(k % 3));
-
-    std::printf(
-        "block %d^3: %lld particles, %lld bonds (each once), %.2f B/bond, %lld slots (%.1f %% of "
-        "lanes "
-        "filled; %lld split off by bond class), %zu classes, AVX-512 kernel %s\n",
-        edge, (long long)body.size(), (long long)bonds.bond_count(), bonds.bytes_per_bond(),
-        (long long)bonds.slot_count(),
-        100.0 * double(bonds.bond_count()) / (8.0 * double(bonds.slot_count())),
-        (long long)bonds.split_slots, bonds.classes.size(),
-        PmbForce::simd_available() ? "built" : "not built (scalar only)");
-    std::printf("threads  scalar bond-evals/s  simd bond-evals/s  simd/scalar  max |dF|/max |F|\n");
-    for (int threads : {1, 2}) {
-        const Timing s = time_kernel(bonds, pos, body.volume, micromodulus, threads,
-                                     PmbForce::Kernel::scalar, budget);
-        const Timing v = time_kernel(bonds, pos, body.volume, micromodulus, threads,
-                                     PmbForce::Kernel::simd, budget);
-        double diff = 0, scale = 0;
-        for (std::size_t k = 0; k < s.force.size(); ++k) {
-            diff = std::max(diff, std::abs(s.force[k] - v.force[k]));
-            scale = std::max(scale, std::abs(s.force[k]));
-        }
-        std::printf("%7d  %19.3e  %17.3e  %11.2f  %.2e\n", threads, s.bond_evals_per_s,
-                    v.bond_evals_per_s, v.bond_evals_per_s / s.bond_evals_per_s, diff / scale);
-    }
+    print_family(("block " + std::to_string(edge) + "^3").c_str(), body, bonds);
+    compare_kernels(bonds, displaced(body.reference, h, edge * h), body.volume, micromodulus,
+                    budget);
     return 0;
 }

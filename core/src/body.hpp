@@ -47,7 +47,8 @@ Body build_body(const Case& c);
 //
 // The surface correction is stored per particle (g_k,i, k = x, y, z) and
 // combined per bond as the kernel runs: G_k = (g_k,i + g_k,j) / 2, factor
-// 1 / sqrt(sum_k (n_k / G_k)^2) = G_x G_y G_z / sqrt(sum_k n_k^2 G_l^2 G_m^2).
+// 1 / sqrt(sum_k (n_k / G_k)^2) = G_x G_y G_z / sqrt(sum_k n_k^2 G_l^2 G_m^2)
+// (l, m the other two axes), which needs one square root and no division.
 struct BondClass {
     double length0 = 1;        // |xi|, m
     double weight = 0;         // partial-volume fraction of V_j (1 without partial volumes)
@@ -65,6 +66,7 @@ struct BondFamily {
     // Empty, or the surface-correction factors in three blocks of padded_particles():
     // g_x | g_y | g_z (1 in the padding).
     std::vector<double> surface_factor;
+    bool classes_by_direction = false;  // classes keyed by n_k^2 (needed for surface_factor)
     std::int64_t particles = 0;
     std::vector<std::int32_t> initial_bonds;  // per particle, both directions
     std::vector<double> initial_weighted_volume;  // per particle: sum_j w V_j over initial bonds
@@ -116,15 +118,16 @@ struct BondFamily {
         const BondClass& k = class_of(b);
         return surface_factor.empty() ? k.weight : k.weight * surface_correction(k, i, j);
     }
-    // 1 / sqrt(sum_k (n_k / G_k)^2) for bond (i, j) of class k, in the kernel's form.
+    // 1 / sqrt(sum_k (n_k / G_k)^2) for bond (i, j) of class k, in the kernel's form:
+    // with S_k = g_k,i + g_k,j = 2 G_k, S_x S_y S_z / (2 sqrt(sum_k n_k^2 S_l^2 S_m^2)).
     double surface_correction(const BondClass& k, std::int64_t i, std::int64_t j) const {
         const std::int64_t np = padded_particles();
         const double* g = surface_factor.data();
-        const double G0 = 0.5 * (g[i] + g[j]), G1 = 0.5 * (g[np + i] + g[np + j]),
-                     G2 = 0.5 * (g[2 * np + i] + g[2 * np + j]);
-        const double a0 = G0 * G0, a1 = G1 * G1, a2 = G2 * G2;
-        const double num = k.n2[0] * (a1 * a2) + a0 * (k.n2[1] * a2 + k.n2[2] * a1);
-        return G0 * G1 * G2 / std::sqrt(num);
+        const double S0 = g[i] + g[j], S1 = g[np + i] + g[np + j],
+                     S2 = g[2 * np + i] + g[2 * np + j];
+        const double a0 = S0 * S0, a1 = S1 * S1, a2 = S2 * S2;
+        const double sum = k.n2[0] * (a1 * a2) + a0 * (k.n2[1] * a2 + k.n2[2] * a1);
+        return S0 * S1 * S2 / (2 * std::sqrt(sum));
     }
 };
 

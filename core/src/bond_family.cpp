@@ -276,6 +276,7 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
     // first-touch page faults otherwise cost more than the search itself.
     BondFamily bf;
     bf.particles = n;
+    bf.classes_by_direction = by_direction;
     const int threads = threads_wanted > 0 ? threads_wanted : omp_get_max_threads();
     std::vector<FamilyPart> part(threads);
     std::vector<std::int64_t> block(threads + 1, groups);

@@ -128,7 +128,7 @@ std::int64_t accumulate_groups_avx512(std::int64_t g0, std::int64_t g1, std::int
     const double* GZ = Corrected ? GY + np : nullptr;
     const double cv = UniformVolume ? c * vol[0] : c;
     const __m512d vcv = _mm512_set1_pd(cv), vs0 = _mm512_set1_pd(s0), one = _mm512_set1_pd(1.0),
-                  half = _mm512_set1_pd(0.5);
+                  two = _mm512_set1_pd(2.0);
     for (std::int64_t g = g0; g < g1; ++g) {
         const std::int64_t i0 = Lanes * g;
         const __mmask8 gm = n - i0 >= Lanes ? __mmask8(0xff) : __mmask8((1u << (n - i0)) - 1u);
@@ -171,21 +171,19 @@ std::int64_t accumulate_groups_avx512(std::int64_t g0, std::int64_t g1, std::int
             __m512d denom = _mm512_mul_pd(L, r);
             __m512d numer = _mm512_mul_pd(_mm512_mul_pd(vcv, sn), w);
             if (Corrected) {
-                // G_k = (g_k,i + g_k,j) / 2; factor G_x G_y G_z / sqrt(sum_k n_k^2 G_l^2 G_m^2).
-                const __m512d G0 =
-                    _mm512_mul_pd(half, _mm512_add_pd(gxi, _mm512_mask_loadu_pd(one, k, GX + j0)));
-                const __m512d G1 =
-                    _mm512_mul_pd(half, _mm512_add_pd(gyi, _mm512_mask_loadu_pd(one, k, GY + j0)));
-                const __m512d G2 =
-                    _mm512_mul_pd(half, _mm512_add_pd(gzi, _mm512_mask_loadu_pd(one, k, GZ + j0)));
-                const __m512d a0 = _mm512_mul_pd(G0, G0), a1 = _mm512_mul_pd(G1, G1),
-                              a2 = _mm512_mul_pd(G2, G2);
+                // S_k = g_k,i + g_k,j = 2 G_k; the factor G_x G_y G_z / sqrt(sum_k n_k^2 G_l^2
+                // G_m^2) is S_x S_y S_z / (2 sqrt(sum_k n_k^2 S_l^2 S_m^2)) (powers of two: exact).
+                const __m512d S0 = _mm512_add_pd(gxi, _mm512_mask_loadu_pd(one, k, GX + j0));
+                const __m512d S1 = _mm512_add_pd(gyi, _mm512_mask_loadu_pd(one, k, GY + j0));
+                const __m512d S2 = _mm512_add_pd(gzi, _mm512_mask_loadu_pd(one, k, GZ + j0));
+                const __m512d a0 = _mm512_mul_pd(S0, S0), a1 = _mm512_mul_pd(S1, S1),
+                              a2 = _mm512_mul_pd(S2, S2);
                 const __m512d inner = _mm512_fmadd_pd(_mm512_set1_pd(bc.n2[1]), a2,
                                                       _mm512_mul_pd(_mm512_set1_pd(bc.n2[2]), a1));
                 const __m512d sum = _mm512_fmadd_pd(_mm512_set1_pd(bc.n2[0]), _mm512_mul_pd(a1, a2),
                                                     _mm512_mul_pd(a0, inner));
-                numer = _mm512_mul_pd(numer, _mm512_mul_pd(_mm512_mul_pd(G0, G1), G2));
-                denom = _mm512_mul_pd(denom, _mm512_mask_sqrt_pd(one, k, sum));
+                numer = _mm512_mul_pd(numer, _mm512_mul_pd(_mm512_mul_pd(S0, S1), S2));
+                denom = _mm512_mul_pd(_mm512_mul_pd(two, denom), _mm512_mask_sqrt_pd(one, k, sum));
             }
             const __m512d kk = _mm512_maskz_div_pd(k, numer, denom);
             __m512d kj = kk, ki = kk;

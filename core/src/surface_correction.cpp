@@ -7,12 +7,16 @@
 // combined along its direction n as 1 / sqrt(sum_k (n_k / G_k)^2) (BondFamily::weight_of
 // and the bond kernel, from the per-particle factors stored here).
 #include <cmath>
+#include <stdexcept>
 
 #include "simulation_impl.hpp"
 
 namespace peridyn::detail {
 
 void SimulationState::apply_surface_correction() {
+    if (!bonds.classes_by_direction)
+        throw std::logic_error(
+            "surface correction on a bond family whose classes ignore the bond direction");
     const std::int64_t n = body.size();
     const double c = force.micromodulus();
     const double eps = 1e-3;  // any small strain: the ratio does not depend on it to first order

@@ -383,10 +383,23 @@ TEST(PmbForce, RepeatedCallsGiveBitwiseTheSameForces) {
 // The AVX-512 kernel against the scalar reference: same broken bonds, same
 // forces to round-off, with uniform and with per-particle volumes, and with
 // rows whose length is not a multiple of the vector width (partial blocks).
-TEST(PmbForce, SimdKernelMatchesTheScalarReference) {
+class SimdAgainstScalar : public ::testing::TestWithParam<bool> {};
+
+TEST_P(SimdAgainstScalar, SimdKernelMatchesTheScalarReference) {
     if (!PmbForce::simd_available()) GTEST_SKIP() << "this build has no AVX-512 kernel";
+    const bool corrected = GetParam();
     auto doc = test::box_case(13, 11, 9, kH);
+    if (corrected) doc["discretization"]["surface_correction"] = "energy";
     Block blk(doc);
+    if (corrected) {
+        // Any positive per-particle factors: the kernel's corrected variant against weight_of.
+        std::mt19937_64 g_rng(7);
+        std::uniform_real_distribution<double> g(0.8, 1.4);
+        blk.bonds.surface_factor.assign(3 * blk.bonds.padded_particles(), 1.0);
+        for (std::int64_t k = 0; k < 3; ++k)
+            for (std::int64_t i = 0; i < blk.body.size(); ++i)
+                blk.bonds.surface_factor[k * blk.bonds.padded_particles() + i] = g(g_rng);
+    }
     const double c = micromodulus(blk.cs), s0 = 3e-3;
     const std::vector<double> x = blk.perturbed(s0 * kH, 5);
     std::mt19937_64 rng(6);
@@ -415,13 +428,19 @@ TEST(PmbForce, SimdKernelMatchesTheScalarReference) {
                 diff = std::max(diff, std::fabs(L[0][d] - L[1][d]));
                 scale = std::max(scale, std::fabs(L[0][d]));
             }
-            std::printf("%s volumes, %d thread(s): %lld bonds broke, max |dL| / max |L| = %.3g\n",
-                        volume == &varied ? "varied" : "uniform", threads, (long long)broken[0], diff / scale);
-            // Only the order of each row's own sum differs.
+            std::printf(
+                "%s volumes, surface correction %s, %d thread(s): %lld bonds broke, max |dL| / max "
+                "|L| = %.3g\n",
+                volume == &varied ? "varied" : "uniform", corrected ? "on" : "off", threads,
+                (long long)broken[0], diff / scale);
+            // Only the order of each row's own sum differs (and, corrected, the order of the
+            // factor's products).
             EXPECT_LT(diff, 1e-12 * scale);
         }
     }
 }
+
+INSTANTIATE_TEST_SUITE_P(SurfaceCorrection, SimdAgainstScalar, ::testing::Bool());
 
 // A whole fracture run (a notched block pulled apart) with 1 and 2 threads.
 TEST(PmbForce, FractureRunWithOneAndTwoThreadsAgrees) {

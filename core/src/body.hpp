@@ -77,9 +77,6 @@ struct BondFamily {
     // For size estimates before the family exists: 10 B per slot and about 20 %
     // empty lanes (pencils that end inside a group split its slots by class).
     static constexpr double estimated_bytes_per_bond = 1.6;
-    // Per particle, beside the bonds: counts and family volumes (12 B) and the
-    // surface-correction factors (24 B).
-    static constexpr double bytes_per_particle = 36;
     static constexpr std::size_t bytes_per_slot =
         sizeof(std::int32_t) + sizeof(std::uint32_t) + 2 * sizeof(std::uint8_t);
     std::int64_t bond_count() const { return bonds; }

@@ -369,12 +369,15 @@ BoundingGrid bounding_grid(const Case& c) {
     return grid;
 }
 
-// Solver memory per particle beside its bonds: reference, position,
-// displacement, velocity, force density, the kernel's position copy and one
-// force buffer per thread (2 assumed), volume, damage and stiffness (232 B),
-// and the bond family's per-particle counts and surface-correction factors.
-constexpr double bytes_per_particle =
-    8 + 8 * 3 * 8 + 8 * 4 + detail::BondFamily::bytes_per_particle;
+// Peak memory per particle beside the bonds, from measured peaks (bench/largest_specimen.py:
+// 465-475 B per particle in all at about 59 bonds per particle, 1 thread, explicit): the
+// solver's arrays (reference, position, displacement, velocity, force density, prescribed
+// velocities, the kernel's position copy and per-thread force buffers, volume, region lists,
+// the bond family's counts and surface-correction factors) and what building them and
+// writing the results holds for a while. Two threads assumed (24 B per further thread).
+// ADR's own arrays (fictitious density, previous force, increment step: 72 B) stay below
+// the peak of the setup: measured the same peak as explicit at 1e6 and 4e6 particles.
+constexpr double bytes_per_particle = 420;
 
 std::string mib(double bytes) { return fmt(std::round(bytes / 1048576.0)) + " MiB"; }
 

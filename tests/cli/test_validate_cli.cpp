@@ -232,11 +232,11 @@ TEST(ValidateCli, CaseLargerThanTheMachinesMemoryIsRefused) {
     }
     ASSERT_EQ(key, "MemTotal:");
     const double mem_mib = std::round(double(kib) / 1024.0);
-    // The SCB study case at a spacing whose particles alone (3 layers, ~270 B each) need
+    // The SCB study case at a spacing whose particles alone (3 layers, 420 B each) need
     // about twice the memory.
     auto doc = json::parse(read_text(proto_dir() / "cases/scb-mode1.json"));
     const double h = doc.at("discretization").at("spacing").get<double>();
-    const double particles_now = 19338, wanted = 2.0 * double(kib) * 1024.0 / 270.0;
+    const double particles_now = 19338, wanted = 2.0 * double(kib) * 1024.0 / 420.0;
     const double fine = h * std::sqrt(particles_now / wanted);
     doc["discretization"]["spacing"] = fine;
     doc["discretization"]["thickness"]["layer_spacing"] = fine;

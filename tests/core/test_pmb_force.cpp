@@ -61,8 +61,9 @@ struct Block {
                 const std::int64_t j = j32;
                 double r2 = 0;
                 for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
-                const double s = (std::sqrt(r2) - bonds.length0[b]) / bonds.length0[b];
-                const double e = 0.25 * c * s * s * bonds.length0[b] * bonds.weight[b];
+                const double L0 = bonds.length0_of(b);
+                const double s = (std::sqrt(r2) - L0) / L0;
+                const double e = 0.25 * c * s * s * L0 * bonds.weight_of(b, i, j);
                 W[i] += e * body.volume[j];
                 W[j] += e * body.volume[i];
             });
@@ -156,8 +157,9 @@ TEST(PmbForce, EnergySurfaceCorrectionRestoresClassicalUniaxialDensity) {
                 const std::int64_t j = j32;
                 double r2 = 0;
                 for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
-                const double s = (std::sqrt(r2) - st.bonds.length0[b]) / st.bonds.length0[b];
-                const double e = 0.25 * c * s * s * st.bonds.length0[b] * st.bonds.weight[b];
+                const double L0 = st.bonds.length0_of(b);
+                const double s = (std::sqrt(r2) - L0) / L0;
+                const double e = 0.25 * c * s * s * L0 * st.bonds.weight_of(b, i, j);
                 W[i] += e * st.body.volume[j];
                 W[j] += e * st.body.volume[i];
             });
@@ -267,16 +269,18 @@ TEST(PmbForce, NoBondBreaksBelowCriticalStretchAndAllBreakAbove) {
     // Just below s0 (the stretch carries ~1e-13 round-off; 1% is far above it).
     EXPECT_EQ(force.compute(blk.bonds, blk.stretched(0.99 * s0), blk.body.volume, L), 0);
     auto weights = [&] {  // of the stored bonds (empty lanes of a slot hold no bond)
-        std::vector<float> w;
+        std::vector<double> w;
         for (std::int64_t i = 0; i < blk.body.size(); ++i)
-            blk.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t) { w.push_back(blk.bonds.weight[b]); });
+            blk.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+                w.push_back(blk.bonds.weight_of(b, i, j));
+            });
         return w;
     };
     ASSERT_EQ(std::int64_t(weights().size()), nb);
-    for (float w : weights()) ASSERT_GT(w, 0.0f);
+    for (double w : weights()) ASSERT_GT(w, 0.0);
     // Just above: every bond of a uniformly stretched block has s = 1.01 s0.
     EXPECT_EQ(force.compute(blk.bonds, blk.stretched(1.01 * s0), blk.body.volume, L), nb);
-    for (float w : weights()) ASSERT_EQ(w, 0.0f);
+    for (double w : weights()) ASSERT_EQ(w, 0.0);
     for (double f : L) ASSERT_EQ(f, 0.0) << "a broken bond carries no force";
     // Back below s0: broken bonds never heal, nothing is counted twice.
     EXPECT_EQ(force.compute(blk.bonds, blk.stretched(0.5 * s0), blk.body.volume, L), 0);
@@ -312,7 +316,7 @@ TEST(PmbForce, BondsBreakExactlyWhereTheirStretchExceedsS0) {
             }  // too close to call at round-off
             const bool should_break = s > s0;
             expected += should_break;
-            EXPECT_EQ(blk.bonds.weight[b] == 0.0f, should_break) << "bond with s = " << s;
+            EXPECT_EQ(!blk.bonds.intact(b), should_break) << "bond with s = " << s;
         });
     EXPECT_EQ(near, 0);
     EXPECT_EQ(broken, expected);
@@ -338,7 +342,7 @@ TEST(PmbForce, OneAndTwoThreadsAgree) {
     }
     EXPECT_EQ(broken[0], broken[1]);
     EXPECT_GT(broken[0], 0);
-    EXPECT_EQ(bonds[0].weight, bonds[1].weight);
+    EXPECT_EQ(bonds[0].intact_bits, bonds[1].intact_bits);
     double diff = 0, scale = 0;
     for (std::size_t d = 0; d < x.size(); ++d) {
         diff = std::max(diff, std::fabs(L[0][d] - L[1][d]));
@@ -379,10 +383,23 @@ TEST(PmbForce, RepeatedCallsGiveBitwiseTheSameForces) {
 // The AVX-512 kernel against the scalar reference: same broken bonds, same
 // forces to round-off, with uniform and with per-particle volumes, and with
 // rows whose length is not a multiple of the vector width (partial blocks).
-TEST(PmbForce, SimdKernelMatchesTheScalarReference) {
+class SimdAgainstScalar : public ::testing::TestWithParam<bool> {};
+
+TEST_P(SimdAgainstScalar, SimdKernelMatchesTheScalarReference) {
     if (!PmbForce::simd_available()) GTEST_SKIP() << "this build has no AVX-512 kernel";
+    const bool corrected = GetParam();
     auto doc = test::box_case(13, 11, 9, kH);
+    if (corrected) doc["discretization"]["surface_correction"] = "energy";
     Block blk(doc);
+    if (corrected) {
+        // Any positive per-particle factors: the kernel's corrected variant against weight_of.
+        std::mt19937_64 g_rng(7);
+        std::uniform_real_distribution<double> g(0.8, 1.4);
+        blk.bonds.surface_factor.assign(3 * blk.bonds.padded_particles(), 1.0);
+        for (std::int64_t k = 0; k < 3; ++k)
+            for (std::int64_t i = 0; i < blk.body.size(); ++i)
+                blk.bonds.surface_factor[k * blk.bonds.padded_particles() + i] = g(g_rng);
+    }
     const double c = micromodulus(blk.cs), s0 = 3e-3;
     const std::vector<double> x = blk.perturbed(s0 * kH, 5);
     std::mt19937_64 rng(6);
@@ -405,19 +422,25 @@ TEST(PmbForce, SimdKernelMatchesTheScalarReference) {
             EXPECT_GT(broken[0], 0);
             EXPECT_LT(broken[0], blk.bonds.bond_count());
             EXPECT_EQ(broken[0], broken[1]);
-            EXPECT_EQ(bonds[0].weight, bonds[1].weight);
+            EXPECT_EQ(bonds[0].intact_bits, bonds[1].intact_bits);
             double diff = 0, scale = 0;
             for (std::size_t d = 0; d < x.size(); ++d) {
                 diff = std::max(diff, std::fabs(L[0][d] - L[1][d]));
                 scale = std::max(scale, std::fabs(L[0][d]));
             }
-            std::printf("%s volumes, %d thread(s): %lld bonds broke, max |dL| / max |L| = %.3g\n",
-                        volume == &varied ? "varied" : "uniform", threads, (long long)broken[0], diff / scale);
-            // Only the order of each row's own sum differs.
+            std::printf(
+                "%s volumes, surface correction %s, %d thread(s): %lld bonds broke, max |dL| / max "
+                "|L| = %.3g\n",
+                volume == &varied ? "varied" : "uniform", corrected ? "on" : "off", threads,
+                (long long)broken[0], diff / scale);
+            // Only the order of each row's own sum differs (and, corrected, the order of the
+            // factor's products).
             EXPECT_LT(diff, 1e-12 * scale);
         }
     }
 }
+
+INSTANTIATE_TEST_SUITE_P(SurfaceCorrection, SimdAgainstScalar, ::testing::Bool());
 
 // A whole fracture run (a notched block pulled apart) with 1 and 2 threads.
 TEST(PmbForce, FractureRunWithOneAndTwoThreadsAgrees) {

@@ -63,6 +63,13 @@ struct BondFamily {
                            double(bonds)
                      : 0.0;
     }
+    // Bond b's state, for code outside the kernel (which reads the arrays directly).
+    bool intact(std::int64_t b) const { return weight[b] != 0.0f; }
+    void break_bond(std::int64_t b) { weight[b] = 0.0f; }
+    double length0_of(std::int64_t b) const { return length0[b]; }  // |xi|, m
+    // The factor multiplying V_j in the force density of bond (i, j) on i:
+    // partial-volume fraction x surface correction; 0 when broken.
+    double weight_of(std::int64_t b, std::int64_t /*i*/, std::int64_t /*j*/) const { return weight[b]; }
     // Calls f(b, j) for each bond (i, j) stored in row i (j > i), in slot order.
     template <class F>
     void for_each_in_row(std::int64_t i, F&& f) const {

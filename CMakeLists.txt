@@ -24,6 +24,7 @@ endif()
 
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 set(PERIDYN_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
 set(PERIDYN_WEB_DIR ${CMAKE_CURRENT_SOURCE_DIR}/web)

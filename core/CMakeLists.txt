@@ -19,6 +19,7 @@ add_library(peridyn_core
   src/pmb_force.cpp
   src/simulation.cpp
   src/adr.cpp
+  src/implicit.cpp
   src/surface_correction.cpp
   src/output.cpp
   src/crack_path.cpp
@@ -27,4 +28,8 @@ add_library(peridyn_core
 add_library(peridyn::core ALIAS peridyn_core)
 target_include_directories(peridyn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(peridyn_core PUBLIC nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
+target_link_libraries(peridyn_core PUBLIC nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX
+                                   PRIVATE Eigen3::Eigen)
+# GCC 12 reports -Wmaybe-uninitialized inside its own avx512fintrin.h when it
+# inlines Eigen's AVX-512 packet code (a known false positive of that header).
+set_source_files_properties(src/implicit.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

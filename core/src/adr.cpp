@@ -68,23 +68,9 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
         const int si = sp.stage;
         const Stage& st = stages[si];
         s.begin_stage(st);
-        // Per-increment displacement of each prescribed DOF: increment x v / max|v|.
         double vmax = 0;
-        for (std::int64_t d = 0; d < ndof; ++d)
-            if (s.prescribed[d]) vmax = std::max(vmax, std::fabs(s.prescribed_velocity[d]));
-        std::vector<double> delta(ndof, 0.0);
-        for (std::int64_t d = 0; d < ndof; ++d)
-            if (s.prescribed[d] && vmax > 0) delta[d] = s.cs.solver.increment * s.prescribed_velocity[d] / vmax;
-        if (!sp.started) {
-            sp.started = true;
-            std::fill(s.velocity.begin(), s.velocity.end(), 0.0);
-            sp.start_displacement = st.end.type == EndCondition::Type::displacement
-                                        ? s.mean_displacement(st.end.region, st.end.component)
-                                        : 0.0;
-            sp.peak_force = 0;
-            sp.max_reaction = 0;
-            sp.stage_increments = 0;
-        }
+        const std::vector<double> delta = s.increment_displacement(vmax);
+        if (!sp.started) s.start_quasi_static_stage(st);
         if (st.end.type == EndCondition::Type::displacement && vmax == 0 && sp.start_displacement != st.end.value) {
             summary.status = RunSummary::Status::failed;
             summary.error = "stage '" + st.name + "' waits for a displacement but drives nothing at a velocity";

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 #include "body.hpp"
 #include "geometry.hpp"
@@ -167,11 +168,21 @@ Case read_case(const json& d) {
         c.solver.fail_when_unstable = sv.value("on_unstable", "error") == "error";
         c.solver.rate_scale = sv.value("rate_scale", 1.0);
         c.solver.damping = sv.value("damping", 0.0);
-    } else {
+    } else if (sv["type"] == "adr") {
         c.solver.type = Solver::Type::adr;
         c.solver.increment = sv["increment"];
         c.solver.tolerance = sv.value("tolerance", 1e-4);
         c.solver.max_iterations = sv.value("max_iterations", std::int64_t{200'000});
+    } else {
+        c.solver.type = Solver::Type::implicit;
+        c.solver.increment = sv["increment"];
+        c.solver.tolerance = sv.value("tolerance", 1e-6);
+        c.solver.max_newton_iterations = sv.value("max_newton_iterations", 30);
+        c.solver.max_cuts = sv.value("max_cuts", 10);
+        const std::string pc = sv.value("preconditioner", "jacobi");
+        c.solver.preconditioner = pc == "cholesky"              ? Solver::Preconditioner::cholesky
+                                  : pc == "incomplete_cholesky" ? Solver::Preconditioner::incomplete_cholesky
+                                                                : Solver::Preconditioner::jacobi;
     }
 
     const auto& out = d["outputs"];
@@ -485,6 +496,34 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
     result.size = size;
     result.value = std::move(c);
     return result;
+}
+
+const char* to_string(Solver::Type t) {
+    switch (t) {
+        case Solver::Type::explicit_dynamics: return "explicit";
+        case Solver::Type::adr: return "adr";
+        case Solver::Type::implicit: return "implicit";
+    }
+    return "?";
+}
+
+nlohmann::json default_solver_block(const Case& c, Solver::Type type) {
+    if (type == Solver::Type::explicit_dynamics) return {{"type", "explicit"}};
+    const double increment = 0.5 * critical_stretch(c) * c.discretization.spacing;
+    return {{"type", to_string(type)}, {"increment", std::min(increment, 1.0)}};
+}
+
+Case with_solver(const Case& c, Solver::Type type) {
+    if (c.solver.type == type) return c;
+    nlohmann::json doc = c.source;
+    doc["solver"] = default_solver_block(c, type);
+    auto r = load_case(doc);
+    if (!r.ok()) {
+        std::string why;
+        for (const auto& e : r.errors) why += (why.empty() ? "" : "; ") + e.to_string();
+        throw std::invalid_argument("case '" + c.name + "' with solver " + to_string(type) + ": " + why);
+    }
+    return std::move(*r.value);
 }
 
 CaseLoadResult load_case_file(const std::string& path, const CaseLimits& limits) {

@@ -37,6 +37,7 @@ nlohmann::json RunSummary::to_json() const {
     j["bytes_per_bond"] = bytes_per_bond;
     j["threads"] = threads;
     j["integrator"] = integrator;
+    j["solver"] = solver;
     j["contact"] = false;  // no short-range contact pass: bonds only
     j["thickness_treatment"] = thickness_treatment;
     j["observables"] = nlohmann::json::array();
@@ -52,7 +53,16 @@ nlohmann::json RunSummary::to_json() const {
         std::int64_t total = 0;
         for (auto k : iterations_per_increment) total += k;
         j["load_increments"] = iterations_per_increment.size();
-        j["relaxation_iterations"] = total;
+        j[solver == "implicit" ? "newton_iterations" : "relaxation_iterations"] = total;
+    }
+    if (solver == "implicit") {
+        j["linear_iterations"] = linear_iterations;
+        j["factorizations"] = factorizations;
+        j["increment_cuts"] = increment_cuts;
+        j["time_s"] = {{"bond_forces", timing.residual_s},
+                       {"tangent_assembly", timing.assembly_s},
+                       {"preconditioner", timing.factorization_s},
+                       {"linear_solves", timing.linear_solve_s}};
     }
     return j;
 }
@@ -363,6 +373,28 @@ private:
     RunSummary& sum_;
 };
 
+std::vector<double> SimulationState::increment_displacement(double& vmax) const {
+    const std::size_t ndof = displacement.size();
+    vmax = 0;
+    for (std::size_t d = 0; d < ndof; ++d)
+        if (prescribed[d]) vmax = std::max(vmax, std::fabs(prescribed_velocity[d]));
+    std::vector<double> delta(ndof, 0.0);
+    for (std::size_t d = 0; d < ndof; ++d)
+        if (prescribed[d] && vmax > 0) delta[d] = cs.solver.increment * prescribed_velocity[d] / vmax;
+    return delta;
+}
+
+void SimulationState::start_quasi_static_stage(const Stage& st) {
+    auto& sp = progress;
+    sp.started = true;
+    std::fill(velocity.begin(), velocity.end(), 0.0);
+    sp.start_displacement =
+        st.end.type == EndCondition::Type::displacement ? mean_displacement(st.end.region, st.end.component) : 0.0;
+    sp.peak_force = 0;
+    sp.max_reaction = 0;
+    sp.stage_increments = 0;
+}
+
 double SimulationState::stage_fraction(const Stage& st, std::int64_t count, bool& done) const {
     switch (st.end.type) {
         case EndCondition::Type::steps:
@@ -487,8 +519,11 @@ RunSummary Simulation::run(RunObserver& observer) {
     summary.bytes_per_bond = s.bonds.bytes_per_bond();
     summary.threads = s.force.threads();
     summary.thickness_treatment = detail::thickness_text(s.cs);
+    summary.solver = to_string(s.cs.solver.type);
     summary.integrator = s.cs.solver.type == Solver::Type::adr ? "adaptive dynamic relaxation (Kilic & Madenci 2010)"
-                                                               : "velocity Verlet";
+                         : s.cs.solver.type == Solver::Type::implicit
+                             ? "implicit quasi-static (Newton, consistent tangent, preconditioned CG)"
+                             : "velocity Verlet";
     if (s.dt > s.stable_dt) {
         observer.on_message("time step " + std::to_string(s.dt) + " s exceeds the stability bound " +
                             std::to_string(s.stable_dt) + " s");
@@ -497,15 +532,23 @@ RunSummary Simulation::run(RunObserver& observer) {
 
     const auto t0 = Clock::now();
     const std::int64_t evaluations0 = s.force_evaluations;
-    s.compute_forces(s.cs.solver.type != Solver::Type::adr);  // forces of the initial configuration for the first half kick
+    const bool quasi_static = s.cs.solver.type != Solver::Type::explicit_dynamics;
+    s.compute_forces(!quasi_static);  // forces of the initial configuration for the first half kick
     if (s.cs.solver.type == Solver::Type::adr) {
         detail::run_adr(s, observer, summary);
+    } else if (s.cs.solver.type == Solver::Type::implicit) {
+        detail::run_implicit(s, observer, summary);
     } else {
         detail::ExplicitDriver(s, observer, summary).run();
     }
     const double kernel_s = std::chrono::duration<double>(Clock::now() - t0).count();
     summary.kernel_s = kernel_s;
     summary.iterations_per_increment = s.iterations_per_increment;
+    summary.newton_iterations = s.newton_iterations;
+    summary.linear_iterations = s.linear_iterations;
+    summary.factorizations = s.factorizations;
+    summary.increment_cuts = s.increment_cuts;
+    summary.timing = s.timing;
     summary.steps = s.step;
     summary.broken_bonds = s.broken_bonds;
     summary.bond_evaluations_per_s =

@@ -1,4 +1,5 @@
-// The solver's state, shared by the explicit driver and adaptive dynamic relaxation.
+// The solver's state, shared by the explicit driver, adaptive dynamic relaxation
+// and the implicit solver.
 #pragma once
 
 #include <map>
@@ -33,7 +34,10 @@ struct SimulationState {
     std::int64_t force_evaluations = 0;
     std::vector<CurvePoint> curve;
     StageProgress progress;
-    std::vector<std::int64_t> iterations_per_increment;  // adr
+    std::vector<std::int64_t> iterations_per_increment;  // adr: relaxation iterations; implicit: Newton iterations
+    // implicit
+    std::int64_t newton_iterations = 0, linear_iterations = 0, factorizations = 0, increment_cuts = 0;
+    ImplicitTiming timing;
 
     void compute_forces(bool breaking = true);
     void begin_stage(const Stage& stage);
@@ -49,7 +53,12 @@ struct SimulationState {
     Checkpoint checkpoint() const;
     void restore(const Checkpoint& cp);
 
-    // Stage bookkeeping shared by both drivers. `count` is the stage's steps (explicit)
+    // Quasi-static stages (adr, implicit): the displacement of each prescribed DOF per load
+    // increment, solver.increment x v / max|v| (vmax: max|v|), and the stage's start values.
+    std::vector<double> increment_displacement(double& vmax) const;
+    void start_quasi_static_stage(const Stage& st);
+
+    // Stage bookkeeping shared by the drivers. `count` is the stage's steps (explicit)
     // or load increments (adr) so far; `done` is set for steps and displacement ends.
     double stage_fraction(const Stage& st, std::int64_t count, bool& done) const;
     // Records a new curve point against a force_drop end; true when the force has dropped.
@@ -59,6 +68,12 @@ struct SimulationState {
 };
 
 void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary);
+void run_implicit(SimulationState& s, RunObserver& observer, RunSummary& summary);
+// For tests: the implicit solver's Newton iterations to equilibrium at the current
+// prescribed set and displacements (no bond breaks; false when they stall), and its
+// tangent K = -dR/du over the free DOFs (dense, row-major, R_i = V_i L_i, no regularization).
+bool solve_equilibrium(SimulationState& s);
+std::vector<double> dense_tangent(const SimulationState& s);
 std::string thickness_text(const Case& c);
 
 }  // namespace peridyn::detail

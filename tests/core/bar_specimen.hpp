@@ -49,7 +49,9 @@ inline json bar_document(int width) {
 // contract laterally, so the middle is in uniaxial stress). ADR, 4 increments of
 // 2 um at the right grip. E_eff = (F / A) / (du_x/dx), the strain fitted over
 // the middle third, away from the grips.
-inline BarResult pull_bar(bool surface_correction, int width = 10, double tolerance = 1e-6) {
+// `solver`: the case's solver block (default: ADR at `tolerance`).
+inline BarResult pull_bar(bool surface_correction, int width = 10, double tolerance = 1e-6,
+                          const json& solver = json()) {
     const double L = kBarLength * kBarSpacing;
     auto doc = bar_document(width);
     doc["discretization"]["surface_correction"] = surface_correction ? "energy" : "none";
@@ -61,8 +63,11 @@ inline BarResult pull_bar(bool surface_correction, int width = 10, double tolera
                                    {"mode", "velocity"},
                                    {"velocity", 1e-3}}})},
           {"end", {{"type", "steps"}, {"steps", 4}}}}});
-    doc["solver"] = {
-        {"type", "adr"}, {"increment", 2e-6}, {"tolerance", tolerance}, {"max_iterations", 50000}};
+    doc["solver"] = solver.is_null() ? json{{"type", "adr"},
+                                            {"increment", 2e-6},
+                                            {"tolerance", tolerance},
+                                            {"max_iterations", 50000}}
+                                      : solver;
     const Case cs = load_valid(doc);
     Simulation sim(cs, RunOptions{1});
     struct Collect : RunObserver {
@@ -94,9 +99,9 @@ inline BarResult pull_bar(bool surface_correction, int width = 10, double tolera
     std::printf(
         "bar %dh x %dh x %dh, surface correction %s: F = %.5g N, strain %.4g, E_eff = %.5g Pa = "
         "%.4f E; "
-        "ADR iterations per increment:",
+        "%s iterations per increment:",
         kBarLength, width, width, surface_correction ? "energy" : "none", r.force.back(), strain,
-        r.E_eff, r.E_eff / cs.material.E);
+        r.E_eff, r.E_eff / cs.material.E, summary.solver.c_str());
     for (auto k : r.iterations) std::printf(" %lld", (long long)k);
     std::printf("\n");
     return r;

@@ -106,6 +106,44 @@ TEST_F(Jobs, AnSseClientSeesTheSmokeCaseAdvanceToFracture) {
     EXPECT_EQ(no_token.status(), 401);
 }
 
+TEST_F(Jobs, AnImplicitJobReportsProgressAfterEveryLoadIncrement) {
+    // The quick block pulled apart by the implicit solver: 8 increments of 20 um a side.
+    auto doc = test_case("quick");
+    doc["solver"] = {{"type", "implicit"}, {"increment", 2e-5}};
+    doc["stages"][0]["end"] = {{"type", "steps"}, {"steps", 8}};
+    auto id = submit(doc);
+    SseClient stream(server->port(), events_of(id), auth(alice_token));
+    ASSERT_EQ(stream.status(), 200);
+    auto events = read_to_end(stream);
+    ASSERT_FALSE(events.empty());
+    std::vector<std::string> states;
+    std::int64_t last_increment = 0, curve_points = 0, progress_count = 0;
+    double last_fraction = 0;
+    for (const auto& e : events) {
+        if (e.event == "end") continue;
+        auto data = json::parse(e.data);
+        if (e.event == "state") states.push_back(data["state"]);
+        if (e.event == "curve") curve_points += static_cast<std::int64_t>(data["points"].size());
+        if (e.event != "progress") continue;
+        ASSERT_TRUE(data.contains("load_increment")) << data.dump();
+        ASSERT_TRUE(data.contains("iterations_in_increment")) << data.dump();
+        const auto k = data["load_increment"].get<std::int64_t>();
+        EXPECT_GE(k, last_increment);
+        last_increment = k;
+        last_fraction = data["fraction"];
+        ++progress_count;
+    }
+    EXPECT_EQ(states, (std::vector<std::string>{"queued", "running", "succeeded"}));
+    // The solver reports after every increment; the store keeps at most one per progress
+    // interval, and always the last.
+    EXPECT_GE(progress_count, 1);
+    EXPECT_EQ(last_increment, 8);
+    EXPECT_DOUBLE_EQ(last_fraction, 1.0);
+    EXPECT_EQ(curve_points, 8) << "one curve point per increment";
+    auto summary = alice().get("/api/v1/jobs/" + std::to_string(id)).json();
+    EXPECT_EQ(summary["state"], "succeeded") << summary.dump();
+}
+
 TEST_F(Jobs, TheJobListStreamCarriesStateChangesAndHeartbeats) {
     SseClient list(server->port(), "/api/v1/events", auth(bob_token));
     ASSERT_EQ(list.status(), 200);

@@ -20,6 +20,7 @@ struct RunCommandOptions {
     int threads = 0;
     bool quiet = false;
     std::int64_t max_particles = 5'000'000;
+    std::string solver;  // "explicit", "adr" or "implicit": that solver with its defaults; empty: the case's
 };
 int run_command(const RunCommandOptions& o);
 

@@ -24,6 +24,10 @@ int main(int argc, char** argv) {
     run->add_option("--threads", ro.threads, "OpenMP threads (0: all cores)")
         ->capture_default_str();
     run->add_flag("--quiet", ro.quiet, "No progress output");
+    run->add_option("--solver", ro.solver,
+                    "Run with this solver and its defaults instead of the case's solver block "
+                    "(kept when the case already uses that solver)")
+        ->check(CLI::IsMember({"explicit", "adr", "implicit"}));
     run->add_option("--max-particles", ro.max_particles, "Reject cases with more particles")
         ->capture_default_str();
 

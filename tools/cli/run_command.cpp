@@ -77,11 +77,26 @@ int run_command(const RunCommandOptions& o) {
         return io_error;
     }
     const std::filesystem::path dir(o.out_dir);
-    const Case& c = *loaded.value;
-    if (!o.quiet)
-        std::fprintf(stderr, "%s: %lld particles, %lld bonds, dt %.4g s (stable %.4g s)\n", c.name.c_str(),
-                     static_cast<long long>(loaded.size.particles), static_cast<long long>(loaded.size.bonds),
-                     loaded.size.dt, loaded.size.stable_dt);
+    Case c = *loaded.value;
+    if (!o.solver.empty()) {
+        const auto type = o.solver == "implicit" ? Solver::Type::implicit
+                          : o.solver == "adr"    ? Solver::Type::adr
+                                                 : Solver::Type::explicit_dynamics;
+        try {
+            c = with_solver(c, type);
+        } catch (const std::invalid_argument& e) {
+            std::fprintf(stderr, "--solver %s: %s\n", o.solver.c_str(), e.what());
+            return invalid_case;
+        }
+    }
+    if (!o.quiet) {
+        std::fprintf(stderr, "%s: %lld particles, %lld bonds, ", c.name.c_str(),
+                     static_cast<long long>(loaded.size.particles), static_cast<long long>(loaded.size.bonds));
+        if (c.solver.type == Solver::Type::explicit_dynamics)
+            std::fprintf(stderr, "dt %.4g s (stable %.4g s)\n", loaded.size.dt, loaded.size.stable_dt);
+        else
+            std::fprintf(stderr, "solver %s, increment %.4g m\n", to_string(c.solver.type), c.solver.increment);
+    }
 
     std::signal(SIGINT, on_sigint);
     Simulation sim(c, RunOptions{o.threads, 0.2});
@@ -109,6 +124,12 @@ int run_command(const RunCommandOptions& o) {
         }
     }
     if (!o.quiet) {
+        if (summary.solver == "implicit")
+            std::fprintf(stderr, "%lld increments, %lld Newton iterations, %lld linear iterations, %lld factorizations\n",
+                         static_cast<long long>(summary.iterations_per_increment.size()),
+                         static_cast<long long>(summary.newton_iterations),
+                         static_cast<long long>(summary.linear_iterations),
+                         static_cast<long long>(summary.factorizations));
         std::fprintf(stderr, "%s after %lld steps in %.2f s (%.3g bond evaluations/s)\n", j["status"].get<std::string>().c_str(),
                      static_cast<long long>(summary.steps), summary.wall_s, summary.bond_evaluations_per_s);
         for (const auto& os : summary.observables)

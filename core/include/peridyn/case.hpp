@@ -99,16 +99,23 @@ struct Stage {
 };
 
 struct Solver {
-    enum class Type { explicit_dynamics, adr } type = Type::explicit_dynamics;
+    enum class Type { explicit_dynamics, adr, implicit } type = Type::explicit_dynamics;
+    enum class Preconditioner { jacobi, cholesky, incomplete_cholesky };
     std::optional<double> dt;  // explicit: s
     double safety_factor = 0.8;
     bool fail_when_unstable = true;
     double rate_scale = 1;
     double damping = 0;         // 1/s
-    double increment = 0;       // adr: m per load increment
-    double tolerance = 1e-4;    // adr
+    double increment = 0;       // adr, implicit: m per load increment
+    double tolerance = 1e-4;    // adr (implicit: 1e-6)
     std::int64_t max_iterations = 200'000;  // adr, per increment
+    int max_newton_iterations = 30;         // implicit, per equilibrium solve
+    int max_cuts = 10;                      // implicit, halvings of one increment
+    Preconditioner preconditioner = Preconditioner::jacobi;  // implicit
 };
+
+// The solver's name in the case format ("explicit", "adr", "implicit").
+const char* to_string(Solver::Type t);
 
 struct Observable {
     std::string name;
@@ -182,6 +189,14 @@ CaseLoadResult load_case_file(const std::string& path, const CaseLimits& limits 
 const nlohmann::json& case_schema();
 
 const char* to_string(Component c);
+
+// The same case with another solver and that solver's defaults (the case's
+// own solver block when it already uses that type). The increment of adr and
+// implicit is s0 * spacing / 2: half the displacement that breaks a bond of
+// one spacing, so no increment takes a fresh bond from rest past s0.
+// Validated like any case; throws std::invalid_argument when the result is not valid.
+Case with_solver(const Case& c, Solver::Type type);
+nlohmann::json default_solver_block(const Case& c, Solver::Type type);
 
 // The case's derived PMB constants: s0 by its rule, c = 12 E / (pi delta^4).
 double critical_stretch(const Case& c);

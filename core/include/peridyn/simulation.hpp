@@ -26,11 +26,11 @@ struct StageProgress {
     int stage = 0;
     bool started = false;              // the stage's start values below are set
     std::int64_t stage_start_step = 0;
-    std::int64_t stage_increments = 0; // adr
+    std::int64_t stage_increments = 0; // adr, implicit
     double start_displacement = 0;     // for a displacement end condition
     double peak_force = 0;             // for a force_drop end condition
-    double max_reaction = 0;           // adr
-    std::int64_t load_increment = 0;   // adr, over the whole run
+    double max_reaction = 0;           // adr, implicit
+    std::int64_t load_increment = 0;   // adr, implicit: over the whole run
 };
 
 // Everything needed to continue a run exactly where it stood: the solver
@@ -58,6 +58,14 @@ struct ObservableSummary {
     double final_displacement_m = 0;
 };
 
+// Where the implicit solver's time went, s.
+struct ImplicitTiming {
+    double residual_s = 0;       // bond forces (residuals, line search) and bond breaking
+    double assembly_s = 0;       // the sparse tangent
+    double factorization_s = 0;  // preconditioner set-up
+    double linear_solve_s = 0;   // conjugate-gradient iterations
+};
+
 struct RunSummary {
     enum class Status { succeeded, cancelled, failed } status = Status::succeeded;
     std::string error;  // when failed
@@ -73,10 +81,14 @@ struct RunSummary {
     double bond_evaluations_per_s = 0;  // bonds (each counted once) x force evaluations / kernel_s
     int threads = 1;
     std::string integrator;
+    std::string solver;  // "explicit", "adr" or "implicit"
     double bytes_per_bond = 0;  // bond storage per bond, empty lanes included
     std::string thickness_treatment;  // e.g. "layers: 3 over 0.02 m, layer_spacing 0.00125 m"
     std::vector<ObservableSummary> observables;
-    std::vector<std::int64_t> iterations_per_increment;  // adr
+    std::vector<std::int64_t> iterations_per_increment;  // adr: relaxation, implicit: Newton iterations
+    // implicit
+    std::int64_t newton_iterations = 0, linear_iterations = 0, factorizations = 0, increment_cuts = 0;
+    ImplicitTiming timing;
     nlohmann::json to_json() const;
 };
 

@@ -1,0 +1,551 @@
+// Implicit quasi-static solver: each load increment solved for static
+// equilibrium of the free degrees of freedom by Newton's method.
+//   residual  R_i = V_i L_i = sum_j c w_ij V_i V_j (1/|xi| - 1/r) eta,   eta = y_j - y_i, r = |eta|
+//   tangent   K = -dR/du, per intact bond the 3x3 block
+//             B = c w V_i V_j [ (1/|xi| - 1/r) I + e e^T / r ],  e = eta / r
+//             at K_ii and K_jj, and -B at K_ij and K_ji. The first term is the
+//             geometric (initial-stress) stiffness, the second the material one.
+// The linear systems K du = R go to Eigen's conjugate gradient on the assembled
+// sparse tangent (free DOFs only, prescribed ones eliminated), preconditioned by
+// a sparse LDL^T factorization of an earlier tangent that is kept while it
+// works and refactored when the iterations grow (or by an incomplete Cholesky
+// factorization, or the diagonal). A backtracking line search on |R| guards
+// each Newton step; an increment whose Newton iterations stall restarts from
+// the last equilibrium at half the load step, up to max_cuts halvings.
+// As in adaptive dynamic relaxation, bonds break only at equilibrium: every
+// bond beyond s0 breaks, and the same load is solved again until an
+// equilibrium breaks nothing.
+//
+// Particles or fragments that lose their supports: the tangent (not the
+// residual) gets eps * mean(diag K) on its diagonal, eps = 1e-8. A particle
+// with no bond left, or a fragment's rigid motion, then has a small positive
+// stiffness instead of none, and since its residual is zero (no bond force on
+// a bare particle; pairwise forces sum to zero over a fragment) the Newton step
+// leaves it where it is. The equilibrium itself is unchanged: the term is
+// absent from the residual, so it only scales the step of the softest physical
+// modes by 1 / (1 + eps mean(diag) / stiffness).
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include <omp.h>
+
+#include "simulation_impl.hpp"
+
+namespace peridyn::detail {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using SpMat = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
+using ColMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+using Vec = Eigen::VectorXd;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Eigen's conjugate gradient calls solve(r) on its preconditioner; this one
+// applies whatever approximation the solver currently holds, so a factorization
+// can outlive many tangents.
+class HeldPreconditioner {
+public:
+    using StorageIndex = int;
+    enum { ColsAtCompileTime = Eigen::Dynamic, MaxColsAtCompileTime = Eigen::Dynamic };
+    HeldPreconditioner() = default;
+    template <class M>
+    explicit HeldPreconditioner(const M&) {}
+    template <class M>
+    HeldPreconditioner& analyzePattern(const M&) { return *this; }
+    template <class M>
+    HeldPreconditioner& factorize(const M&) { return *this; }
+    template <class M>
+    HeldPreconditioner& compute(const M&) { return *this; }
+    template <class Rhs>
+    Vec solve(const Rhs& b) const {
+        if (ldlt) return ldlt->solve(b);
+        if (ichol) return ichol->solve(b);
+        return inverse_diagonal.cwiseProduct(b);
+    }
+    Eigen::ComputationInfo info() { return Eigen::Success; }
+
+    const Eigen::SimplicialLDLT<ColMat, Eigen::Lower, Eigen::AMDOrdering<int>>* ldlt = nullptr;
+    const Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>>* ichol = nullptr;
+    Vec inverse_diagonal;
+};
+
+// The tangent over the free DOFs of a stage, on a pattern fixed by the initial
+// bonds (broken bonds keep their entries, as zeros).
+class Tangent {
+public:
+    explicit Tangent(const SimulationState& s) {
+        const std::int64_t n = s.body.size();
+        // Every particle's partners, both directions, sorted, itself included (bond -1).
+        std::vector<std::int64_t> count(n + 1, 1);
+        for (std::int64_t i = 0; i < n; ++i)
+            s.bonds.for_each_in_row(i, [&](std::int64_t, std::int32_t j) { ++count[i], ++count[j]; });
+        start_.assign(n + 1, 0);
+        for (std::int64_t i = 0; i < n; ++i) start_[i + 1] = start_[i] + count[i];
+        partner_.resize(start_[n]);
+        std::vector<std::int64_t> fill(start_.begin(), start_.end() - 1);
+        for (std::int64_t i = 0; i < n; ++i) {
+            partner_[fill[i]++] = {static_cast<std::int32_t>(i), -1};
+            s.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+                partner_[fill[i]++] = {j, b};
+                partner_[fill[j]++] = {static_cast<std::int32_t>(i), b};
+            });
+        }
+#pragma omp parallel for schedule(static) num_threads(s.force.threads())
+        for (std::int64_t i = 0; i < n; ++i)
+            std::sort(partner_.begin() + start_[i], partner_.begin() + start_[i + 1],
+                      [](const Partner& a, const Partner& b) { return a.j < b.j; });
+    }
+
+    // The free DOFs of the stage's prescribed set and the matrix pattern over them.
+    void set_free(const SimulationState& s) {
+        const std::int64_t ndof = static_cast<std::int64_t>(s.prescribed.size());
+        const std::int64_t n = ndof / 3;
+        free_index.assign(ndof, -1);
+        free_dof.clear();
+        for (std::int64_t d = 0; d < ndof; ++d)
+            if (!s.prescribed[d]) {
+                free_index[d] = static_cast<int>(free_dof.size());
+                free_dof.push_back(d);
+            }
+        const int rows = static_cast<int>(free_dof.size());
+        std::vector<int> free_in(n, 0);  // free components of each particle
+        for (std::int64_t i = 0; i < n; ++i)
+            for (int m = 0; m < 3; ++m) free_in[i] += s.prescribed[3 * i + m] ? 0 : 1;
+        K.resize(rows, rows);
+        std::vector<std::int64_t> row_start(rows + 1, 0);
+        for (int r = 0; r < rows; ++r) {
+            const std::int64_t i = free_dof[r] / 3;
+            std::int64_t c = 0;
+            for (std::int64_t k = start_[i]; k < start_[i + 1]; ++k) c += free_in[partner_[k].j];
+            row_start[r + 1] = row_start[r] + c;
+        }
+        K.resizeNonZeros(static_cast<Eigen::Index>(row_start[rows]));
+        int* outer = K.outerIndexPtr();
+        int* inner = K.innerIndexPtr();
+        diagonal_.assign(rows, 0);
+        for (int r = 0; r <= rows; ++r) outer[r] = static_cast<int>(row_start[r]);
+        for (int r = 0; r < rows; ++r) {
+            const std::int64_t i = free_dof[r] / 3;
+            std::int64_t pos = row_start[r];
+            for (std::int64_t k = start_[i]; k < start_[i + 1]; ++k) {
+                const std::int64_t j = partner_[k].j;
+                for (int m = 0; m < 3; ++m) {
+                    const int col = free_index[3 * j + m];
+                    if (col < 0) continue;
+                    if (col == r) diagonal_[r] = pos;
+                    inner[pos++] = col;
+                }
+            }
+        }
+    }
+
+    // Values at the current positions; returns the mean of the diagonal before regularization.
+    void assemble(const SimulationState& s, double regularization) {
+        const std::int64_t n = s.body.size();
+        const double c = s.force.micromodulus();
+        const double* y = s.position.data();
+        const double* V = s.body.volume.data();
+        double* value = K.valuePtr();
+        const int* outer = K.outerIndexPtr();
+        double diagonal_sum = 0;
+#pragma omp parallel num_threads(s.force.threads()) reduction(+ : diagonal_sum)
+        {
+            std::vector<double> block;  // 9 per partner of the row
+#pragma omp for schedule(dynamic, 64)
+            for (std::int64_t i = 0; i < n; ++i) {
+                const std::int64_t k0 = start_[i], k1 = start_[i + 1];
+                block.assign(9 * (k1 - k0), 0.0);
+                double* self = nullptr;
+                for (std::int64_t k = k0; k < k1; ++k) {
+                    double* B = &block[9 * (k - k0)];
+                    const auto [j, b] = partner_[k];
+                    if (b < 0) {
+                        self = B;
+                        continue;
+                    }
+                    const double w = s.bonds.weight_of(b, i, j);
+                    if (w == 0.0) continue;
+                    const double L = s.bonds.length0_of(b);
+                    double e[3], r2 = 0;
+                    for (int m = 0; m < 3; ++m) {
+                        e[m] = y[3 * j + m] - y[3 * i + m];
+                        r2 += e[m] * e[m];
+                    }
+                    const double r = std::sqrt(r2);
+                    const double g = c * w * V[i] * V[j];
+                    const double geometric = g * (1.0 / L - 1.0 / r), material = g / (r * r2);
+                    for (int a = 0; a < 3; ++a)
+                        for (int m = 0; m < 3; ++m) B[3 * a + m] = (a == m ? geometric : 0.0) + material * e[a] * e[m];
+                }
+                for (std::int64_t k = k0; k < k1; ++k) {
+                    if (partner_[k].bond < 0) continue;
+                    const double* B = &block[9 * (k - k0)];
+                    for (int q = 0; q < 9; ++q) self[q] += B[q];
+                }
+                for (int a = 0; a < 3; ++a) {
+                    const int r = free_index[3 * i + a];
+                    if (r < 0) continue;
+                    std::int64_t pos = outer[r];
+                    for (std::int64_t k = k0; k < k1; ++k) {
+                        const double* B = &block[9 * (k - k0)];
+                        const double sign = partner_[k].bond < 0 ? 1.0 : -1.0;
+                        const std::int64_t j = partner_[k].j;
+                        for (int m = 0; m < 3; ++m)
+                            if (free_index[3 * j + m] >= 0) value[pos++] = sign * B[3 * a + m];
+                    }
+                    diagonal_sum += self[3 * a + a];
+                }
+            }
+        }
+        const double shift = regularization * (K.rows() > 0 ? diagonal_sum / double(K.rows()) : 0.0);
+        for (std::int64_t pos : diagonal_) value[pos] += shift;
+    }
+
+    Vec diagonal() const {
+        Vec d(K.rows());
+        for (Eigen::Index r = 0; r < K.rows(); ++r) d[r] = K.valuePtr()[diagonal_[r]];
+        return d;
+    }
+
+    SpMat K;
+    std::vector<int> free_index;          // per DOF: its row, or -1 when prescribed
+    std::vector<std::int64_t> free_dof;   // per row: its DOF
+
+private:
+    struct Partner {
+        std::int32_t j;
+        std::int64_t bond;
+    };
+    std::vector<std::int64_t> start_;
+    std::vector<Partner> partner_;
+    std::vector<std::int64_t> diagonal_;  // per row: position of its diagonal entry
+};
+
+constexpr double regularization = 1e-8;
+// Refactor the held LDL^T once a solve needs more conjugate-gradient iterations than this.
+constexpr int refactor_iterations = 40;
+constexpr int max_linear_iterations = 2000;
+
+class ImplicitDriver {
+public:
+    ImplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary)
+        : s_(s), obs_(obs), sum_(summary), tangent_(s) {
+        Eigen::setNbThreads(s.force.threads());
+    }
+
+    void run() {
+        const auto& stages = s_.cs.stages;
+        start_ = Clock::now();
+        last_report_ = last_checkpoint_ = start_;
+        auto& sp = s_.progress;
+        for (; sp.stage < int(stages.size()); ++sp.stage, sp.started = false) {
+            const int si = sp.stage;
+            const Stage& st = stages[si];
+            s_.begin_stage(st);
+            tangent_.set_free(s_);
+            held_valid_ = false;
+            rate_valid_ = false;
+            double vmax = 0;
+            const std::vector<double> delta = s_.increment_displacement(vmax);
+            if (!sp.started) s_.start_quasi_static_stage(st);
+            if (st.end.type == EndCondition::Type::displacement && vmax == 0 && sp.start_displacement != st.end.value)
+                return fail("stage '" + st.name + "' waits for a displacement but drives nothing at a velocity");
+            bool done = false;
+            while (!done) {
+                if (sp.stage_increments >= st.max_steps)
+                    return fail("stage '" + st.name + "' reached max_steps (" + std::to_string(st.max_steps) +
+                                " increments) before its end condition");
+                ++sp.stage_increments;
+                ++sp.load_increment;
+                newton_in_increment_ = 0;
+                if (!load_increment(delta, si)) return;  // failed or cancelled
+                ++s_.step;
+                s_.iterations_per_increment.push_back(newton_in_increment_);
+
+                const double stage_fraction = s_.stage_fraction(st, sp.stage_increments, done);
+                auto p = s_.curve_point(si);
+                done |= s_.force_dropped(st, p);
+                s_.curve.push_back(p);
+                obs_.on_curve_point(p);
+                if (s_.cs.outputs.snapshot_every > 0 && sp.load_increment % s_.cs.outputs.snapshot_every == 0)
+                    obs_.on_snapshot(s_.snapshot(si));
+                last_fraction_ = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
+                if (!report(si, true)) return;
+                if (s_.options.checkpoint_interval_s > 0 && !done &&
+                    seconds_since(last_checkpoint_) >= s_.options.checkpoint_interval_s) {
+                    last_checkpoint_ = Clock::now();
+                    obs_.on_checkpoint(s_.checkpoint());
+                }
+            }
+            if (si == s_.options.stop_after_stage) {
+                ++sp.stage;
+                sp.started = false;
+                return;
+            }
+        }
+    }
+
+    // Equilibrium at the current prescribed set and displacements, no bond breaking.
+    bool equilibrate() {
+        tangent_.set_free(s_);
+        held_valid_ = false;
+        s_.compute_forces(false);
+        return newton();
+    }
+
+private:
+    // Applies one increment of the drives, in halves of it when Newton stalls.
+    bool load_increment(const std::vector<double>& delta, int si) {
+        const std::int64_t ndof = static_cast<std::int64_t>(delta.size());
+        double remaining = 1.0, step = 1.0;
+        int cuts = 0;
+        std::vector<double> equilibrium;
+        const auto& fd = tangent_.free_dof;
+        while (remaining > 1e-12) {
+            const double f = std::min(step, remaining);
+            equilibrium = s_.displacement;
+            for (std::int64_t d = 0; d < ndof; ++d) {
+                if (!s_.prescribed[d]) continue;
+                s_.displacement[d] += f * delta[d];
+                s_.position[d] = s_.body.reference[d] + s_.displacement[d];
+            }
+            // Secant predictor: the free DOFs move as they did over the last step that
+            // broke nothing (in the elastic range this leaves only the nonlinearity to solve).
+            if (rate_valid_)
+                for (std::size_t k = 0; k < fd.size(); ++k) {
+                    const std::int64_t d = fd[k];
+                    s_.displacement[d] += f * rate_[k];
+                    s_.position[d] = s_.body.reference[d] + s_.displacement[d];
+                }
+            const std::int64_t broken_before = s_.broken_bonds;
+            const int outcome = equilibrate_and_break(si);
+            if (outcome < 0) return false;  // cancelled
+            if (outcome == 0) {
+                if (++cuts > s_.cs.solver.max_cuts) {
+                    fail("increment " + std::to_string(s_.progress.load_increment) + " did not converge after " +
+                         std::to_string(s_.cs.solver.max_cuts) + " halvings of the load step");
+                    return false;
+                }
+                ++s_.increment_cuts;
+                s_.displacement = equilibrium;
+                for (std::size_t d = 0; d < s_.position.size(); ++d)
+                    s_.position[d] = s_.body.reference[d] + s_.displacement[d];
+                s_.compute_forces(false);
+                step *= 0.5;
+                rate_valid_ = false;
+                continue;
+            }
+            rate_valid_ = s_.broken_bonds == broken_before;
+            if (rate_valid_) {
+                rate_.resize(static_cast<Eigen::Index>(fd.size()));
+                for (std::size_t k = 0; k < fd.size(); ++k)
+                    rate_[k] = (s_.displacement[fd[k]] - equilibrium[fd[k]]) / f;
+            }
+            remaining -= f;
+        }
+        return true;
+    }
+
+    // Newton to equilibrium, then break what is over-stretched and solve again
+    // until nothing breaks. 1: equilibrium, 0: Newton stalled, -1: cancelled.
+    int equilibrate_and_break(int si) {
+        for (;;) {
+            if (!newton()) return 0;
+            const auto t = Clock::now();
+            const std::int64_t newly = s_.force.break_overstretched(s_.bonds, s_.position);
+            s_.timing.residual_s += seconds_since(t);
+            if (newly == 0) return 1;
+            s_.broken_bonds += newly;
+            if (!report(si, false)) return -1;
+        }
+    }
+
+    // The residual on free DOFs (N) and its norm; the reaction norm on prescribed DOFs.
+    double residual(Vec& R) {
+        const auto t = Clock::now();
+        s_.compute_forces(false);
+        s_.timing.residual_s += seconds_since(t);
+        const auto& fd = tangent_.free_dof;
+        R.resize(static_cast<Eigen::Index>(fd.size()));
+        for (std::size_t k = 0; k < fd.size(); ++k) R[k] = s_.force_density[fd[k]] * s_.body.volume[fd[k] / 3];
+        return R.norm();
+    }
+    double goal() {
+        double reaction = 0;
+        for (std::size_t d = 0; d < s_.prescribed.size(); ++d) {
+            if (!s_.prescribed[d]) continue;
+            const double f = s_.force_density[d] * s_.body.volume[d / 3];
+            reaction += f * f;
+        }
+        reaction = std::sqrt(reaction);
+        auto& sp = s_.progress;
+        sp.max_reaction = std::max(sp.max_reaction, reaction);
+        const double h = s_.cs.discretization.spacing;
+        const double floor = std::max(1e-9 * s_.cs.material.E * h * h, 1e-3 * sp.max_reaction);
+        return s_.cs.solver.tolerance * std::max(reaction, floor);
+    }
+
+    bool newton() {
+        Vec R, du, u0;
+        double norm = residual(R);
+        const auto& fd = tangent_.free_dof;
+        for (int it = 0;; ++it) {
+            const double target = goal();
+            if (norm <= target) return true;
+            if (it >= s_.cs.solver.max_newton_iterations || !std::isfinite(norm)) return false;
+            ++newton_in_increment_;
+            ++s_.newton_iterations;
+            auto t = Clock::now();
+            tangent_.assemble(s_, regularization);
+            s_.timing.assembly_s += seconds_since(t);
+            // Solve only as far as this step needs: a tenth of the way to the target.
+            const double tol = std::clamp(0.1 * target / norm, 1e-10, 1e-2);
+            du = solve(R, tol);
+            u0.resize(R.size());
+            for (std::size_t k = 0; k < fd.size(); ++k) u0[k] = s_.displacement[fd[k]];
+            // Backtracking line search on |R|.
+            double alpha = 1.0, best_alpha = 1.0, best = INFINITY;
+            Vec Rt;
+            for (int ls = 0; ls < 6; ++ls) {
+                move(u0, du, alpha);
+                const double nt = residual(Rt);
+                if (nt < best) best = nt, best_alpha = alpha;
+                if (nt <= (1 - 1e-4 * alpha) * norm) break;
+                alpha *= 0.5;
+            }
+            if (best_alpha != alpha) {
+                move(u0, du, best_alpha);
+                best = residual(Rt);
+            }
+            R.swap(Rt);
+            norm = best;
+        }
+    }
+
+    void move(const Vec& u0, const Vec& du, double alpha) {
+        const auto& fd = tangent_.free_dof;
+        for (std::size_t k = 0; k < fd.size(); ++k) {
+            const std::int64_t d = fd[k];
+            s_.displacement[d] = u0[k] + alpha * du[k];
+            s_.position[d] = s_.body.reference[d] + s_.displacement[d];
+        }
+    }
+
+    Vec solve(const Vec& R, double tol) {
+        const auto& K = tangent_.K;
+        const auto kind = s_.cs.solver.preconditioner;
+        auto t = Clock::now();
+        auto& P = cg_.preconditioner();
+        P.ldlt = nullptr, P.ichol = nullptr;
+        if (kind == Solver::Preconditioner::cholesky) {
+            if (!held_valid_) factorize();
+            P.ldlt = &ldlt_;
+        } else if (kind == Solver::Preconditioner::incomplete_cholesky) {
+            ichol_.compute(K);
+            ++s_.factorizations;
+            if (ichol_.info() == Eigen::Success) P.ichol = &ichol_;
+            else P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
+        } else {
+            P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
+        }
+        s_.timing.factorization_s += seconds_since(t);
+        t = Clock::now();
+        cg_.compute(K);
+        cg_.setTolerance(tol);
+        cg_.setMaxIterations(max_linear_iterations);
+        Vec du = cg_.solve(R);
+        std::int64_t iterations = cg_.iterations();
+        if (kind == Solver::Preconditioner::cholesky && iterations > refactor_iterations) {
+            // The held factorization no longer fits this tangent: refactor and solve again.
+            s_.linear_iterations += iterations;
+            s_.timing.linear_solve_s += seconds_since(t);
+            t = Clock::now();
+            factorize();
+            s_.timing.factorization_s += seconds_since(t);
+            t = Clock::now();
+            du = cg_.solveWithGuess(R, du);
+            iterations = cg_.iterations();
+        }
+        s_.linear_iterations += iterations;
+        s_.timing.linear_solve_s += seconds_since(t);
+        return du;
+    }
+
+    void factorize() {
+        const ColMat Kc = tangent_.K;
+        ldlt_.compute(Kc);
+        ++s_.factorizations;
+        held_valid_ = ldlt_.info() == Eigen::Success;
+        if (!held_valid_) throw std::runtime_error("the tangent's LDL^T factorization failed");
+    }
+
+    // Progress after an increment (always) or a bond-breaking round (at most every interval).
+    bool report(int si, bool increment_done) {
+        if (!increment_done && seconds_since(last_report_) < s_.options.progress_interval_s) return true;
+        last_report_ = Clock::now();
+        Progress p = s_.progress_report(si, last_fraction_, seconds_since(start_));
+        p.iterations_in_increment = newton_in_increment_;
+        obs_.on_progress(p);
+        if (obs_.cancel_requested()) {
+            sum_.status = RunSummary::Status::cancelled;
+            return false;
+        }
+        return true;
+    }
+
+    void fail(const std::string& why) {
+        sum_.status = RunSummary::Status::failed;
+        sum_.error = why;
+    }
+
+    SimulationState& s_;
+    RunObserver& obs_;
+    RunSummary& sum_;
+    Tangent tangent_;
+    Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper, HeldPreconditioner> cg_;
+    Eigen::SimplicialLDLT<ColMat, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt_;
+    Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>> ichol_;
+    bool held_valid_ = false;
+    Vec rate_;  // free DOFs' displacement per unit load step over the last step that broke nothing
+    bool rate_valid_ = false;
+    std::int64_t newton_in_increment_ = 0;
+    Clock::time_point start_, last_report_, last_checkpoint_;
+    double last_fraction_ = 0;
+};
+
+}  // namespace
+
+bool solve_equilibrium(SimulationState& s) {
+    RunObserver quiet;
+    RunSummary summary;
+    return ImplicitDriver(s, quiet, summary).equilibrate();
+}
+
+std::vector<double> dense_tangent(const SimulationState& s) {
+    Tangent t(s);
+    t.set_free(s);
+    t.assemble(s, 0.0);
+    const Eigen::Index n = t.K.rows();
+    std::vector<double> dense(static_cast<std::size_t>(n * n), 0.0);
+    for (Eigen::Index r = 0; r < n; ++r)
+        for (SpMat::InnerIterator it(t.K, r); it; ++it) dense[r * n + it.col()] = it.value();
+    return dense;
+}
+
+void run_implicit(SimulationState& s, RunObserver& observer, RunSummary& summary) {
+    try {
+        ImplicitDriver(s, observer, summary).run();
+    } catch (const std::exception& e) {
+        summary.status = RunSummary::Status::failed;
+        summary.error = e.what();
+    }
+}
+
+}  // namespace peridyn::detail

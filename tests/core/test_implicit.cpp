@@ -178,7 +178,7 @@ TEST(Implicit, AgreesWithAdrThroughFracture) {
                     r.peak_u, (long long)r.broken, summary.kernel_s);
         return r;
     };
-    const double increment = 1e-5;
+    const double increment = 2e-5;
     const Result adr = run({{"type", "adr"}, {"increment", increment}, {"tolerance", 1e-6}, {"max_iterations", 200000}});
     const Result imp = run(implicit_solver(increment));
     ASSERT_GT(adr.broken, 0);

@@ -165,7 +165,7 @@ TEST(Implicit, AgreesWithAdrThroughFracture) {
         json d = doc;
         d["solver"] = solver;
         const Case cs = test::load_valid(d);
-        Simulation sim(cs, RunOptions{2});
+        Simulation sim(cs, RunOptions{1});
         RunObserver quiet;
         const auto summary = sim.run(quiet);
         EXPECT_EQ(summary.status, RunSummary::Status::succeeded) << summary.error;

@@ -30,9 +30,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <memory>
-
-#include <omp.h>
+#include <stdexcept>
 
 #include "simulation_impl.hpp"
 
@@ -146,7 +144,7 @@ public:
         }
     }
 
-    // Values at the current positions; returns the mean of the diagonal before regularization.
+    // Values at the current positions, plus `regularization` x the mean diagonal on the diagonal.
     void assemble(const SimulationState& s, double regularization) {
         const std::int64_t n = s.body.size();
         const double c = s.force.micromodulus();

@@ -156,6 +156,9 @@ Case read_case(const json& d) {
             st.end.observable = e["observable"];
             st.end.fraction = e["fraction"];
         }
+        if (s.contains("end_on_separation"))
+            st.end_on_separation = {s["end_on_separation"][0].get<std::string>(),
+                                    s["end_on_separation"][1].get<std::string>()};
         c.stages.push_back(st);
     }
 
@@ -167,6 +170,7 @@ Case read_case(const json& d) {
         c.solver.fail_when_unstable = sv.value("on_unstable", "error") == "error";
         c.solver.rate_scale = sv.value("rate_scale", 1.0);
         c.solver.damping = sv.value("damping", 0.0);
+        if (sv.value("integrator", "velocity_verlet") == "study") c.solver.integrator = Solver::Integrator::study;
     } else {
         c.solver.type = Solver::Type::adr;
         c.solver.increment = sv["increment"];
@@ -185,6 +189,18 @@ Case read_case(const json& d) {
     return c;
 }
 
+// What is valid but changes the model's meaning, said once by validate and run.
+std::vector<CaseError> structure_warnings(const Case& c) {
+    std::vector<CaseError> warnings;
+    const auto& disc = c.discretization;
+    if (disc.layered && disc.layer_spacing > disc.horizon && disc.layers > 1)
+        warnings.push_back({"/discretization/thickness/layer_spacing",
+                            "layer spacing " + fmt(disc.layer_spacing) + " m exceeds the horizon " +
+                                fmt(disc.horizon) + " m: the layers share no bond (" + std::to_string(disc.layers) +
+                                " separate sheets, each of volume h*h*t/layers per particle)"});
+    return warnings;
+}
+
 // Checks that need no particles.
 void check_structure(const Case& c, std::vector<CaseError>& errors) {
     const auto& disc = c.discretization;
@@ -193,10 +209,6 @@ void check_structure(const Case& c, std::vector<CaseError>& errors) {
     if (disc.horizon < disc.spacing)
         errors.push_back({horizon_path, "horizon " + fmt(disc.horizon) + " m is smaller than the spacing " +
                                             fmt(disc.spacing) + " m: particles would have no neighbours"});
-    if (disc.layered && disc.layer_spacing > disc.horizon && disc.layers > 1)
-        errors.push_back({"/discretization/thickness/layer_spacing",
-                          "layer spacing " + fmt(disc.layer_spacing) + " m exceeds the horizon " + fmt(disc.horizon) +
-                              " m: the layers would not bond to each other"});
     const auto& g = c.geometry;
     if (g.shape == Geometry::Shape::box) {
         for (int k = 0; k < 3; ++k)
@@ -267,6 +279,9 @@ void check_structure(const Case& c, std::vector<CaseError>& errors) {
                 errors.push_back({dp + "/velocity", "is only meaningful with mode 'velocity'"});
         }
         if (st.end.type == EndCondition::Type::displacement) need_region(st.end.region, base + "/end/region");
+        for (int k = 0; k < 2; ++k)
+            if (!st.end_on_separation[k].empty())
+                need_region(st.end_on_separation[k], base + "/end_on_separation/" + std::to_string(k));
         if (st.end.type == EndCondition::Type::force_drop && !observable_names.count(st.end.observable))
             errors.push_back({base + "/end/observable", "names observable '" + st.end.observable + "', which is not defined"});
         if (st.end.type == EndCondition::Type::steps && st.end.steps > st.max_steps)
@@ -377,6 +392,7 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
     Case c = read_case(document);
     check_structure(c, result.errors);
     if (!result.errors.empty()) return result;
+    c.warnings = structure_warnings(c);
 
     // Size before allocation, and before counting: counting visits every site of the
     // bounding grid, so a tiny spacing must be refused from the extents alone.

@@ -39,6 +39,9 @@ nlohmann::json RunSummary::to_json() const {
     j["integrator"] = integrator;
     j["contact"] = false;  // no short-range contact pass: bonds only
     j["thickness_treatment"] = thickness_treatment;
+    j["warnings"] = nlohmann::json::array();
+    for (const auto& w : warnings) j["warnings"].push_back({{"path", w.path}, {"message", w.message}});
+    if (!separated_stages.empty()) j["separated_stages"] = separated_stages;
     j["observables"] = nlohmann::json::array();
     for (const auto& o : observables) {
         j["observables"].push_back({{"name", o.name},
@@ -155,36 +158,72 @@ double SimulationState::reaction_force(const std::string& region, Component k) c
 }
 
 void SimulationState::velocity_verlet_step() {
-    const std::int64_t ndof = static_cast<std::int64_t>(displacement.size());
+    const Dofs a = dofs();
     const double h = dt, half = 0.5 * dt;
     const double inv_rho = 1.0 / cs.material.density;
     const double gamma = cs.solver.damping;
-    double* u = displacement.data();
-    double* v = velocity.data();
-    double* x = position.data();
-    const double* X = body.reference.data();
-    const double* L = force_density.data();
-    const unsigned char* fixed = prescribed.data();
-    const double* vp = prescribed_velocity.data();
     const int threads = force.threads();
     // Half kick with the forces of the current configuration, then drift.
 #pragma omp parallel for schedule(static) num_threads(threads)
-    for (std::int64_t d = 0; d < ndof; ++d) {
-        if (fixed[d]) {
-            v[d] = vp[d];
+    for (std::int64_t d = 0; d < a.n; ++d) {
+        if (a.fixed[d]) {
+            a.v[d] = a.vp[d];
         } else {
-            v[d] += half * (L[d] * inv_rho - gamma * v[d]);
+            a.v[d] += half * (a.L[d] * inv_rho - gamma * a.v[d]);
         }
-        u[d] += h * v[d];
-        x[d] = X[d] + u[d];
+        a.u[d] += h * a.v[d];
+        a.x[d] = a.X[d] + a.u[d];
     }
     compute_forces();
 #pragma omp parallel for schedule(static) num_threads(threads)
-    for (std::int64_t d = 0; d < ndof; ++d) {
-        if (!fixed[d]) v[d] += half * (L[d] * inv_rho - gamma * v[d]);
+    for (std::int64_t d = 0; d < a.n; ++d) {
+        if (!a.fixed[d]) a.v[d] += half * (a.L[d] * inv_rho - gamma * a.v[d]);
     }
     ++step;
     time += dt;
+}
+
+void SimulationState::study_step() {
+    // v(t) = v(t - dt) + a(t - dt) dt; u(t) = u(t - dt) + (v(t) + v(t - dt)) dt / 2, with a from the
+    // forces of the configuration at t - dt (already in force_density).
+    const Dofs a = dofs();
+    const double h = dt, inv_rho = 1.0 / cs.material.density, gamma = cs.solver.damping;
+#pragma omp parallel for schedule(static) num_threads(force.threads())
+    for (std::int64_t d = 0; d < a.n; ++d) {
+        const double v_old = a.v[d];
+        a.v[d] = a.fixed[d] ? a.vp[d] : v_old + h * (a.L[d] * inv_rho - gamma * v_old);
+        a.u[d] += 0.5 * h * (v_old + a.v[d]);
+        a.x[d] = a.X[d] + a.u[d];
+    }
+    compute_forces();
+    ++step;
+    time += dt;
+}
+
+SimulationState::Dofs SimulationState::dofs() {
+    return {static_cast<std::int64_t>(displacement.size()), displacement.data(), velocity.data(), position.data(),
+            body.reference.data(), force_density.data(), prescribed_velocity.data(), prescribed.data()};
+}
+
+bool SimulationState::regions_separated(const std::string& a, const std::string& b) const {
+    const std::int64_t n = body.size();
+    std::vector<std::int32_t> parent(n);
+    for (std::int64_t i = 0; i < n; ++i) parent[i] = static_cast<std::int32_t>(i);
+    auto root = [&](std::int32_t i) {
+        while (parent[i] != i) i = parent[i] = parent[parent[i]];
+        return i;
+    };
+    for (std::int64_t i = 0; i < n; ++i)
+        bonds.for_each_in_row(i, [&](std::int64_t k, std::int32_t j) {
+            if (bonds.weight[k] == 0.0f) return;
+            const std::int32_t ri = root(static_cast<std::int32_t>(i)), rj = root(j);
+            if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj);
+        });
+    std::vector<unsigned char> in_a(n, 0);
+    for (std::int32_t i : regions.at(a)) in_a[root(i)] = 1;
+    for (std::int32_t j : regions.at(b))
+        if (in_a[root(j)]) return false;
+    return true;
 }
 
 CurvePoint SimulationState::curve_point(int stage_index) const {
@@ -303,7 +342,10 @@ public:
                          ") before its end condition");
                     return;
                 }
-                s_.velocity_verlet_step();
+                if (s_.cs.solver.integrator == Solver::Integrator::study)
+                    s_.study_step();
+                else
+                    s_.velocity_verlet_step();
                 const std::int64_t ks = k + 1;
                 const double stage_fraction = s_.stage_fraction(st, ks, done);
                 const bool curve_due = ks % s_.cs.outputs.curve_every == 0 || done;
@@ -317,6 +359,15 @@ public:
                         }
                     }
                     done |= s_.force_dropped(st, p);
+                    // Connectivity changes only where bonds broke: check every 10 curve points.
+                    if (!done && !st.end_on_separation[0].empty() && (ks / s_.cs.outputs.curve_every) % 10 == 0 &&
+                        s_.broken_bonds > checked_broken_) {
+                        checked_broken_ = s_.broken_bonds;
+                        if (s_.regions_separated(st.end_on_separation[0], st.end_on_separation[1])) {
+                            done = true;
+                            sum_.separated_stages.push_back(si);
+                        }
+                    }
                     record(p);
                 }
                 if (s_.cs.outputs.snapshot_every > 0 && s_.step % s_.cs.outputs.snapshot_every == 0)
@@ -353,6 +404,7 @@ private:
         s_.curve.push_back(p);
         obs_.on_curve_point(p);
     }
+    std::int64_t checked_broken_ = -1;  // broken bonds at the last separation check
     void fail(const std::string& why) {
         sum_.status = RunSummary::Status::failed;
         sum_.error = why;
@@ -488,7 +540,13 @@ RunSummary Simulation::run(RunObserver& observer) {
     summary.threads = s.force.threads();
     summary.thickness_treatment = detail::thickness_text(s.cs);
     summary.integrator = s.cs.solver.type == Solver::Type::adr ? "adaptive dynamic relaxation (Kilic & Madenci 2010)"
-                                                               : "velocity Verlet";
+                         : s.cs.solver.integrator == Solver::Integrator::study
+                             ? "the study's scheme (v += a dt, u += (v_old + v_new) dt / 2)"
+                             : "velocity Verlet";
+    for (const auto& w : s.cs.warnings) {
+        summary.warnings.push_back(w);
+        observer.on_message(w.to_string());
+    }
     if (s.dt > s.stable_dt) {
         observer.on_message("time step " + std::to_string(s.dt) + " s exceeds the stability bound " +
                             std::to_string(s.stable_dt) + " s");

@@ -38,6 +38,17 @@ struct SimulationState {
     void compute_forces(bool breaking = true);
     void begin_stage(const Stage& stage);
     void velocity_verlet_step();
+    void study_step();  // the study's scheme, Solver::Integrator::study
+    // The explicit integrators' view of the per-degree-of-freedom arrays.
+    struct Dofs {
+        std::int64_t n;
+        double *u, *v, *x;
+        const double *X, *L, *vp;
+        const unsigned char* fixed;
+    };
+    Dofs dofs();
+    // True when no chain of intact bonds joins any particle of region a to one of region b.
+    bool regions_separated(const std::string& a, const std::string& b) const;
     void apply_surface_correction();
     double mean_displacement(const std::string& region, Component k) const;
     double reaction_force(const std::string& region, Component k) const;

@@ -106,6 +106,7 @@ TEST(CaseCorpus, ValidCasesUseEveryOption) {
             for (const auto& dr : s.value("drives", json::array()))
                 seen.insert("drive:" + dr["mode"].get<std::string>());
             seen.insert("end:" + s["end"]["type"].get<std::string>());
+            if (s.contains("end_on_separation")) seen.insert("stage:end_on_separation");
         }
         const auto& sv = d["solver"];
         for (const auto& [k, v] : sv.items())
@@ -152,6 +153,8 @@ TEST(CaseCorpus, ValidCasesUseEveryOption) {
                              "solver:explicit.on_unstable",
                              "solver:explicit.rate_scale",
                              "solver:explicit.damping",
+                             "solver:explicit.integrator",
+                             "stage:end_on_separation",
                              "solver:adr.increment",
                              "solver:adr.tolerance",
                              "solver:adr.max_iterations",

@@ -232,4 +232,25 @@ TEST(ValidateCli, EveryErrorIsPrinted) {
     EXPECT_NE(r.err.find("3 errors"), std::string::npos) << r.err;
 }
 
+TEST(ValidateCli, UnbondedLayersAreValidWithAWarning) {
+    // Layers 4 mm apart with a 3 mm horizon: accepted, the warning printed and listed.
+    const auto file = (proto_dir() / "examples/valid/cylinder-z-unbonded-layers.json").string();
+    const auto plain = run_cli({"validate", file});
+    EXPECT_EQ(plain.exit_code, 0) << plain.err;
+    EXPECT_NE(plain.out.find("valid (with warnings)"), std::string::npos) << plain.out;
+    EXPECT_NE(plain.err.find("warning: /discretization/thickness/layer_spacing: "),
+              std::string::npos)
+        << plain.err;
+    const auto j = json::parse(run_cli({"validate", file, "--json"}).out);
+    EXPECT_EQ(j.at("valid"), true);
+    ASSERT_EQ(j.at("warnings").size(), 1u) << j.dump();
+    EXPECT_EQ(j["warnings"][0].at("path"), "/discretization/thickness/layer_spacing");
+    EXPECT_NE(j["warnings"][0].at("message").get<std::string>().find("share no bond"),
+              std::string::npos);
+    // The bonded layers of the same disc: an empty list.
+    const auto bonded = run_cli(
+        {"validate", (proto_dir() / "examples/valid/cylinder-z-layers.json").string(), "--json"});
+    EXPECT_TRUE(json::parse(bonded.out).at("warnings").empty()) << bonded.out;
+}
+
 }  // namespace

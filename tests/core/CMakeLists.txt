@@ -11,7 +11,8 @@ set(core_test_sources
     test_output.cpp
     test_rate_independence.cpp
     test_checkpoint.cpp
-    test_crack_path.cpp)
+    test_crack_path.cpp
+    test_unbonded_layers.cpp)
 
 add_executable(peridyn_core_tests ${core_test_sources})
 target_link_libraries(peridyn_core_tests PRIVATE peridyn::core GTest::gtest_main)

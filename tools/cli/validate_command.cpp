@@ -35,10 +35,13 @@ int validate_command(const ValidateOptions& o) {
                             {"critical_stretch", critical_stretch(c)},
                             {"micromodulus", micromodulus(c)},
                             // With the surface correction the run rescales bonds and recomputes both.
-                            {"dt_recomputed_by_run", c.discretization.surface_correction}};
+                            {"dt_recomputed_by_run", c.discretization.surface_correction},
+                            {"warnings", nlohmann::json::array()}};
+        for (const auto& w : c.warnings) j["warnings"].push_back({{"path", w.path}, {"message", w.message}});
         std::printf("%s\n", j.dump(2).c_str());
     } else {
-        std::printf("%s: valid\n", o.case_path.c_str());
+        std::printf("%s: valid%s\n", o.case_path.c_str(), c.warnings.empty() ? "" : " (with warnings)");
+        for (const auto& w : c.warnings) std::fprintf(stderr, "warning: %s\n", w.to_string().c_str());
         std::printf("  particles       %lld\n", static_cast<long long>(s.particles));
         std::printf("  bonds           %lld (each counted once)\n", static_cast<long long>(s.bonds));
         std::printf("  memory          %.1f MiB (estimate)\n", s.memory_bytes / 1048576.0);

@@ -96,6 +96,8 @@ struct Stage {
     std::vector<Drive> drives;
     EndCondition end;
     std::int64_t max_steps = 10'000'000;
+    // Also ends once no chain of intact bonds joins these two regions (empty: not checked).
+    std::array<std::string, 2> end_on_separation;
 };
 
 struct Solver {
@@ -105,6 +107,8 @@ struct Solver {
     bool fail_when_unstable = true;
     double rate_scale = 1;
     double damping = 0;         // 1/s
+    // explicit: velocity Verlet, or the study's scheme (v += a(t) dt, u += (v_old + v_new) dt / 2).
+    enum class Integrator { velocity_verlet, study } integrator = Integrator::velocity_verlet;
     double increment = 0;       // adr: m per load increment
     double tolerance = 1e-4;    // adr
     std::int64_t max_iterations = 200'000;  // adr, per increment
@@ -125,6 +129,13 @@ struct Outputs {
     bool volume_weighted_damage = false;
 };
 
+// One problem with a case document: where (a JSON Pointer) and what.
+struct CaseError {
+    std::string path;     // e.g. "/material/E"
+    std::string message;  // e.g. "must be > 0, got -1"
+    std::string to_string() const { return (path.empty() ? std::string("/") : path) + ": " + message; }
+};
+
 struct Case {
     std::string name;
     std::string description;
@@ -139,13 +150,8 @@ struct Case {
     Solver solver;
     Outputs outputs;
     nlohmann::json source;  // the document as given
-};
-
-// One problem with a case document: where (a JSON Pointer) and what.
-struct CaseError {
-    std::string path;     // e.g. "/material/E"
-    std::string message;  // e.g. "must be > 0, got -1"
-    std::string to_string() const { return (path.empty() ? std::string("/") : path) + ": " + message; }
+    // What is valid but probably not meant (e.g. layers too far apart to bond); same form as errors.
+    std::vector<CaseError> warnings;
 };
 
 struct CaseLimits {

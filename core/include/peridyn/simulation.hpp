@@ -77,6 +77,8 @@ struct RunSummary {
     std::string thickness_treatment;  // e.g. "layers: 3 over 0.02 m, layer_spacing 0.00125 m"
     std::vector<ObservableSummary> observables;
     std::vector<std::int64_t> iterations_per_increment;  // adr
+    std::vector<CaseError> warnings;                      // the case's (Case::warnings)
+    std::vector<int> separated_stages;  // stages that ended on end_on_separation (explicit)
     nlohmann::json to_json() const;
 };
 

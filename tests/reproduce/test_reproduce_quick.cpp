@@ -44,11 +44,13 @@ using Rows = std::vector<std::map<std::string, std::string>>;
 
 // A study file's first rows are the main runs and must carry the main table's
 // figures exactly: rows[k][col] == main[k][col] for every main row k.
-void expect_main_rows(const Rows& rows, const Rows& main, std::initializer_list<const char*> columns) {
+void expect_main_rows(const Rows& rows, const Rows& main,
+                      std::initializer_list<const char*> columns) {
     ASSERT_GE(rows.size(), main.size());
     for (std::size_t k = 0; k < main.size(); ++k)
         for (const char* col : columns)
-            EXPECT_DOUBLE_EQ(std::stod(rows[k].at(col)), std::stod(main[k].at(col))) << col << ", row " << k;
+            EXPECT_DOUBLE_EQ(std::stod(rows[k].at(col)), std::stod(main[k].at(col)))
+                << col << ", row " << k;
 }
 
 TEST(ReproduceQuick, Table1HasTheDocumentedColumnsAndTheStudysRows) {
@@ -78,7 +80,8 @@ TEST(ReproduceQuick, RateStudyRepeatsTable1AtTheMainRateAndAddsTheOtherRate) {
         EXPECT_GT(std::stod(rows[k].at("steps")), 0);
     }
     // The main rate's rows are the main runs, so they match Table 1 exactly.
-    expect_main_rows(rows, table, {"delta_x_stage1_mm", "delta_x_at_max_mm", "max_fx_N", "rel_diff"});
+    expect_main_rows(rows, table,
+                     {"delta_x_stage1_mm", "delta_x_at_max_mm", "max_fx_N", "rel_diff"});
     // Ten times the rate is a separate run: about a tenth of the steps.
     for (int k = 0; k < 4; ++k) {
         const double ratio = std::stod(rows[k + 4].at("steps")) / std::stod(rows[k].at("steps"));
@@ -166,6 +169,61 @@ TEST(ReproduceQuick, ReportAndPlotsAreWritten) {
     EXPECT_NE(ss.str().find("LEFM"), std::string::npos);
     EXPECT_NE(ss.str().find("Loading-rate study"), std::string::npos);
     EXPECT_NE(ss.str().find("Thickness study"), std::string::npos);
+}
+
+TEST(ReproduceQuick, ThroughThicknessTearingRunsToSeparationOr120mm) {
+    // Every z case stops when no chain of intact bonds joins the supports, or at Delta_z = 120 mm;
+    // the zones are never empty and ordered.
+    for (const char* file : {"/tear-z.csv", "/tear-z-literal.csv"}) {
+        const auto rows = read_csv(out + file);
+        ASSERT_FALSE(rows.empty()) << file;
+        for (const auto& r : rows) {
+            for (const char* col : {"max_fz_N", "delta_z_at_max_mm", "fz_at_20mm_N",
+                                    "no_crack_until_dz_mm", "separation_dz_mm", "separated"})
+                ASSERT_TRUE(r.count(col) && !r.at(col).empty()) << file << ": " << col;
+            const double no_crack = std::stod(r.at("no_crack_until_dz_mm")),
+                         sep = std::stod(r.at("separation_dz_mm"));
+            EXPECT_GE(no_crack, 0) << file;
+            EXPECT_LE(no_crack, sep) << file;
+            EXPECT_LE(sep, 120.0 + 1e-6) << file;
+            if (r.at("separated") == "0")
+                EXPECT_NEAR(sep, 120.0, 0.05)
+                    << file << ": a run that never separates ends at 120 mm";
+            else
+                EXPECT_EQ(r.at("separated"), "1") << file;
+        }
+    }
+}
+
+TEST(ReproduceQuick, LiteralVariantHasUnbondedLayersAndItsOwnTables) {
+    // The run asks for --variants literal --variant-only tear-z-dy0.
+    const auto main = read_csv(out + "/tear-z.csv");
+    const auto lit = read_csv(out + "/tear-z-literal.csv");
+    ASSERT_EQ(lit.size(), 1u);
+    ASSERT_GE(main.size(), 1u);
+    std::ifstream vin(out + "/validation-literal.json");
+    ASSERT_TRUE(vin.good());
+    const auto v = nlohmann::json::parse(vin);
+    EXPECT_TRUE(v.contains("tear-z-dy0"));
+    // The literal run's summary records the layers' warning; the main run's has none.
+    std::ifstream sl(out + "/curves/literal/tear-z-dy0.summary.json"),
+        sm(out + "/curves/tear-z-dy0.summary.json");
+    const auto jl = nlohmann::json::parse(sl), jm = nlohmann::json::parse(sm);
+    ASSERT_EQ(jl.at("warnings").size(), 1u);
+    EXPECT_EQ(jl["warnings"][0].at("path"), "/discretization/thickness/layer_spacing");
+    EXPECT_TRUE(jm.at("warnings").empty());
+    EXPECT_LT(jl.at("bonds").get<double>(),
+              jm.at("bonds").get<double>());  // no bond between the layers
+    // Unbonded sheets driven in z only bend out of their plane: bonds stretch at second order in
+    // the out-of-plane slope, so the first bond breaks far later than in the bonded layers (quick
+    // run measured 45 mm against 6 mm).
+    EXPECT_GT(std::stod(lit[0].at("no_crack_until_dz_mm")),
+              2 * std::stod(main[0].at("no_crack_until_dz_mm")));
+    std::ifstream report(out + "/report.md");
+    std::stringstream ss;
+    ss << report.rdbuf();
+    EXPECT_NE(ss.str().find("The study as written"), std::string::npos);
+    EXPECT_NE(ss.str().find("docs/model.md"), std::string::npos);
 }
 
 }  // namespace

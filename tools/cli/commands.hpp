@@ -37,6 +37,11 @@ struct ReproduceOptions {
     // Thickness study: the through-thickness tearing cases again with a true
     // 3D lattice through the thickness.
     bool thickness_study = false;
+    // Variants of every case run beside the main runs: "literal" (the study as written).
+    std::vector<std::string> variants;
+    std::vector<std::string> variant_only;  // non-empty: the variants run only these cases
+    // Runs side by side (each on `threads` threads).
+    int jobs = 1;
 };
 int reproduce_command(const ReproduceOptions& o);
 

@@ -57,6 +57,22 @@ int main(int argc, char** argv) {
                 return {};
             },
             "SCALE"));
+    reproduce
+        ->add_option("--jobs", po.jobs,
+                     "Runs side by side, each on --threads threads (on a shared machine prefer "
+                     "--jobs 2 --threads 1 to one run on 2 threads)")
+        ->check(CLI::Range(1, 64))
+        ->capture_default_str();
+    reproduce
+        ->add_option("--variants", po.variants,
+                     "Also run these variants of every case (comma-separated): 'literal', the "
+                     "study as written (unbonded layers, its loading rate and time step)")
+        ->delimiter(',')
+        ->check(CLI::IsMember({"literal"}));
+    reproduce
+        ->add_option("--variant-only", po.variant_only,
+                     "Run the variants only on these cases (names)")
+        ->delimiter(',');
     reproduce->add_flag(
         "--thickness-study", po.thickness_study,
         "Also run the through-thickness tearing cases with a true 3D lattice through the thickness "

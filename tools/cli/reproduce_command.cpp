@@ -819,7 +819,7 @@ std::string likely_reasons(const std::vector<Variant>& variants, const std::stri
         const double dpeak = v["mode1"]["displacement_at_peak_mm"];
         md << "- **Pre-bending cracks the specimen.** The mode-I peak comes at " << fixed(dpeak, 2)
            << " mm of apex travel in the main run"
-           << (dpeak < 3 ? ", below the pre-bend of Delta_y = 3 mm" : "") << "; max F_x falls by "
+           << (dpeak < 3 ? ", below the pre-bend of Delta_y = 3 mm" : "") << "; max F_x changes by "
            << fixed(100 * (main.max_fx[3] - main.max_fx[0]) / main.max_fx[0], 1)
            << "% from Delta_y = 0 to 3 mm (study -16.7%).\n";
     }

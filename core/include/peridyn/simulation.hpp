@@ -90,6 +90,8 @@ struct RunSummary {
     // implicit
     std::int64_t newton_iterations = 0, linear_iterations = 0, factorizations = 0, increment_cuts = 0;
     ImplicitTiming timing;
+    std::vector<CaseError> warnings;    // the case's (Case::warnings)
+    std::vector<int> separated_stages;  // stages that ended on end_on_separation (explicit)
     nlohmann::json to_json() const;
 };
 

@@ -225,7 +225,7 @@ bool SimulationState::regions_separated(const std::string& a, const std::string&
     };
     for (std::int64_t i = 0; i < n; ++i)
         bonds.for_each_in_row(i, [&](std::int64_t k, std::int32_t j) {
-            if (bonds.weight[k] == 0.0f) return;
+            if (!bonds.intact(k)) return;
             const std::int32_t ri = root(static_cast<std::int32_t>(i)), rj = root(j);
             if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj);
         });

@@ -37,8 +37,9 @@ std::vector<double> uniaxial_energy_density(const detail::SimulationState& st, d
         st.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             double r2 = 0;
             for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
-            const double s = (std::sqrt(r2) - st.bonds.length0[b]) / st.bonds.length0[b];
-            const double e = 0.25 * c * s * s * st.bonds.length0[b] * st.bonds.weight[b];
+            const double L = st.bonds.length0_of(b);
+            const double s = (std::sqrt(r2) - L) / L;
+            const double e = 0.25 * c * s * s * L * st.bonds.weight_of(b, i, j);
             W[i] += e * st.body.volume[j];
             W[j] += e * st.body.volume[i];
         });

@@ -367,7 +367,9 @@ class Generator:
             name, doc = self.base()
             try:
                 what, doc = mutation(doc)
-            except (IndexError, ValueError):  # nothing of the kind to mutate in this base
+            except (IndexError, ValueError, KeyError, AttributeError, TypeError):
+                # nothing of the kind to mutate in this base, or an earlier step of a
+                # combination changed the type of what a later step mutates
                 continue
             text = self.dump(doc)
             if text in seen:

@@ -25,6 +25,21 @@ endif()
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# CHOLMOD (Debian libsuitesparse-dev, with libopenblas-dev for its supernodal
+# BLAS): the implicit solver's supernodal Cholesky. Optional: without it the
+# implicit solver keeps its conjugate-gradient preconditioners.
+option(PERIDYN_WITH_CHOLMOD "Use CHOLMOD for the implicit solver when it is installed" ON)
+if(PERIDYN_WITH_CHOLMOD)
+  find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse)
+  find_library(CHOLMOD_LIBRARY cholmod)
+  if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY)
+    message(STATUS "CHOLMOD: ${CHOLMOD_LIBRARY} (implicit solver: supernodal Cholesky available)")
+    set(PERIDYN_HAVE_CHOLMOD ON)
+  else()
+    message(STATUS "CHOLMOD not found (install libsuitesparse-dev): the implicit solver's "
+                   "supernodal_cholesky preconditioner is unavailable; 'auto' means jacobi in this build")
+  endif()
+endif()
 
 set(PERIDYN_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
 set(PERIDYN_WEB_DIR ${CMAKE_CURRENT_SOURCE_DIR}/web)

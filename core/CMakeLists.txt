@@ -30,6 +30,11 @@ target_include_directories(peridyn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(peridyn_core PUBLIC nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX
                                    PRIVATE Eigen3::Eigen)
+if(PERIDYN_HAVE_CHOLMOD)
+  target_include_directories(peridyn_core PRIVATE ${CHOLMOD_INCLUDE_DIR})
+  target_link_libraries(peridyn_core PRIVATE ${CHOLMOD_LIBRARY})
+  target_compile_definitions(peridyn_core PRIVATE PERIDYN_HAVE_CHOLMOD=1)
+endif()
 # GCC 12 reports -Wmaybe-uninitialized inside its own avx512fintrin.h when it
 # inlines Eigen's AVX-512 packet code (a known false positive of that header).
 set_source_files_properties(src/implicit.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

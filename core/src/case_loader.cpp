@@ -185,10 +185,13 @@ Case read_case(const json& d) {
         c.solver.tolerance = sv.value("tolerance", 1e-6);
         c.solver.max_newton_iterations = sv.value("max_newton_iterations", 30);
         c.solver.max_cuts = sv.value("max_cuts", 10);
-        const std::string pc = sv.value("preconditioner", "jacobi");
+        const std::string pc = sv.value("preconditioner", "auto");
         c.solver.preconditioner = pc == "cholesky"              ? Solver::Preconditioner::cholesky
                                   : pc == "incomplete_cholesky" ? Solver::Preconditioner::incomplete_cholesky
-                                                                : Solver::Preconditioner::jacobi;
+                                  : pc == "supernodal_cholesky" ? Solver::Preconditioner::supernodal_cholesky
+                                  : pc == "jacobi"              ? Solver::Preconditioner::jacobi
+                                                                : Solver::Preconditioner::automatic;
+        c.solver.max_increment_factor = sv.value("max_increment_factor", 16);
     }
 
     const auto& out = d["outputs"];
@@ -300,6 +303,12 @@ void check_structure(const Case& c, std::vector<CaseError>& errors) {
         if (st.end.type == EndCondition::Type::steps && st.end.steps > st.max_steps)
             errors.push_back({base + "/end/steps", "exceeds the stage's max_steps (" + std::to_string(st.max_steps) + ")"});
     }
+#ifndef PERIDYN_HAVE_CHOLMOD
+    if (c.solver.type == Solver::Type::implicit && c.solver.preconditioner == Solver::Preconditioner::supernodal_cholesky)
+        errors.push_back({"/solver/preconditioner",
+                          "'supernodal_cholesky' needs CHOLMOD, which this build lacks (install libsuitesparse-dev and "
+                          "rebuild); 'auto' uses it where it is available"});
+#endif
 }
 
 }  // namespace

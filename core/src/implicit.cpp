@@ -7,11 +7,17 @@
 //             geometric (initial-stress) stiffness, the second the material one.
 // The linear systems K du = R go to Eigen's conjugate gradient on the assembled
 // sparse tangent (free DOFs only, prescribed ones eliminated), preconditioned by
-// a sparse LDL^T factorization of an earlier tangent that is kept while it
-// works and refactored when the iterations grow (or by an incomplete Cholesky
-// factorization, or the diagonal). A backtracking line search on |R| guards
-// each Newton step; an increment whose Newton iterations stall restarts from
-// the last equilibrium at half the load step, up to max_cuts halvings.
+// a factorization of an earlier tangent that is kept across Newton iterations
+// and increments while it works and refactored when the iterations grow:
+// CHOLMOD's supernodal Cholesky where the build has it, else Eigen's simplicial
+// LDL^T (or an incomplete Cholesky factorization, or the diagonal). Each
+// linear solve stops at the accuracy the Newton step can use (inexact Newton).
+// A backtracking line search on |R| guards each Newton step; an increment
+// whose Newton iterations stall restarts from the last equilibrium at half the
+// load step, up to max_cuts halvings. Load steps grow (up to
+// max_increment_factor increments) while equilibria come easily and break
+// nothing, are capped where the most stretched bond would reach s0, and a long
+// step that would break a bond is redone as one increment.
 // As in adaptive dynamic relaxation, bonds break only at equilibrium: every
 // bond beyond s0 breaks, and the same load is solved again until an
 // equilibrium breaks nothing.
@@ -34,6 +40,13 @@
 
 #include "simulation_impl.hpp"
 
+#ifdef PERIDYN_HAVE_CHOLMOD
+#include <cholmod.h>
+// OpenBLAS's own thread count (the BLAS under CHOLMOD's supernodes); absent
+// from other BLAS builds, hence weak.
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+#endif
+
 namespace peridyn::detail {
 
 namespace {
@@ -44,6 +57,97 @@ using ColMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 using Vec = Eigen::VectorXd;
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+#ifdef PERIDYN_HAVE_CHOLMOD
+// CHOLMOD's supernodal Cholesky factorization K = L L^T of a tangent. The
+// symbolic analysis (fill-reducing ordering: CHOLMOD's default, AMD with METIS
+// tried where the fill is large) is kept while the matrix pattern is, so a
+// refactorization only redoes the numbers. The matrix is read in place: the
+// row-major tangent holds both triangles of a symmetric matrix, which is also
+// its column-major storage, and CHOLMOD reads only the lower triangle.
+class SupernodalCholesky {
+public:
+    explicit SupernodalCholesky(int threads) {
+        cholmod_start(&cm_);
+        cm_.supernodal = CHOLMOD_SUPERNODAL;
+        cm_.print = 0;
+        threads_ = threads;
+        blas_threads(1);
+    }
+    ~SupernodalCholesky() {
+        release();
+        cholmod_finish(&cm_);
+    }
+    SupernodalCholesky(const SupernodalCholesky&) = delete;
+    SupernodalCholesky& operator=(const SupernodalCholesky&) = delete;
+
+    // Forgets the analysis (the pattern changed).
+    void release() {
+        if (L_) cholmod_free_factor(&L_, &cm_);
+        L_ = nullptr;
+    }
+    // Factorizes K (analysing its pattern first if needed); false if K is not positive definite.
+    bool factorize(SpMat& K) {
+        cholmod_sparse A = view(K);
+        if (!L_) {
+            L_ = cholmod_analyze(&A, &cm_);
+            if (!L_) throw std::runtime_error("CHOLMOD could not analyse the tangent (status " +
+                                              std::to_string(cm_.status) + ")");
+        }
+        blas_threads(threads_);
+        cholmod_factorize(&A, L_, &cm_);
+        blas_threads(1);
+        return cm_.status == CHOLMOD_OK && L_->minor == L_->n;
+    }
+    Vec solve(const Vec& b) const {
+        cholmod_dense B{};
+        B.nrow = B.d = static_cast<std::size_t>(b.size());
+        B.ncol = 1;
+        B.nzmax = B.nrow;
+        B.x = const_cast<double*>(b.data());
+        B.xtype = CHOLMOD_REAL;
+        B.dtype = CHOLMOD_DOUBLE;
+        cholmod_dense* X = cholmod_solve(CHOLMOD_A, L_, &B, &cm_);
+        if (!X) throw std::runtime_error("CHOLMOD's triangular solve failed");
+        Vec x = Eigen::Map<const Vec>(static_cast<const double*>(X->x), b.size());
+        cholmod_free_dense(&X, &cm_);
+        return x;
+    }
+private:
+    // The factorization is compute-bound (dense blocks), the triangular solves are
+    // memory-bound matrix-vector products: the BLAS gets the run's threads for the
+    // former and one for the latter (bench/RESULTS.md: 0.2 against 0.3 s a solve).
+    static void blas_threads(int n) {
+        if (openblas_set_num_threads) openblas_set_num_threads(n);
+    }
+    static cholmod_sparse view(SpMat& K) {
+        cholmod_sparse A{};
+        A.nrow = A.ncol = static_cast<std::size_t>(K.rows());
+        A.nzmax = static_cast<std::size_t>(K.nonZeros());
+        A.p = K.outerIndexPtr();
+        A.i = K.innerIndexPtr();
+        A.x = K.valuePtr();
+        A.stype = -1;
+        A.itype = CHOLMOD_INT;
+        A.xtype = CHOLMOD_REAL;
+        A.dtype = CHOLMOD_DOUBLE;
+        A.sorted = 1;
+        A.packed = 1;
+        return A;
+    }
+    mutable cholmod_common cm_;
+    cholmod_factor* L_ = nullptr;
+    int threads_ = 1;
+};
+#else
+class SupernodalCholesky {  // this build has no CHOLMOD; the case loader rejects its use
+public:
+    explicit SupernodalCholesky(int) {}
+    void release() {}
+    bool factorize(SpMat&) { return false; }
+    Vec solve(const Vec& b) const { return b; }
+};
+#endif
 
 // Eigen's conjugate gradient calls solve(r) on its preconditioner; this one
 // applies whatever approximation the solver currently holds, so a factorization
@@ -63,12 +167,14 @@ public:
     HeldPreconditioner& compute(const M&) { return *this; }
     template <class Rhs>
     Vec solve(const Rhs& b) const {
+        if (supernodal) return supernodal->solve(b);
         if (ldlt) return ldlt->solve(b);
         if (ichol) return ichol->solve(b);
         return inverse_diagonal.cwiseProduct(b);
     }
     Eigen::ComputationInfo info() { return Eigen::Success; }
 
+    const SupernodalCholesky* supernodal = nullptr;
     const Eigen::SimplicialLDLT<ColMat, Eigen::Lower, Eigen::AMDOrdering<int>>* ldlt = nullptr;
     const Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>>* ichol = nullptr;
     Vec inverse_diagonal;
@@ -206,6 +312,10 @@ public:
         for (std::int64_t pos : diagonal_) value[pos] += shift;
     }
 
+    void set_diagonal(const Vec& d) {
+        for (Eigen::Index r = 0; r < K.rows(); ++r) K.valuePtr()[diagonal_[r]] = d[r];
+    }
+
     Vec diagonal() const {
         Vec d(K.rows());
         for (Eigen::Index r = 0; r < K.rows(); ++r) d[r] = K.valuePtr()[diagonal_[r]];
@@ -227,6 +337,19 @@ private:
 };
 
 constexpr double regularization = 1e-8;
+// Refactor the held supernodal factor once a solve needs more iterations than this.
+constexpr int refactor_iterations_supernodal = 20;
+
+#ifdef PERIDYN_HAVE_CHOLMOD
+constexpr bool have_cholmod = true;
+#else
+constexpr bool have_cholmod = false;
+#endif
+
+Solver::Preconditioner resolved(Solver::Preconditioner p) {
+    if (p != Solver::Preconditioner::automatic) return p;
+    return have_cholmod ? Solver::Preconditioner::supernodal_cholesky : Solver::Preconditioner::jacobi;
+}
 // Refactor the held LDL^T once a solve needs more conjugate-gradient iterations than this.
 constexpr int refactor_iterations = 40;
 constexpr int max_linear_iterations = 2000;
@@ -234,7 +357,8 @@ constexpr int max_linear_iterations = 2000;
 class ImplicitDriver {
 public:
     ImplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary)
-        : s_(s), obs_(obs), sum_(summary), tangent_(s) {
+        : s_(s), obs_(obs), sum_(summary), tangent_(s), supernodal_(s.force.threads()),
+          preconditioner_(resolved(s.cs.solver.preconditioner)) {
         Eigen::setNbThreads(s.force.threads());
     }
 
@@ -248,6 +372,7 @@ public:
             const Stage& st = stages[si];
             s_.begin_stage(st);
             tangent_.set_free(s_);
+            supernodal_.release();
             held_valid_ = false;
             rate_valid_ = false;
             double vmax = 0;
@@ -256,6 +381,16 @@ public:
             if (st.end.type == EndCondition::Type::displacement && vmax == 0 && sp.start_displacement != st.end.value)
                 return fail("stage '" + st.name + "' waits for a displacement but drives nothing at a velocity");
             bool done = false;
+            // Adaptive steps only where the end is a displacement (a stage ended by a
+            // count of increments keeps its meaning).
+            const int longest = st.end.type == EndCondition::Type::steps ? 1 : s_.cs.solver.max_increment_factor;
+            double end_per_increment = 0;  // the end quantity's change per increment
+            if (st.end.type == EndCondition::Type::displacement) {
+                for (const std::int32_t i : s_.regions.at(st.end.region))
+                    end_per_increment += delta[3 * std::size_t(i) + int(st.end.component)];
+                end_per_increment /= double(s_.regions.at(st.end.region).size());
+            }
+            double factor = 1, last_stretch = -1;
             while (!done) {
                 if (sp.stage_increments >= st.max_steps)
                     return fail("stage '" + st.name + "' reached max_steps (" + std::to_string(st.max_steps) +
@@ -263,9 +398,18 @@ public:
                 ++sp.stage_increments;
                 ++sp.load_increment;
                 newton_in_increment_ = 0;
-                if (!load_increment(delta, si)) return;  // failed or cancelled
+                if (st.end.type == EndCondition::Type::displacement && end_per_increment != 0) {
+                    // Do not step past the end.
+                    const double left = (st.end.value - s_.mean_displacement(st.end.region, st.end.component)) /
+                                        end_per_increment;
+                    factor = std::max(1.0, std::min(factor, left));
+                }
+                const std::int64_t broken_before = s_.broken_bonds;
+                double taken = factor;
+                if (!load_increment(delta, taken, si)) return;  // failed or cancelled
                 ++s_.step;
                 s_.iterations_per_increment.push_back(newton_in_increment_);
+                factor = next_factor(taken, longest, s_.broken_bonds == broken_before, last_stretch);
 
                 const double stage_fraction = s_.stage_fraction(st, sp.stage_increments, done);
                 auto p = s_.curve_point(si);
@@ -293,25 +437,51 @@ public:
     // Equilibrium at the current prescribed set and displacements, no bond breaking.
     bool equilibrate() {
         tangent_.set_free(s_);
+        supernodal_.release();
         held_valid_ = false;
         s_.compute_forces(false);
         return newton();
     }
 
 private:
-    // Applies one increment of the drives, in halves of it when Newton stalls.
-    bool load_increment(const std::vector<double>& delta, int si) {
+    // The next load step, in increments, after one of `taken` increments: doubled
+    // while equilibria come in few Newton iterations and break nothing, at most
+    // `longest`, and no longer than the most stretched bond's linear extrapolation
+    // to its critical stretch over the last two steps allows; one increment once
+    // anything broke.
+    double next_factor(double taken, int longest, bool broke_nothing, double& last_stretch) {
+        if (longest <= 1 || !broke_nothing) {
+            last_stretch = -1;
+            return 1;
+        }
+        const auto start = Clock::now();
+        const double stretch = s_.force.max_stretch(s_.bonds, s_.position) / s_.force.critical_stretch();
+        s_.timing.residual_s += seconds_since(start);
+        double next = newton_in_increment_ <= 3 ? std::min(2 * taken, double(longest)) : taken;
+        if (last_stretch >= 0 && stretch > last_stretch) {
+            const double per_increment = (stretch - last_stretch) / taken;
+            next = std::min(next, (1 - stretch) / per_increment);
+        }
+        last_stretch = stretch;
+        return std::max(1.0, next);
+    }
+
+    // Applies `scale` increments of the drives, in halves when Newton stalls. A
+    // step longer than one increment must break nothing: if its equilibrium
+    // would, the increment starts again at one increment (`scale` becomes 1).
+    bool load_increment(const std::vector<double>& delta, double& scale, int si) {
         const std::int64_t ndof = static_cast<std::int64_t>(delta.size());
         double remaining = 1.0, step = 1.0;
         int cuts = 0;
         std::vector<double> equilibrium;
+        const std::vector<double> start = s_.displacement;
         const auto& fd = tangent_.free_dof;
         while (remaining > 1e-12) {
             const double f = std::min(step, remaining);
             equilibrium = s_.displacement;
             for (std::int64_t d = 0; d < ndof; ++d) {
                 if (!s_.prescribed[d]) continue;
-                s_.displacement[d] += f * delta[d];
+                s_.displacement[d] += scale * f * delta[d];
                 s_.position[d] = s_.body.reference[d] + s_.displacement[d];
             }
             // Secant predictor: the free DOFs move as they did over the last step that
@@ -319,12 +489,19 @@ private:
             if (rate_valid_)
                 for (std::size_t k = 0; k < fd.size(); ++k) {
                     const std::int64_t d = fd[k];
-                    s_.displacement[d] += f * rate_[k];
+                    s_.displacement[d] += scale * f * rate_[k];
                     s_.position[d] = s_.body.reference[d] + s_.displacement[d];
                 }
             const std::int64_t broken_before = s_.broken_bonds;
-            const int outcome = equilibrate_and_break(si);
+            const int outcome = equilibrate_and_break(si, scale > 1);
             if (outcome < 0) return false;  // cancelled
+            if (outcome == 2) {  // a long step would break bonds: one increment instead
+                ++s_.increment_cuts;
+                restore(start);
+                scale = 1;
+                remaining = step = 1.0;
+                continue;
+            }
             if (outcome == 0) {
                 if (++cuts > s_.cs.solver.max_cuts) {
                     fail("increment " + std::to_string(s_.progress.load_increment) + " did not converge after " +
@@ -332,10 +509,7 @@ private:
                     return false;
                 }
                 ++s_.increment_cuts;
-                s_.displacement = equilibrium;
-                for (std::size_t d = 0; d < s_.position.size(); ++d)
-                    s_.position[d] = s_.body.reference[d] + s_.displacement[d];
-                s_.compute_forces(false);
+                restore(equilibrium);
                 step *= 0.5;
                 rate_valid_ = false;
                 continue;
@@ -344,19 +518,33 @@ private:
             if (rate_valid_) {
                 rate_.resize(static_cast<Eigen::Index>(fd.size()));
                 for (std::size_t k = 0; k < fd.size(); ++k)
-                    rate_[k] = (s_.displacement[fd[k]] - equilibrium[fd[k]]) / f;
+                    rate_[k] = (s_.displacement[fd[k]] - equilibrium[fd[k]]) / (scale * f);
             }
             remaining -= f;
         }
         return true;
     }
 
+    void restore(const std::vector<double>& displacement) {
+        s_.displacement = displacement;
+        for (std::size_t d = 0; d < s_.position.size(); ++d)
+            s_.position[d] = s_.body.reference[d] + s_.displacement[d];
+        s_.compute_forces(false);
+    }
+
     // Newton to equilibrium, then break what is over-stretched and solve again
-    // until nothing breaks. 1: equilibrium, 0: Newton stalled, -1: cancelled.
-    int equilibrate_and_break(int si) {
+    // until nothing breaks. 1: equilibrium, 0: Newton stalled, -1: cancelled,
+    // 2: (only with `unbreakable`) the equilibrium would break a bond; nothing broken.
+    int equilibrate_and_break(int si, bool unbreakable) {
         for (;;) {
             if (!newton()) return 0;
             const auto t = Clock::now();
+            if (unbreakable) {
+                const bool over = s_.force.max_stretch(s_.bonds, s_.position) > s_.force.critical_stretch();
+                s_.timing.residual_s += seconds_since(t);
+                if (over) return 2;
+                return 1;
+            }
             const std::int64_t newly = s_.force.break_overstretched(s_.bonds, s_.position);
             s_.timing.residual_s += seconds_since(t);
             if (newly == 0) return 1;
@@ -403,8 +591,11 @@ private:
             auto t = Clock::now();
             tangent_.assemble(s_, regularization);
             s_.timing.assembly_s += seconds_since(t);
-            // Solve only as far as this step needs: a tenth of the way to the target.
-            const double tol = std::clamp(0.1 * target / norm, 1e-10, 1e-2);
+            // Solve only as far as this step needs: a tenth of the way to the target,
+            // or a tenth of the reduction the nonlinearity allowed the last full step
+            // (an inexact Newton step, Eisenstat-Walker style: a linear solve finer
+            // than that buys nothing; the convergence test is on the true residual).
+            const double tol = std::clamp(std::max(0.1 * target / norm, 0.1 * nonlinear_ratio_), 1e-10, 1e-2);
             du = solve(R, tol);
             u0.resize(R.size());
             for (std::size_t k = 0; k < fd.size(); ++k) u0[k] = s_.displacement[fd[k]];
@@ -422,6 +613,10 @@ private:
                 move(u0, du, best_alpha);
                 best = residual(Rt);
             }
+            // How far this step got: beyond ten times the linear tolerance it was
+            // the nonlinearity that stopped it; otherwise the next one solves finer.
+            const double achieved = best / norm;
+            nonlinear_ratio_ = best_alpha == 1.0 && achieved > 10 * tol ? std::min(achieved, 1.0) : 0.1 * achieved;
             R.swap(Rt);
             norm = best;
         }
@@ -437,12 +632,16 @@ private:
     }
 
     Vec solve(const Vec& R, double tol) {
-        const auto& K = tangent_.K;
-        const auto kind = s_.cs.solver.preconditioner;
+        auto& K = tangent_.K;
+        const auto kind = preconditioner_;
         auto t = Clock::now();
         auto& P = cg_.preconditioner();
-        P.ldlt = nullptr, P.ichol = nullptr;
-        if (kind == Solver::Preconditioner::cholesky) {
+        P.supernodal = nullptr, P.ldlt = nullptr, P.ichol = nullptr;
+        if (kind == Solver::Preconditioner::supernodal_cholesky) {
+            if (!held_valid_) factorize_supernodal();
+            if (held_valid_) P.supernodal = &supernodal_;
+            else P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
+        } else if (kind == Solver::Preconditioner::cholesky) {
             if (!held_valid_) factorize();
             P.ldlt = &ldlt_;
         } else if (kind == Solver::Preconditioner::incomplete_cholesky) {
@@ -460,12 +659,19 @@ private:
         cg_.setMaxIterations(max_linear_iterations);
         Vec du = cg_.solve(R);
         std::int64_t iterations = cg_.iterations();
-        if (kind == Solver::Preconditioner::cholesky && iterations > refactor_iterations) {
+        const bool held = kind == Solver::Preconditioner::cholesky ||
+                          (kind == Solver::Preconditioner::supernodal_cholesky && P.supernodal);
+        if (held && iterations > (P.supernodal ? refactor_iterations_supernodal : refactor_iterations)) {
             // The held factorization no longer fits this tangent: refactor and solve again.
             s_.linear_iterations += iterations;
             s_.timing.linear_solve_s += seconds_since(t);
             t = Clock::now();
-            factorize();
+            if (P.supernodal) {
+                factorize_supernodal();
+                if (!held_valid_) P.supernodal = nullptr, P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
+            } else {
+                factorize();
+            }
             s_.timing.factorization_s += seconds_since(t);
             t = Clock::now();
             du = cg_.solveWithGuess(R, du);
@@ -474,6 +680,27 @@ private:
         s_.linear_iterations += iterations;
         s_.timing.linear_solve_s += seconds_since(t);
         return du;
+    }
+
+    // The held supernodal factor from the current tangent; on failure (a tangent
+    // that is not positive definite) none is held and this solve uses the diagonal.
+    // A tangent with near-rigid fragments (held only by the 1e-8 regularization)
+    // can lose positive definiteness to rounding in the factorization; the
+    // preconditioner is then the factor of K + shift mean(diag K) I, shift
+    // 1e-6, 1e-4 or 1e-2, the first that factorizes (the solves still use K).
+    void factorize_supernodal() {
+        held_valid_ = supernodal_.factorize(tangent_.K);
+        ++s_.factorizations;
+        if (held_valid_) return;
+        const Vec diagonal = tangent_.diagonal();
+        const double mean = diagonal.size() > 0 ? diagonal.mean() : 0.0;
+        for (const double shift : {1e-6, 1e-4, 1e-2}) {
+            tangent_.set_diagonal(diagonal.array() + shift * mean);
+            held_valid_ = supernodal_.factorize(tangent_.K);
+            ++s_.factorizations;
+            tangent_.set_diagonal(diagonal);
+            if (held_valid_) return;
+        }
     }
 
     void factorize() {
@@ -509,10 +736,13 @@ private:
     Tangent tangent_;
     Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper, HeldPreconditioner> cg_;
     Eigen::SimplicialLDLT<ColMat, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt_;
+    SupernodalCholesky supernodal_;
+    Solver::Preconditioner preconditioner_;
     Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>> ichol_;
     bool held_valid_ = false;
     Vec rate_;  // free DOFs' displacement per unit load step over the last step that broke nothing
     bool rate_valid_ = false;
+    double nonlinear_ratio_ = 0;  // |R| after / before the last Newton step, where the linear solve did not limit it
     std::int64_t newton_in_increment_ = 0;
     Clock::time_point start_, last_report_, last_checkpoint_;
     double last_fraction_ = 0;

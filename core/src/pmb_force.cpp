@@ -316,6 +316,25 @@ std::int64_t PmbForce::break_overstretched(BondFamily& bonds,
     return broken;
 }
 
+double PmbForce::max_stretch(const BondFamily& bonds, const std::vector<double>& position) const {
+    const std::int64_t n = static_cast<std::int64_t>(position.size()) / 3;
+    double largest = 0;
+#pragma omp parallel for schedule(static) num_threads(threads_) reduction(max : largest)
+    for (std::int64_t i = 0; i < n; ++i) {
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            if (!bonds.intact(b)) return;
+            double r2 = 0;
+            for (int k = 0; k < 3; ++k) {
+                const double d = position[3 * std::int64_t(j) + k] - position[3 * i + k];
+                r2 += d * d;
+            }
+            const double L = bonds.length0_of(b);
+            largest = std::max(largest, (std::sqrt(r2) - L) / L);
+        });
+    }
+    return largest;
+}
+
 std::vector<double> stiffness_sum(const BondFamily& bonds, const Body& body, double micromodulus) {
     const std::int64_t n = body.size();
     std::vector<double> sum(n, 0.0);

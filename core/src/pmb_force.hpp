@@ -45,6 +45,8 @@ public:
 
     int threads() const { return threads_; }
     double micromodulus() const { return c_; }
+    // The largest stretch (r - |xi|) / |xi| of an intact bond at `position` (0 with none).
+    double max_stretch(const BondFamily& bonds, const std::vector<double>& position) const;
     double critical_stretch() const { return s0_; }
 
 private:

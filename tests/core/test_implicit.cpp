@@ -152,46 +152,105 @@ TEST(Implicit, BarModulusWithEnergySurfaceCorrectionIsE) {
 // adaptive dynamic relaxation and by the implicit solver: both break bonds only at
 // equilibrium, so they solve the same discrete problem and must agree on the peak
 // (1%) and on which particles end up cracked.
-TEST(Implicit, AgreesWithAdrThroughFracture) {
+struct FractureRun {
+    double peak = 0, peak_u = 0;
+    std::vector<double> damage;
+    std::int64_t broken = 0, increments = 0, linear_iterations = 0;
+};
+
+// The notched block (case_builder.hpp) pulled to 0.3 mm, through fracture, by `solver`.
+FractureRun pull_notched_block(const json& solver) {
     auto doc = test::notched_pull_case();
     doc["outputs"]["snapshot_every"] = 0;
     doc["stages"][0]["end"]["value"] = 3e-4;
-    struct Result {
-        double peak = 0, peak_u = 0;
-        std::vector<double> damage;
-        std::int64_t broken = 0;
-    };
-    auto run = [&](const json& solver) {
-        json d = doc;
-        d["solver"] = solver;
-        const Case cs = test::load_valid(d);
-        Simulation sim(cs, RunOptions{1});
-        RunObserver quiet;
-        const auto summary = sim.run(quiet);
-        EXPECT_EQ(summary.status, RunSummary::Status::succeeded) << summary.error;
-        Result r;
-        r.peak = summary.observables[0].max_force_N;
-        r.peak_u = summary.observables[0].displacement_at_max_m;
-        r.damage = sim.state().damage;
-        r.broken = summary.broken_bonds;
-        std::printf("%s: peak %.4f N at %.4g m, %lld bonds broken, %.2f s\n", summary.solver.c_str(), r.peak,
-                    r.peak_u, (long long)r.broken, summary.kernel_s);
-        return r;
-    };
+    doc["solver"] = solver;
+    const Case cs = test::load_valid(doc);
+    Simulation sim(cs, RunOptions{1});
+    RunObserver quiet;
+    const auto summary = sim.run(quiet);
+    EXPECT_EQ(summary.status, RunSummary::Status::succeeded) << summary.error;
+    FractureRun r;
+    r.peak = summary.observables[0].max_force_N;
+    r.peak_u = summary.observables[0].displacement_at_max_m;
+    r.damage = sim.state().damage;
+    r.broken = summary.broken_bonds;
+    r.increments = static_cast<std::int64_t>(summary.iterations_per_increment.size());
+    r.linear_iterations = summary.linear_iterations;
+    std::printf("%s: peak %.6f N at %.4g m, %lld bonds broken, %lld increments, %lld linear iterations, %.2f s\n",
+                summary.solver.c_str(), r.peak, r.peak_u, (long long)r.broken, (long long)r.increments,
+                (long long)r.linear_iterations, summary.kernel_s);
+    return r;
+}
+
+// Particles with damage >= 0.3 in either run, and how many of them only in one.
+std::pair<int, int> cracked_and_differing(const FractureRun& a, const FractureRun& b) {
+    int cracked = 0, differ = 0;
+    for (std::size_t i = 0; i < a.damage.size(); ++i) {
+        const bool x = a.damage[i] >= 0.3, y = b.damage[i] >= 0.3;
+        cracked += (x || y) ? 1 : 0;
+        differ += (x != y) ? 1 : 0;
+    }
+    std::printf("cracked particles: %d, classified differently: %d\n", cracked, differ);
+    return {cracked, differ};
+}
+
+json fixed_increments(json solver) {
+    solver["max_increment_factor"] = 1;
+    return solver;
+}
+
+// The notched block pulled apart with the same load increments by adaptive
+// dynamic relaxation and by the implicit solver: both break bonds only at
+// equilibrium, so they solve the same discrete problem and must agree on the
+// peak (1%) and on which particles end up cracked.
+TEST(Implicit, AgreesWithAdrThroughFracture) {
     const double increment = 2e-5;
-    const Result adr = run({{"type", "adr"}, {"increment", increment}, {"tolerance", 1e-6}, {"max_iterations", 200000}});
-    const Result imp = run(implicit_solver(increment));
+    const FractureRun adr = pull_notched_block(
+        {{"type", "adr"}, {"increment", increment}, {"tolerance", 1e-6}, {"max_iterations", 200000}});
+    const FractureRun imp = pull_notched_block(fixed_increments(implicit_solver(increment)));
     ASSERT_GT(adr.broken, 0);
     EXPECT_NEAR(imp.peak / adr.peak, 1.0, 0.01);
     EXPECT_DOUBLE_EQ(imp.peak_u, adr.peak_u);
-    // The crack: particles with damage >= 0.3 in either run, and how many of them differ.
-    int cracked = 0, differ = 0;
-    for (std::size_t i = 0; i < adr.damage.size(); ++i) {
-        const bool a = adr.damage[i] >= 0.3, b = imp.damage[i] >= 0.3;
-        cracked += (a || b) ? 1 : 0;
-        differ += (a != b) ? 1 : 0;
-    }
-    std::printf("cracked particles: %d, classified differently: %d\n", cracked, differ);
+    const auto [cracked, differ] = cracked_and_differing(adr, imp);
+    ASSERT_GT(cracked, 10);
+    EXPECT_LE(differ, cracked / 20) << "the crack paths differ";
+}
+
+// The linear solver changes how each Newton step is computed, not the
+// equilibrium: the supernodal Cholesky path (where the build has CHOLMOD) and
+// Jacobi-preconditioned conjugate gradients reach the same equilibria to the
+// Newton tolerance, so the same bonds break and the peaks agree to far below 1%.
+TEST(Implicit, SupernodalCholeskyAndConjugateGradientsAgree) {
+    json direct = fixed_increments(implicit_solver(2e-5));
+    direct["preconditioner"] = "supernodal_cholesky";
+    auto doc = test::notched_pull_case();
+    doc["solver"] = direct;
+    if (!load_case(doc).ok()) GTEST_SKIP() << "this build has no CHOLMOD";
+    json cg = direct;
+    cg["preconditioner"] = "jacobi";
+    const FractureRun a = pull_notched_block(direct), b = pull_notched_block(cg);
+    ASSERT_GT(a.broken, 0);
+    EXPECT_NEAR(a.peak / b.peak, 1.0, 1e-5);
+    EXPECT_DOUBLE_EQ(a.peak_u, b.peak_u);
+    EXPECT_EQ(a.broken, b.broken);
+    // A factorization of a recent tangent leaves fewer iterations than the diagonal.
+    EXPECT_LT(a.linear_iterations, b.linear_iterations);
+}
+
+// Long load steps where nothing breaks, one increment from the first break on:
+// the peak of the fracture phase is that of fixed increments (within 1%), in
+// fewer increments.
+TEST(Implicit, AdaptiveStepsKeepThePeakOfFixedIncrements) {
+    const double increment = 1e-5;
+    json adaptive = implicit_solver(increment);
+    adaptive["max_increment_factor"] = 16;
+    const FractureRun fixed = pull_notched_block(fixed_increments(implicit_solver(increment)));
+    const FractureRun grown = pull_notched_block(adaptive);
+    ASSERT_GT(fixed.broken, 0);
+    EXPECT_NEAR(grown.peak / fixed.peak, 1.0, 0.01);
+    EXPECT_NEAR(grown.peak_u / fixed.peak_u, 1.0, 0.01);
+    EXPECT_LT(grown.increments, fixed.increments);
+    const auto [cracked, differ] = cracked_and_differing(fixed, grown);
     ASSERT_GT(cracked, 10);
     EXPECT_LE(differ, cracked / 20) << "the crack paths differ";
 }

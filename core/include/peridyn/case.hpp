@@ -102,7 +102,7 @@ struct Stage {
 
 struct Solver {
     enum class Type { explicit_dynamics, adr, implicit } type = Type::explicit_dynamics;
-    enum class Preconditioner { jacobi, cholesky, incomplete_cholesky };
+    enum class Preconditioner { automatic, supernodal_cholesky, jacobi, cholesky, incomplete_cholesky };
     std::optional<double> dt;  // explicit: s
     double safety_factor = 0.8;
     bool fail_when_unstable = true;
@@ -115,7 +115,8 @@ struct Solver {
     std::int64_t max_iterations = 200'000;  // adr, per increment
     int max_newton_iterations = 30;         // implicit, per equilibrium solve
     int max_cuts = 10;                      // implicit, halvings of one increment
-    Preconditioner preconditioner = Preconditioner::jacobi;  // implicit
+    Preconditioner preconditioner = Preconditioner::automatic;  // implicit
+    int max_increment_factor = 16;          // implicit: longest load step, in increments
 };
 
 // The solver's name in the case format ("explicit", "adr", "implicit").

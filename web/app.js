@@ -207,6 +207,26 @@ function progressCell(job) {
   return `<div class="bar"><div class="bar-fill state-${job.state}" style="width:${(100 * f).toFixed(1)}%"></div><span class="bar-text">${escapeHtml(text)}</span></div>`;
 }
 
+// The cells of one job's row, as HTML strings; the row's own attributes come from rowAttributes.
+function jobCells(j) {
+  return [
+    `${j.id}`,
+    escapeHtml(j.case_name),
+    escapeHtml(j.owner),
+    `<span class="badge state-${j.state}">${escapeHtml(j.cancel_requested && !TERMINAL.has(j.state) ? 'cancelling' : j.state)}</span>`,
+    progressCell(j),
+    [
+      mayCancel(j) ? `<button data-cancel="${j.id}" title="stop this job">Cancel</button>` : '',
+      TERMINAL.has(j.state) ? `<button data-rerun="${j.id}" title="queue a new job with the same case">Re-run</button>` : '',
+    ].join(''),
+  ];
+}
+const JOB_CELL_CLASSES = ['', 'case-name', '', '', 'progress-col', 'row-actions'];
+
+// Rows and cells are updated in place, and only where their content changed: a running
+// job's progress re-renders the list several times a second, and replacing a row would
+// replace the Cancel button under the pointer between its mousedown and mouseup, which
+// loses the click.
 function renderJobs() {
   const mine = $('mine-only').checked;
   const jobs = [...state.jobs.values()]
@@ -215,21 +235,36 @@ function renderJobs() {
     .slice(0, 50);
   $('jobs-empty').hidden = jobs.length > 0;
   const selected = state.view?.id;
-  $('job-rows').innerHTML = jobs
-    .map(
-      (j) => `<tr data-job="${j.id}" class="${j.id === selected ? 'selected' : ''}" tabindex="0" title="open job ${j.id}">
-        <td>${j.id}</td>
-        <td class="case-name">${escapeHtml(j.case_name)}</td>
-        <td>${escapeHtml(j.owner)}</td>
-        <td><span class="badge state-${j.state}">${escapeHtml(j.cancel_requested && !TERMINAL.has(j.state) ? 'cancelling' : j.state)}</span></td>
-        <td class="progress-col">${progressCell(j)}</td>
-        <td class="row-actions">
-          ${mayCancel(j) ? `<button data-cancel="${j.id}" title="stop this job">Cancel</button>` : ''}
-          ${TERMINAL.has(j.state) ? `<button data-rerun="${j.id}" title="queue a new job with the same case">Re-run</button>` : ''}
-        </td>
-      </tr>`,
-    )
-    .join('');
+  const body = $('job-rows');
+  const existing = new Map([...body.children].map((tr) => [Number(tr.dataset.job), tr]));
+  let next = body.firstElementChild;
+  for (const j of jobs) {
+    let tr = existing.get(j.id);
+    if (tr) {
+      existing.delete(j.id);
+    } else {
+      tr = document.createElement('tr');
+      tr.dataset.job = String(j.id);
+      tr.tabIndex = 0;
+      tr.title = `open job ${j.id}`;
+      JOB_CELL_CLASSES.forEach((cls) => {
+        const td = document.createElement('td');
+        if (cls) td.className = cls;
+        tr.appendChild(td);
+      });
+    }
+    tr.classList.toggle('selected', j.id === selected);
+    jobCells(j).forEach((html, k) => {
+      const td = tr.children[k];
+      if (td._html !== html) {
+        td.innerHTML = html;
+        td._html = html;
+      }
+    });
+    if (tr !== next) body.insertBefore(tr, next);
+    else next = next.nextElementSibling;
+  }
+  for (const tr of existing.values()) tr.remove();
   state.view?.syncFromList();
 }
 

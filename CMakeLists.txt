@@ -30,6 +30,7 @@ set(PERIDYN_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
 set(PERIDYN_WEB_DIR ${CMAKE_CURRENT_SOURCE_DIR}/web)
 
 add_subdirectory(core)
+add_subdirectory(study)
 add_subdirectory(tools/cli)
 if(PERIDYN_BUILD_SERVER)
   add_subdirectory(server)

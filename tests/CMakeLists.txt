@@ -10,6 +10,7 @@ set(PERIDYN_TEST_DEFINES
 add_subdirectory(core)
 add_subdirectory(cli)
 add_subdirectory(reproduce)
+add_subdirectory(study)
 if(PERIDYN_BUILD_SERVER AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt)
   add_subdirectory(server)
 endif()

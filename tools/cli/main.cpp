@@ -32,22 +32,23 @@ int main(int argc, char** argv) {
         ->capture_default_str();
 
     ReproduceOptions po;
-    po.cases_dir = PERIDYN_DEFAULT_CASES_DIR;
+    po.study.cases_dir = PERIDYN_DEFAULT_CASES_DIR;
     auto* reproduce = app.add_subcommand(
         "reproduce", "Run every study case; write tables, curves, plots and a report");
     reproduce->add_option("--out", po.out_dir, "Output directory")->required();
-    reproduce->add_flag("--quick", po.quick, "Twice the study's spacing (for CI; about 8x faster)");
+    reproduce->add_flag("--quick", po.study.quick,
+                        "Twice the study's spacing (for CI; about 8x faster)");
     reproduce->add_option("--threads", po.threads, "OpenMP threads (0: all cores)")
         ->capture_default_str();
-    reproduce->add_option("--cases", po.cases_dir, "Folder of the study's case files")
+    reproduce->add_option("--cases", po.study.cases_dir, "Folder of the study's case files")
         ->capture_default_str();
-    reproduce->add_option("--rate-scale", po.rate_scale,
+    reproduce->add_option("--rate-scale", po.study.rate_scale,
                           "Override every case's loading-rate scale");
-    reproduce->add_flag("--auto-dt", po.auto_dt,
+    reproduce->add_flag("--auto-dt", po.study.auto_dt,
                         "Use 0.8 x the stable time step instead of the cases' dt");
-    reproduce->add_option("--only", po.only, "Run only these cases (names)")->delimiter(',');
+    reproduce->add_option("--only", po.study.only, "Run only these cases (names)")->delimiter(',');
     reproduce
-        ->add_option("--rate-study", po.rate_study,
+        ->add_option("--rate-study", po.study.rate_study,
                      "Also run the in-plane tearing cases at these rate scales (comma-separated), "
                      "one rate for all cases, and tabulate them beside Table 1")
         ->delimiter(',')
@@ -68,17 +69,17 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(1, 64))
         ->capture_default_str();
     reproduce
-        ->add_option("--variants", po.variants,
+        ->add_option("--variants", po.study.variants,
                      "Also run these variants of every case (comma-separated): 'literal', the "
                      "study as written (unbonded layers, its loading rate and time step)")
         ->delimiter(',')
-        ->check(CLI::IsMember({"literal"}));
+        ->check(CLI::IsMember(peridyn::study::variant_names()));
     reproduce
-        ->add_option("--variant-only", po.variant_only,
+        ->add_option("--variant-only", po.study.variant_only,
                      "Run the variants only on these cases (names)")
         ->delimiter(',');
     reproduce->add_flag(
-        "--thickness-study", po.thickness_study,
+        "--thickness-study", po.study.thickness_study,
         "Also run the through-thickness tearing cases with a true 3D lattice through the thickness "
         "and tabulate them beside the layered runs");
 

@@ -1,0 +1,208 @@
+// Studies: the reproduction of the PVC-foam SCB study (model.md), or a sweep of
+// one case's parameters, as a plan of runs and an analysis of their results,
+// independent of who runs them: the command line runs the members locally, the
+// server queues them as jobs.
+//
+//   Plan plan = plan_reproduce(options);           // every run, its case document and role
+//   ... run each member (complete_document() first for members with `after`) ...
+//   results[m.key] = observe(m, c, summary, curve, final_state, wall_s);
+//   Analysis a = analyse(plan, results);           // tables, validation, verdicts
+//   std::string md = report(a, run_info);          // the markdown report
+//
+// The analysis accepts any subset of the results: the rows of members that
+// have not finished are shown as pending.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "peridyn/case.hpp"
+#include "peridyn/crack_path.hpp"
+#include "peridyn/simulation.hpp"
+
+namespace peridyn::study {
+
+// What `peridyn reproduce` is asked for (the runner's own settings, threads and
+// side-by-side runs, are not part of the study).
+struct ReproduceOptions {
+    std::string cases_dir;          // the study's case files, <name>.json
+    bool quick = false;             // twice the study's spacing
+    double rate_scale = 0;          // > 0: override every case's rate scale
+    bool auto_dt = false;           // 0.8 x the stable step instead of the cases' dt
+    std::vector<std::string> only;  // non-empty: only these cases
+    // Loading-rate study: the in-plane tearing cases again at each of these rate scales.
+    std::vector<double> rate_study;
+    // Thickness study: the through-thickness tearing cases again on a true 3D lattice.
+    bool thickness_study = false;
+    std::vector<std::string> variants;      // beside the main runs: see variant_names()
+    std::vector<std::string> variant_only;  // non-empty: the variants run only these cases
+};
+
+// The variants a study can run beside the main runs ("literal": the study as written).
+const std::vector<std::string>& variant_names();
+
+// The study's cases, in the order of its tables.
+const std::vector<std::string>& study_case_names();
+
+// What a member's result feeds.
+enum class Role {
+    study_case,       // a case of the study (main or a variant): its tables and report
+    mixity,           // a bending run stopped at 40% of its parent's peak: notch-tip mixity
+    support_sweep,    // scb-mixed with its left support moved (param: x in mm)
+    dt_check,         // scb-mode1's first stretch at the stable dt / the study's dt (param: 0 / 1)
+    rate_study,       // an in-plane tearing case at another rate scale (param: the scale)
+    thickness_study,  // a through-thickness tearing case on a 3D lattice
+    sweep_point,      // one point of a parameter sweep (values: one per axis)
+};
+const char* to_string(Role r);
+
+struct Member {
+    std::string key;  // stable and unique within the plan, e.g. "main/tear-x-dy0"
+    Role role = Role::study_case;
+    std::string variant;    // "main" or a variant's name
+    std::string case_name;  // the study case it derives from
+    std::string label;      // for progress lines, e.g. "tear-z-dy0 literal"
+    double param = 0;       // see Role
+    nlohmann::json values;  // sweep points: the value of each axis, in axis order
+    nlohmann::json
+        document;  // the case; for a member with `after`, completed by complete_document()
+    std::shared_ptr<const Case>
+        loaded;                  // `document` loaded (for `after` members: the parent's case)
+    double cost = 0;             // estimated bond evaluations, to start the longest runs first
+    std::int64_t particles = 0;  // what `document` discretizes to
+    // Non-empty: this member's document depends on that member's result.
+    std::string after;
+    // Members that share a pre-bend stage (the tearing cases of one Delta_y of one
+    // variant): a local runner may run that stage once. Empty: none.
+    std::string prebend_group;
+    // What a local runner writes, relative to the output folder; empty: nothing.
+    std::string curve_file, damage_base, summary_file;
+};
+
+// One axis of a parameter sweep: a JSON pointer into the case and its values.
+struct SweepAxis {
+    std::string path;
+    std::vector<nlohmann::json> values;
+};
+
+struct Plan {
+    std::string study = "reproduce";    // "reproduce" or "sweep"
+    ReproduceOptions options;           // reproduce
+    nlohmann::json base;                // sweep: the base case
+    std::vector<SweepAxis> axes;        // sweep: the cartesian product of their values
+    std::vector<std::string> variants;  // "main" first, then the variants with members
+    std::vector<Member> members;        // in the order a local runner reports them
+    const Member* find(const std::string& key) const;
+    // The folder (relative) of a variant's curves / damage fields: "curves", "curves/literal".
+    static std::string curves_dir(const std::string& variant);
+    static std::string damage_dir(const std::string& variant);
+    static std::string suffix(const std::string& variant);  // "", "-literal"
+};
+
+// A plan that cannot be made: a case file that is missing (io) or invalid.
+struct PlanError : std::runtime_error {
+    enum class Kind { io, invalid } kind;
+    PlanError(Kind k, const std::string& what) : std::runtime_error(what), kind(k) {}
+};
+
+// Reads the cases and builds every member; throws PlanError (one line per error).
+Plan plan_reproduce(const ReproduceOptions& options);
+
+// A parameter sweep of one case: a member for each combination of the axes'
+// values (the first axis varies slowest). Every member's case is validated.
+inline constexpr std::size_t kMaxSweepMembers = 256;
+struct SweepIssue {
+    static constexpr std::size_t request = static_cast<std::size_t>(-1);
+    std::size_t member = request;  // the member index, or `request` for the sweep itself
+    std::string path;              // JSON pointer: into the member's case, or into the request
+    std::string message;
+};
+// Empty `issues` on return: the plan is valid.
+Plan plan_sweep(const nlohmann::json& base, const std::vector<SweepAxis>& axes,
+                const CaseLimits& limits, std::vector<SweepIssue>& issues);
+
+// The options as JSON and back (the server's "options" object); from_json
+// refuses unknown fields and bad values with errors naming the JSON path.
+nlohmann::json options_to_json(const ReproduceOptions& o);
+ReproduceOptions options_from_json(const nlohmann::json& j, std::vector<CaseError>& errors);
+
+// What the analysis needs of a finished member.
+struct MemberResult {
+    RunSummary summary;
+    std::vector<CurvePoint> curve;
+    double wall_s = 0;
+    bool has_crack = false;  // bending members: the crack traced in the final damage
+    CrackPath crack;
+    bool has_mixity = false;  // mixity members: measured at the notch tip
+    NotchTipMixity mixity;
+};
+
+// A member's result from a finished run (the final state is reduced to what the
+// tables need).
+MemberResult observe(const Member& m, RunSummary summary, std::vector<CurvePoint> curve,
+                     const ParticleState& final_state, double wall_s);
+
+// Whether observe() needs the member's final state (a crack to trace, a mixity
+// to measure); otherwise the summary and curve are all its result holds.
+bool needs_final_state(const Member& m);
+
+// A result kept apart from its run (a job's stored results): the observables
+// observe() took from the final state as JSON, and the summary back from
+// RunSummary::to_json() (the fields the analysis reads).
+nlohmann::json observables_to_json(const MemberResult& r);
+void observables_from_json(const nlohmann::json& j, MemberResult& r);
+RunSummary summary_from_json(const nlohmann::json& j);
+
+// The document of a member with `after`, from its parent's result.
+nlohmann::json complete_document(const Member& m, const MemberResult& parent);
+
+// One table: the CSV a local run writes (`name`.csv) and its markdown.
+struct Table {
+    std::string name;  // "table1", "tear-z-literal", "mixed-sweep", "rate-study", ...
+    std::vector<std::string> columns;
+    std::vector<std::vector<std::string>> rows;  // CSV cells of the finished rows
+    std::vector<std::string> pending;            // member keys of the rows still to come
+    std::string markdown;
+    std::string csv() const;
+    nlohmann::json to_json() const;  // {name, columns, rows (numbers where numeric), pending}
+};
+
+// One of the study's qualitative conclusions checked against each variant.
+struct Verdict {
+    std::string conclusion;
+    struct Cell {
+        std::string shown;  // empty: the variant did not run (or has not finished) what it needs
+        bool holds = false;
+        std::string note;
+    };
+    std::vector<Cell> per_variant;  // in Plan::variants order
+};
+
+struct Analysis;  // defined in the library
+// Everything the results give: tables, validation figures, verdicts.
+std::shared_ptr<const Analysis> analyse(const Plan& plan,
+                                        const std::map<std::string, MemberResult>& results);
+
+const std::vector<Table>& tables(const Analysis& a);
+const Table* find_table(const Analysis& a, const std::string& name);
+const std::vector<Verdict>& verdicts(const Analysis& a);
+// The results the analysis used (those of members in the plan), by member key.
+const std::map<std::string, MemberResult>& results(const Analysis& a);
+// validation<suffix>.json of each variant.
+const nlohmann::json& validation(const Analysis& a, const std::string& variant);
+// Every text file of the study but the report: path relative to the output folder -> content.
+std::vector<std::pair<std::string, std::string>> files(const Analysis& a);
+
+// How the runs were made, for the report's first paragraph.
+struct RunInfo {
+    double total_s = 0;  // everything, plots included
+    double runs_s = 0;   // the runs
+    int jobs = 1;        // runs side by side
+};
+std::string report(const Analysis& a, const RunInfo& info);
+
+}  // namespace peridyn::study

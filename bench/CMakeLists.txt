@@ -8,3 +8,16 @@ target_link_libraries(stream_bandwidth PRIVATE OpenMP::OpenMP_CXX)
 add_executable(kernel_bench kernel_bench.cpp)
 target_include_directories(kernel_bench PRIVATE ${PROJECT_SOURCE_DIR}/core/src ${PROJECT_SOURCE_DIR}/tests/core)
 target_link_libraries(kernel_bench PRIVATE peridyn::core)
+
+# The trajectory cross-check with LAMMPS on a shared free block (pmb and lps): both codes'
+# final displacements agree to 1e-10 of the largest; skipped when lmp is not installed.
+if(PERIDYN_BUILD_TESTS)
+  foreach(model pmb lps)
+    add_test(NAME lammps_cross_check_${model} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cross_check_test.sh ${model})
+    set_tests_properties(lammps_cross_check_${model} PROPERTIES
+      SKIP_RETURN_CODE 77
+      TIMEOUT 600
+      RUN_SERIAL TRUE
+      ENVIRONMENT "PERIDYN_BUILD_DIR=${CMAKE_BINARY_DIR};BENCH_WORK_DIR=${CMAKE_BINARY_DIR}/bench-work/ctest-cross-check-${model}")
+  endforeach()
+endif()

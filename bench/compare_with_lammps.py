@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Side-by-side PMB benchmark: LAMMPS pair peri/pmb and peridyn on the same block.
+"""Side-by-side benchmark: LAMMPS pair peri/pmb (or peri/lps) and peridyn on the same block.
 
 For each size, one simple-cubic block (spacing h, horizon 3.0001 h, the study's
 foam) is written once as a LAMMPS input and once as a peridyn case, run on 1
@@ -7,6 +7,10 @@ and 2 cores in each code, and timed from each code's own loop timer. Peak
 memory comes from GNU time (max RSS, summed over MPI ranks). The machine's
 memory bandwidth (bench/stream_bandwidth) gives the bound a bandwidth-limited
 bond kernel could reach with peridyn's reported bytes per bond.
+
+With --model lps both codes run the linear peridynamic solid (LAMMPS pair
+peri/lps: influence 1/|xi|, the same partial-volume rule in m, theta and the
+force), E and nu = LPS_NU, K = E / (3 (1 - 2 nu)), G = E / (2 (1 + nu)).
 
 Every figure printed is measured in this run; nothing is carried over.
 Run through bench/run.sh, which installs LAMMPS and builds what is needed.
@@ -32,6 +36,7 @@ SPACING_M = 1.25e-3
 # family in both codes whatever their rounding; both codes get this same delta.
 HORIZON_FACTOR = 3.0001
 DT_S = 1.5e-7  # the study's time step
+LPS_NU = 0.3  # --model lps: Poisson's ratio (K and G from E and nu)
 # Initial velocity v_x = STRAIN_RATE * (x - centre): a uniform stretch rate far
 # too small to break a bond in the steps run (max stretch ~ rate * time ~ 1e-3 << s0).
 STRAIN_RATE_PER_S = 1.0
@@ -67,8 +72,11 @@ def lattice_bond_count(edge, horizon_factor=HORIZON_FACTOR):
 
 
 class Problem:
-    def __init__(self, edge, strain_rate=STRAIN_RATE_PER_S, shift_cells=0):
+    def __init__(self, edge, strain_rate=STRAIN_RATE_PER_S, shift_cells=0, model="pmb"):
         self.edge = edge
+        self.model = model
+        self.bulk_modulus = E_PA / (3 * (1 - 2 * LPS_NU))
+        self.shear_modulus = E_PA / (2 * (1 + LPS_NU))
         self.strain_rate = strain_rate  # 1/s, the initial v_x gradient
         self.shift_cells = shift_cells  # LAMMPS only: the block moved by this many spacings in x
         self.particles = edge**3
@@ -88,7 +96,21 @@ class Problem:
         h, L = self.h, self.length
         v_half = self.strain_rate * L / 2
         x0 = self.shift_cells * h
-        return f"""# {self.label} simple-cubic PMB block, written by bench/compare_with_lammps.py
+        if self.model == "lps":
+            pair = f"""pair_style      peri/lps
+# K G delta s00 alpha: K = E / (3 (1 - 2 nu)), G = E / (2 (1 + nu)), nu = {LPS_NU}, s00 = sigma_max / E, alpha = 0
+pair_coeff      * * {self.bulk_modulus!r} {self.shear_modulus!r} {self.delta!r} {self.s0!r} 0.0"""
+        else:
+            pair = f"""pair_style      peri/pmb
+# c delta s00 alpha: c = 12 E / (pi delta^4), s00 = sigma_max / E, alpha = 0 (s0 constant)
+pair_coeff      * * {self.micromodulus!r} {self.delta!r} {self.s0!r} 0.0"""
+        # peri/lps sets each atom's critical stretch s0 in its force pass, and the first
+        # force pass of a run comes before fix PERI_NEIGH has built the bonds: s0 is
+        # then 0 and every bond stretched in the first step breaks (measured with
+        # LAMMPS 29 Sep 2021: damage 0.77 per atom after one step). A zero-step run
+        # first builds the bonds, so the timed run starts with s0 = s00.
+        warm_up = "run             0 post no\n" if self.model == "lps" else ""
+        return f"""# {self.label} simple-cubic {self.model.upper()} block, written by bench/compare_with_lammps.py
 units           si
 boundary        s s s
 atom_style      peri
@@ -98,9 +120,7 @@ lattice         sc {h!r} origin 0.5 0.5 0.5
 region          block block {self.shift_cells} {self.shift_cells + self.edge} 0 {self.edge} 0 {self.edge}
 create_box      1 block
 create_atoms    1 region block
-pair_style      peri/pmb
-# c delta s00 alpha: c = 12 E / (pi delta^4), s00 = sigma_max / E, alpha = 0 (s0 constant)
-pair_coeff      * * {self.micromodulus!r} {self.delta!r} {self.s0!r} 0.0
+{pair}
 set             group all density {DENSITY_KG_PER_M3!r}
 set             group all volume {self.volume!r}
 velocity        all ramp vx {-v_half!r} {v_half!r} x {x0!r} {x0 + L!r} sum no units box
@@ -112,7 +132,7 @@ timestep        {DT_S!r}
 """ + (f"""compute         displacement all displace/atom
 dump            final all custom {steps} final.dump id x y z c_displacement[1] c_displacement[2] c_displacement[3]
 dump_modify     final sort id format float %.17g
-""" if dump_final else "") + f"""run             {steps}
+""" if dump_final else "") + warm_up + f"""run             {steps}
 # Outside the timed loop: damage (broken-bond) sum at the end, from a zero-step run.
 compute         damage all damage/atom
 compute         damage_sum all reduce sum c_damage
@@ -125,15 +145,16 @@ run             0 post no
         centre = [L / 2] * 3
         return {
             "schema_version": 1,
-            "name": f"bench-block-{self.edge}",
+            "name": f"bench-block-{self.model}-{self.edge}",
             "description": (
                 f"Benchmark block, {self.label} simple-cubic sites, spacing {self.h} m, horizon "
                 f"{HORIZON_FACTOR} spacings, the study's foam; free, with a small initial stretch "
                 "rate so no bond breaks. Same problem as the LAMMPS input beside it."
             ),
             "material": {
-                "model": "pmb",
+                "model": self.model,
                 "E": E_PA,
+                **({"nu": LPS_NU, "influence": "inverse_distance"} if self.model == "lps" else {}),
                 "density": DENSITY_KG_PER_M3,
                 "critical_stretch": {"rule": "strength", "sigma_max": SIGMA_MAX_PA},
             },
@@ -258,19 +279,23 @@ class Lammps:
         if rc != 0:
             raise RuntimeError(f"LAMMPS exited {rc}; see {workdir}\n{tail(logfile)}{tail(os.path.join(workdir, 'mpirun.out'))}")
         text = open(logfile).read()
-        m = re.search(r"Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", text)
+        # The timed run: the one with the most steps (a zero-step warm-up may come first).
+        loops = list(re.finditer(r"Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", text))
+        m = max(loops, key=lambda x: int(x.group(3))) if loops else None
         if not m:
             raise RuntimeError(f"no 'Loop time' line in {logfile}")
         loop_s, procs, nsteps, atoms = float(m.group(1)), int(m.group(2)), int(m.group(3)), int(m.group(4))
         directed = int(re.search(r"total # of bonds = (\d+)", text).group(1))
+        timed = text[m.start():]  # the timed run's breakdown follows its loop line
         section = {}
         for name in ("Pair", "Neigh", "Comm", "Modify", "Output"):
-            ms = re.search(rf"^{name}\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|", text, re.M)
+            ms = re.search(rf"^{name}\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|", timed, re.M)
             if ms:
                 section[name] = float(ms.group(2))  # average over ranks
-        half_neighbours = round(float(re.search(r"^Neighs:\s*(\S+) ave", text, re.M).group(1)) * procs)
-        builds = int(re.search(r"Neighbor list builds = (\d+)", text).group(1))
-        mem = re.search(r"Per MPI rank memory allocation \(min/avg/max\) = \S+ \| (\S+) \|", text)
+        half_neighbours = round(float(re.search(r"^Neighs:\s*(\S+) ave", timed, re.M).group(1)) * procs)
+        builds = int(re.search(r"Neighbor list builds = (\d+)", timed).group(1))
+        mems = re.findall(r"Per MPI rank memory allocation \(min/avg/max\) = \S+ \| (\S+) \|", text[:m.start()])
+        mem = float(mems[-1]) if mems else None
         # The timed run is the first; the damage sum is the zero-step run's thermo row: step pe ke damage_sum.
         rows = re.findall(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s+(\S+)\s*$", text, re.M)
         damage_sum = float(rows[-1][3]) if rows else float("nan")
@@ -280,13 +305,15 @@ class Lammps:
         # bond is stored and visited from both ends as a partner tag + reference
         # length (tagint + double), and the contact pass reads one int per
         # half-list neighbour. Gathers of x, x0 and the tag->index map come on top.
-        streamed = 2 * directed * (self.tagint_bytes + 8) / 2 + 4 * half_neighbours
+        # peri/lps walks the partner lists twice per step (dilatation, then force).
+        passes = 2 if problem.model == "lps" else 1
+        streamed = passes * directed * (self.tagint_bytes + 8) + 4 * half_neighbours
         return {
             "code": self.name, "cores": procs, "particles": atoms, "bonds": bonds, "steps": nsteps,
             "loop_s": loop_s, "wall_s": wall, "pair_s": section.get("Pair"), "neigh_s": section.get("Neigh"),
             "neighbor_builds": builds, "half_list_neighbours": half_neighbours,
             "bytes_per_bond": streamed / bonds, "bytes_per_bond_basis": "layout estimate",
-            "peak_mib": peak_kib / 1024, "lammps_rank_mib": float(mem.group(1)) if mem else None,
+            "peak_mib": peak_kib / 1024, "lammps_rank_mib": mem,
             "broken_or_damage": damage_sum, "other_load_cores": last_other_load["cores"], "workdir": workdir,
         }
 
@@ -448,7 +475,7 @@ def breakdown_lines(problem, results):
     return lines
 
 
-def per_step_paragraph(results, lammps):
+def per_step_paragraph(results, lammps, model="pmb"):
     contact = None
     for key, r in results.items():
         if key[1] == "peridyn" and isinstance(r, dict) and "error" not in r and r.get("contact") is not None:
@@ -461,7 +488,7 @@ def per_step_paragraph(results, lammps):
                         else f"summary.json reports contact = {json.dumps(contact)}")
     return [
         "What each code computes per step:",
-        f"  LAMMPS {lammps.version}, pair peri/pmb (MPI ranks, OMP_NUM_THREADS=1): a short-range contact pass over a",
+        f"  LAMMPS {lammps.version}, pair peri/{model} (MPI ranks, OMP_NUM_THREADS=1): a short-range contact pass over a",
         "    half neighbour list of every pair within delta + skin (a repulsion only when a pair comes closer than",
         "    min(0.9 r0, 1.35 h); none does here, but every pair is checked), then the bond pass over each particle's",
         "    partner list, which holds every bond from both ends: each bond is evaluated twice (tag -> index map",
@@ -475,7 +502,11 @@ def per_step_paragraph(results, lammps):
         "  B/bond: peridyn's reported bytes moved per bond evaluation; LAMMPS's is a lower bound from its data layout:",
         "    2 x (tagint + double) per bond for the partner tag and r0 seen from both ends, plus 4 B per half-list pair.",
         "  Peak MiB: GNU time max RSS; for LAMMPS the sum over its ranks (each rank's own peak).",
-    ]
+    ] + ([
+        "  lps: both codes make two passes per step, the dilatation (theta_i, communicated in LAMMPS) and then the",
+        "    force; LAMMPS's bond passes both visit every bond from both ends, peridyn's both walk the same slots once",
+        "    each, so peridyn's B/bond is twice its slot storage per bond and LAMMPS's bound counts both passes.",
+    ] if model == "lps" else [])
 
 
 def lattice_index(x, y, z):
@@ -515,7 +546,7 @@ def largest_difference(ua, ub):
     return worst, largest, (worst / largest if largest > 0 else float("inf"))
 
 
-def cross_check(edge, lammps, peridyn, steps, workdir):
+def cross_check(edge, lammps, peridyn, steps, workdir, model="pmb"):
     """Same problem, same answer: final displacements of both codes, particle by particle.
 
     LAMMPS integrates positions, so its displacements carry its own round-off: about
@@ -524,13 +555,13 @@ def cross_check(edge, lammps, peridyn, steps, workdir):
     displacements are so small that this floor sits far above 1e-10 of them; the check is
     therefore also run at 100/s (0.6 % strain after 400 steps, still far below s0).
     """
-    head = f"Cross-check, same problem in both codes ({edge}^3, {steps} steps, 1 core):"
+    head = f"Cross-check, same problem in both codes ({model}, {edge}^3, {steps} steps, 1 core):"
     if peridyn is None:
         return [head, "  pending (no peridyn CLI)."], False
     lines, passed = [head], False
     for rate in (STRAIN_RATE_PER_S, CROSS_CHECK_STRAIN_RATE):
-        problem = Problem(edge, rate)
-        shifted = Problem(edge, rate, shift_cells=80)
+        problem = Problem(edge, rate, model=model)
+        shifted = Problem(edge, rate, shift_cells=80, model=model)
         where = os.path.join(workdir, f"rate-{rate:g}")
         try:
             a = lammps.run(problem, 1, steps, os.path.join(where, "LAMMPS"), dump_final=True)
@@ -637,6 +668,8 @@ def main():
     ap.add_argument("--wait-quiet", type=float, default=0, metavar="S",
                     help="before each run wait up to S seconds for other processes to go below 0.2 cores")
     ap.add_argument("--repeats", type=int, default=1, help="runs per code, size and core count; the fastest is reported")
+    ap.add_argument("--model", choices=("pmb", "lps"), default="pmb",
+                    help="material model of both codes: pmb (peri/pmb) or lps (peri/lps, nu = %g)" % LPS_NU)
     ap.add_argument("--cross-check-only", action="store_true",
                     help="only the trajectory cross-check on the smallest block; exit 1 unless it meets its goal")
     args = ap.parse_args()
@@ -652,7 +685,8 @@ def main():
     lammps = Lammps(args.lmp, args.mpirun)
     peridyn = Peridyn(args.peridyn) if args.peridyn and os.access(args.peridyn, os.X_OK) else None
     if args.cross_check_only:
-        lines, passed = cross_check(edges[0], lammps, peridyn, CROSS_CHECK_STEPS, os.path.join(args.work, "cross-check"))
+        lines, passed = cross_check(edges[0], lammps, peridyn, CROSS_CHECK_STEPS,
+                                    os.path.join(args.work, f"cross-check-{args.model}"), args.model)
         print("\n".join(lines), flush=True)
         return 0 if passed else 1
 
@@ -669,9 +703,11 @@ def main():
     # Steps are chosen from the rate each code showed on the previous size so
     # each run's loop lasts about target_s; the first guesses only size the smallest run.
     rate_guess = {("LAMMPS", 1): 2e7, ("LAMMPS", 2): 4e7, ("peridyn", 1): 1e8, ("peridyn", 2): 2e8}
+    if args.model == "lps":  # two passes per step in both codes
+        rate_guess = {k: v / 2 for k, v in rate_guess.items()}
     results = {}
     peak_per_particle = {}
-    problems = [Problem(e) for e in edges]
+    problems = [Problem(e, model=args.model) for e in edges]
     for p in problems:
         log(f"== {p.label}: {p.particles:,} particles, {p.bonds:,} bonds (lattice count) ==")
         codes = [lammps] + ([peridyn] if peridyn else [])
@@ -719,11 +755,13 @@ def main():
             results[(p.edge, "peridyn_validate")] = peridyn.validate(os.path.join(b1["workdir"], "case.json"))
 
     log("cross-check: final displacements of both codes on the smallest block ...")
-    check, _ = cross_check(problems[0].edge, lammps, peridyn, CROSS_CHECK_STEPS, os.path.join(args.work, "cross-check"))
+    check, _ = cross_check(problems[0].edge, lammps, peridyn, CROSS_CHECK_STEPS,
+                           os.path.join(args.work, f"cross-check-{args.model}"), args.model)
 
-    report = [f"peridyn vs LAMMPS, PMB bond kernel — bench/run.sh{' --quick' if args.quick else ''}{' --scb' if args.scb else ''}",
+    report = [f"peridyn vs LAMMPS, {args.model.upper()} bond kernel — bench/run.sh{' --quick' if args.quick else ''}"
+              f"{' --scb' if args.scb else ''}{' --model lps' if args.model == 'lps' else ''}",
               f"Problem: free simple-cubic block, spacing h = {SPACING_M * 1e3:g} mm, horizon delta = {HORIZON_FACTOR} h, "
-              f"E = {E_PA / 1e6:g} MPa, rho = {DENSITY_KG_PER_M3:g} kg/m^3, s0 = sigma_max/E = {SIGMA_MAX_PA / E_PA:.5f}, "
+              f"E = {E_PA / 1e6:g} MPa{f', nu = {LPS_NU:g} (lps)' if args.model == 'lps' else ''}, rho = {DENSITY_KG_PER_M3:g} kg/m^3, s0 = sigma_max/E = {SIGMA_MAX_PA / E_PA:.5f}, "
               f"partial volumes (LAMMPS's linear rule), dt = {DT_S:g} s,",
               f"  initial v_x = {STRAIN_RATE_PER_S:g}/s * (x - centre) in both codes (no bond may break).",
               f"Each figure: the fastest of {args.repeats} run(s); loops aimed at about {target_s:g} s. 'other load': cores kept busy",
@@ -748,7 +786,7 @@ def main():
         report += breakdown_lines(p, results)
         report.append("")
     report += check + [""]
-    report += per_step_paragraph(results, lammps)
+    report += per_step_paragraph(results, lammps, args.model)
     if not peridyn:
         report += ["", f"peridyn: CLI not found ({args.peridyn}); its side is pending."]
     if args.scb:

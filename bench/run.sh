@@ -9,6 +9,8 @@
 #   bench/run.sh --cross-check    only the LAMMPS trajectory cross-check (22^3, 400 steps; exit 1
 #                                 unless the final displacements agree to 1e-10 of the largest)
 #   bench/run.sh --edges 100,159  blocks of these edges instead of the mode's
+#   bench/run.sh --model lps      both codes run the linear peridynamic solid (LAMMPS peri/lps,
+#                                 nu = 0.3); combines with every option above, --cross-check too
 # Installs LAMMPS, Open MPI and GNU time if missing, builds peridyn if its CLI is
 # missing, then runs bench/compare_with_lammps.py. Its last line reads
 #   ratio_1core=X ratio_2core=Y
@@ -21,6 +23,7 @@ cd "$here"
 
 py_args=()
 mode=full
+model=pmb
 while (($#)); do
   case "$1" in
     --quick) py_args+=(--quick); mode=quick ;;
@@ -30,14 +33,15 @@ while (($#)); do
     --scb-threads) py_args+=(--scb-threads "${2:?--scb-threads needs a count}"); shift ;;
     --cross-check) py_args+=(--cross-check-only); mode=cross-check ;;
     --edges) py_args+=(--edges "${2:?--edges needs a list}"); shift ;;
-    -h|--help) sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    *) echo "run.sh: unknown option '$1' (expected --quick, --scb, --scb-threads N, --repeats N, --wait-quiet S, --cross-check, --edges LIST)" >&2; exit 64 ;;
+    --model) py_args+=(--model "${2:?--model needs pmb or lps}"); model="$2"; shift ;;
+    -h|--help) sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "run.sh: unknown option '$1' (expected --quick, --scb, --scb-threads N, --repeats N, --wait-quiet S, --cross-check, --edges LIST, --model pmb|lps)" >&2; exit 64 ;;
   esac
   shift
 done
 
 build_dir="${PERIDYN_BUILD_DIR:-$here/build}"
-work_dir="${BENCH_WORK_DIR:-$build_dir/bench-work/$mode}"
+work_dir="${BENCH_WORK_DIR:-$build_dir/bench-work/$mode$([[ $model == lps ]] && echo -lps)}"
 
 # The peer and the measuring tools, from Debian's packages.
 packages=(lammps openmpi-bin time python3)

@@ -17,6 +17,7 @@ add_library(peridyn_core
   src/body.cpp
   src/bond_family.cpp
   src/pmb_force.cpp
+  src/lps_force.cpp
   src/simulation.cpp
   src/adr.cpp
   src/implicit.cpp

@@ -89,12 +89,38 @@ export function lineOf(text, offset) {
 
 // Units of the values a case holds, by key (SI, as proto/schemas/case.schema.json says).
 const UNITS = {
-  E: 'Pa', sigma_max: 'Pa', G0: 'J/m²', density: 'kg/m³', s0: '–',
+  E: 'Pa', nu: '–', sigma_max: 'Pa', G0: 'J/m²', density: 'kg/m³', s0: '–',
   spacing: 'm', horizon: 'm', horizon_factor: '× spacing', layer_spacing: 'm', thickness: 'm',
   radius: 'm', length: 'm', width: 'm', min: 'm', max: 'm', corner: 'm', edge_a: 'm', edge_b: 'm',
   base: 'm', center: 'm', point: 'm', origin: 'm', velocity: 'm/s', value: 'm', increment: 'm',
   dt: 's', damping: '1/s', steps: 'steps', max_steps: 'steps', curve_every: 'steps', snapshot_every: 'steps',
 };
+
+// The material models of the case format and the fields each adds (the schema's
+// /$defs/material): lps needs Poisson's ratio and takes an influence function.
+export const MATERIAL_MODELS = {
+  pmb: { label: 'pmb — bond-based, Poisson ratio 1/4', fields: {} },
+  lps: { label: 'lps — linear peridynamic solid (state-based, any Poisson ratio)', fields: { nu: 0.3, influence: 'inverse_distance' } },
+};
+// Choices of string fields, by pointer: shown as selects.
+const CHOICES = {
+  '/material/influence': [
+    ['inverse_distance', 'inverse_distance — ω = 1/|ξ| (LAMMPS peri/lps)'],
+    ['constant', 'constant — ω = 1'],
+    ['linear', 'linear — ω = 1 − |ξ|/δ'],
+  ],
+};
+
+// Switches the document's material to `model`: adds the fields the model needs (with
+// their defaults, keeping values already there) and drops those of the other models.
+export function setMaterialModel(doc, model) {
+  const material = (doc.material ??= {});
+  for (const [name, m] of Object.entries(MATERIAL_MODELS))
+    if (name !== model) for (const key of Object.keys(m.fields)) delete material[key];
+  material.model = model;
+  for (const [key, value] of Object.entries(MATERIAL_MODELS[model].fields)) if (!(key in material)) material[key] = value;
+  return doc;
+}
 
 const escapeHtml = (s) => String(s).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]);
 
@@ -111,9 +137,36 @@ export function renderForm(container, doc, onChange) {
     section.className = 'form-section';
     section.dataset.path = `/${key}`;
     section.innerHTML = `<legend>${escapeHtml(key)}</legend><div class="field-error" hidden></div>`;
-    addRows(section, `/${key}`, key, value, [], onChange);
+    if (key === 'material' && value && typeof value === 'object' && !Array.isArray(value)) {
+      section.append(modelRow(value, () => {
+        onChange('/material/model', value.model);
+        renderForm(container, doc, onChange);
+      }));
+      const rest = Object.fromEntries(Object.entries(value).filter(([k]) => k !== 'model'));
+      for (const [k, v] of Object.entries(rest)) addRows(section, `/material/${k}`, k, v, [], onChange);
+    } else {
+      addRows(section, `/${key}`, key, value, [], onChange);
+    }
     container.append(section);
   }
+}
+
+// The material model as a choice (pmb when the document names none); changing it
+// adds or removes the fields of the model, then redraws the form.
+function modelRow(material, changed) {
+  const row = document.createElement('div');
+  row.className = 'form-row';
+  row.dataset.path = '/material/model';
+  const current = material.model ?? 'pmb';
+  const options = Object.entries(MATERIAL_MODELS)
+    .map(([name, m]) => `<option value="${name}" ${name === current ? 'selected' : ''}>${escapeHtml(m.label)}</option>`)
+    .join('');
+  row.innerHTML = `<label for="f_material_model" title="/material/model">model</label><select id="f_material_model">${options}</select><span class="unit"></span><div class="field-error" hidden></div>`;
+  row.querySelector('select').addEventListener('change', (e) => {
+    setMaterialModel({ material }, e.target.value);
+    changed();
+  });
+  return row;
 }
 
 function isVec3(v) {
@@ -152,6 +205,12 @@ function addRows(parent, pointer, key, value, trail, onChange) {
         onChange(pointer, next);
       }),
     );
+  } else if (CHOICES[pointer] && typeof value === 'string') {
+    const options = CHOICES[pointer]
+      .map(([v, text]) => `<option value="${escapeHtml(v)}" ${v === value ? 'selected' : ''}>${escapeHtml(text)}</option>`)
+      .join('');
+    row.innerHTML = `${label}<select id="${id}">${options}</select>${unitHtml}`;
+    row.querySelector('select').addEventListener('change', (e) => onChange(pointer, e.target.value));
   } else if (typeof value === 'boolean') {
     row.innerHTML = `${label}<input id="${id}" type="checkbox" ${value ? 'checked' : ''}>${unitHtml}`;
     row.querySelector('input').addEventListener('change', (e) => onChange(pointer, e.target.checked));

@@ -25,6 +25,15 @@ using Clock = std::chrono::steady_clock;
 
 std::vector<double> fictitious_density(const SimulationState& s) {
     const std::int64_t n = s.body.size();
+    if (s.lps) {
+        // lambda_ii >= 1/4 sum_j |K_ij| with the row sum bounded by 2 S_i (lps_stiffness_sum:
+        // direction cosines bounded by 1), the same for the three components.
+        const auto S = s.stiffness_bound();
+        std::vector<double> lambda(3 * n);
+        for (std::int64_t i = 0; i < n; ++i)
+            for (int m = 0; m < 3; ++m) lambda[3 * i + m] = std::max(0.5 * S[i], 1e-300);
+        return lambda;
+    }
     const double c = s.force.micromodulus();
     std::vector<double> lambda(3 * n, 0.0);
     for (std::int64_t i = 0; i < n; ++i) {

@@ -52,6 +52,7 @@ Body build_body(const Case& c);
 struct BondClass {
     double length0 = 1;        // |xi|, m
     double weight = 0;         // partial-volume fraction of V_j (1 without partial volumes)
+    double influence = 1;      // the LPS influence function omega(|xi|) (unused by pmb)
     double n2[3] = {0, 0, 0};  // (xi_k / |xi|)^2
 };
 
@@ -134,7 +135,8 @@ struct BondFamily {
 BondFamily build_bond_family(const Body& body, const Case& c, int threads = 0);
 
 // Counts the bonds build_bond_family would create, without storing them, and
-// the largest per-particle stiffness sum_j (c/|xi|) V_j w (for the stable step).
+// the largest per-particle stiffness sum_j (c/|xi|) V_j w (for the stable step;
+// with model lps, an interior estimate of lps_stiffness_sum and no use of c).
 struct FamilyCount {
     std::int64_t bonds = 0;
     double max_stiffness_sum = 0;

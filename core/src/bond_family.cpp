@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "body.hpp"
+#include "lps_force.hpp"
 
 namespace peridyn::detail {
 
@@ -171,6 +172,8 @@ FamilyCount count_bonds(const Body& body, const Case& c, double micromodulus) {
     const double delta2 = horizon_squared(c);
     const double delta = c.discretization.horizon, h = c.discretization.spacing;
     const bool partial = c.discretization.partial_volume;
+    const bool lps = c.material.model == Material::Model::lps;
+    const double K = c.material.bulk_modulus(), G = c.material.shear_modulus();
     std::int64_t total = 0;
     double max_sum = 0;
 #pragma omp parallel reduction(+ : total) reduction(max : max_sum)
@@ -178,15 +181,22 @@ FamilyCount count_bonds(const Body& body, const Case& c, double micromodulus) {
         std::vector<std::int32_t> scratch;
 #pragma omp for schedule(static)
         for (std::int64_t i = 0; i < body.size(); ++i) {
-            double sum = 0;
+            double sum = 0, m = 0, P = 0, A = 0;
             for_each_partner(
                 body, cl, cracks, delta2, i, scratch,
                 [&](std::int32_t j, double r) {
                     if (j > i) ++total;
                     const double w = partial ? partial_volume_fraction(r, delta, h) : 1.0;
-                    sum += micromodulus / r * w * body.volume[j];
+                    if (lps) {
+                        const double q = influence_function(c.material.influence, r, delta) * w * body.volume[j];
+                        P += q, A += q * r, m += q * r * r;
+                    } else {
+                        sum += micromodulus / r * w * body.volume[j];
+                    }
                 },
                 /*upper_only=*/false, /*ascending=*/false);  // a count needs no order
+            // lps: lps_stiffness_sum with the partners' m_j and D_j taken as the particle's own.
+            if (lps && m > 0) sum = 30 * G * P / m + 6 * std::fabs(3 * K - 5 * G) * A * A / (m * m);
             max_sum = std::max(max_sum, sum);
         }
     }
@@ -314,6 +324,7 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
                 // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
                 bc.weight = partial ? partial_volume_fraction(r, delta, h) : 1.0;
                 for (int k = 0; k < 3; ++k) bc.n2[k] = (xi[k] / r) * (xi[k] / r);
+                bc.influence = influence_function(c.material.influence, r, delta);
                 P.keys.push_back(key);
                 P.classes.push_back(bc);
             }

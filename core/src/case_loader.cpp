@@ -61,6 +61,12 @@ Case read_case(const json& d) {
     c.description = d.value("description", "");
 
     const auto& m = d["material"];
+    c.material.model = m.value("model", "pmb") == "lps" ? Material::Model::lps : Material::Model::pmb;
+    const std::string influence = m.value("influence", "inverse_distance");
+    c.material.influence = influence == "constant" ? Material::Influence::constant
+                           : influence == "linear" ? Material::Influence::linear
+                                                   : Material::Influence::inverse_distance;
+    c.material.nu = m.value("nu", 0.25);
     c.material.E = m["E"];
     c.material.density = m["density"];
     const auto& cs = m["critical_stretch"];
@@ -215,7 +221,34 @@ std::vector<CaseError> structure_warnings(const Case& c) {
 }
 
 // Checks that need no particles.
+// The material's fields that belong to one model, and what lps does not offer yet.
+void check_material(const Case& c, std::vector<CaseError>& errors) {
+    const auto& m = c.source["material"];
+    if (c.material.model == Material::Model::pmb) {
+        if (m.contains("nu"))
+            errors.push_back({"/material/nu", "applies to model 'lps' only: bond-based pmb has Poisson's ratio 1/4 "
+                                              "(set \"model\": \"lps\" for another ratio)"});
+        if (m.contains("influence"))
+            errors.push_back({"/material/influence", "applies to model 'lps' only (pmb has no influence function)"});
+        return;
+    }
+    if (!m.contains("nu"))
+        errors.push_back({"/material/nu", "is required with model 'lps' (Poisson's ratio, -1 < nu < 0.5)"});
+    if (c.material.critical_stretch.rule == CriticalStretch::Rule::energy)
+        errors.push_back({"/material/critical_stretch/rule",
+                          "'energy' derives s0 from G0 for pmb's micromodulus; with model 'lps' give 'strength' "
+                          "(s0 = sigma_max / E) or 'direct' (s0)"});
+    if (c.discretization.surface_correction)
+        errors.push_back({"/discretization/surface_correction",
+                          "'energy' is calibrated for pmb's bond energy; model 'lps' runs with 'none' (its "
+                          "dilatation is normalised by each particle's own weighted volume)"});
+    if (c.solver.type == Solver::Type::implicit)
+        errors.push_back({"/solver/type", "'implicit' assembles pmb's tangent only; model 'lps' runs with 'explicit' "
+                                          "or 'adr'"});
+}
+
 void check_structure(const Case& c, std::vector<CaseError>& errors) {
+    check_material(c, errors);
     const auto& disc = c.discretization;
     const std::string horizon_path =
         c.source["discretization"].contains("horizon") ? "/discretization/horizon" : "/discretization/horizon_factor";
@@ -556,7 +589,10 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
     size.dt = c.solver.dt.value_or(c.solver.safety_factor * size.stable_dt);
     if (c.solver.type == Solver::Type::explicit_dynamics && c.solver.dt && *c.solver.dt > size.stable_dt &&
         c.solver.fail_when_unstable) {
-        result.errors.push_back({"/solver/dt", "must not exceed the stability bound sqrt(2 rho / sum_j (c/|xi|) V_j) = " +
+        const std::string bound = c.material.model == Material::Model::lps
+                                      ? "sqrt(2 rho / S_i) (S_i: the LPS stiffness bound, interior estimate)"
+                                      : "sqrt(2 rho / sum_j (c/|xi|) V_j)";
+        result.errors.push_back({"/solver/dt", "must not exceed the stability bound " + bound + " = " +
                                                    fmt(size.stable_dt) + " s, got " + fmt(*c.solver.dt) +
                                                    " (set on_unstable to 'warn' to run anyway)"});
         return result;
@@ -564,6 +600,17 @@ CaseLoadResult load_case(const nlohmann::json& document, const CaseLimits& limit
     result.size = size;
     result.value = std::move(c);
     return result;
+}
+
+const char* to_string(Material::Model m) { return m == Material::Model::lps ? "lps" : "pmb"; }
+
+const char* to_string(Material::Influence f) {
+    switch (f) {
+        case Material::Influence::inverse_distance: return "inverse_distance";
+        case Material::Influence::constant: return "constant";
+        case Material::Influence::linear: return "linear";
+    }
+    return "?";
 }
 
 const char* to_string(Solver::Type t) {

@@ -26,17 +26,22 @@ bool PmbForce::simd_available() {
 #endif
 }
 
-void PmbForce::partition(const BondFamily& bonds) {
+std::vector<std::int64_t> slot_balanced_blocks(const BondFamily& bonds, int threads) {
     const std::int64_t groups = bonds.group_count();
     const std::int64_t total = bonds.group_slot[groups];
-    group_block_.assign(threads_ + 1, groups);
-    group_block_[0] = 0;
+    std::vector<std::int64_t> block(threads + 1, groups);
+    block[0] = 0;
     std::int64_t g = 0;
-    for (int t = 1; t < threads_; ++t) {
-        const std::int64_t target = total * t / threads_;
+    for (int t = 1; t < threads; ++t) {
+        const std::int64_t target = total * t / threads;
         while (g < groups && bonds.group_slot[g] < target) ++g;
-        group_block_[t] = g;
+        block[t] = g;
     }
+    return block;
+}
+
+void PmbForce::partition(const BondFamily& bonds) {
+    group_block_ = slot_balanced_blocks(bonds, threads_);
     scratch_.assign(threads_, BigVector<double>());
 }
 
@@ -273,18 +278,7 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
 #pragma omp barrier
         // Fixed-order reduction of the private blocks: same result every run.
 #pragma omp for schedule(static)
-        for (std::int64_t p = 0; p < n; ++p) {
-            double sx = 0, sy = 0, sz = 0;
-            for (int u = 0; u < threads_; ++u) {
-                if (p < Lanes * group_block_[u]) break;
-                double* Q = scratch_[u].data();
-                sx += Q[p], sy += Q[np + p], sz += Q[2 * np + p];
-                Q[p] = Q[np + p] = Q[2 * np + p] = 0.0;
-            }
-            force_density[3 * p] = sx;
-            force_density[3 * p + 1] = sy;
-            force_density[3 * p + 2] = sz;
-        }
+        for (std::int64_t p = 0; p < n; ++p) gather_private_forces(p, np, group_block_, scratch_, force_density);
     }
     return broken;
 }

@@ -57,6 +57,26 @@ private:
     int uniform_volume_ = -1;                  // -1 unknown, 0 no, 1 all particles share V
 };
 
+// The groups split into contiguous, slot-balanced blocks: threads + 1 group boundaries.
+std::vector<std::int64_t> slot_balanced_blocks(const BondFamily& bonds, int threads);
+
+// Entry p of the threads' private force arrays (x | y | z blocks of np each), summed in
+// thread order (deterministic for a thread count) into force_density[3p..3p+2] and
+// zeroed for the next call. Thread u wrote only particles >= 8 block[u].
+inline void gather_private_forces(std::int64_t p, std::int64_t np, const std::vector<std::int64_t>& block,
+                                  std::vector<BigVector<double>>& scratch, double* force_density) {
+    double sx = 0, sy = 0, sz = 0;
+    for (std::size_t u = 0; u < scratch.size(); ++u) {
+        if (p < BondFamily::lanes * block[u]) break;
+        double* Q = scratch[u].data();
+        sx += Q[p], sy += Q[np + p], sz += Q[2 * np + p];
+        Q[p] = Q[np + p] = Q[2 * np + p] = 0.0;
+    }
+    force_density[3 * p] = sx;
+    force_density[3 * p + 1] = sy;
+    force_density[3 * p + 2] = sz;
+}
+
 // sum over both ends' bonds of (c / |xi|) V_other w: the stiffness bound per particle.
 std::vector<double> stiffness_sum(const BondFamily& bonds, const Body& body, double micromodulus);
 

@@ -107,8 +107,12 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
     }
 
     if (c.discretization.surface_correction) apply_surface_correction();
+    if (c.material.model == Material::Model::lps) {
+        lps.emplace(c.material.bulk_modulus(), c.material.shear_modulus(), critical_stretch(c), options.threads);
+        lps->setup(bonds, body);
+    }
 
-    const auto stiffness = stiffness_sum(bonds, body, force.micromodulus());
+    const auto stiffness = stiffness_bound();
     double max_k = 0;
     for (double k : stiffness) max_k = std::max(max_k, k);
     stable_dt = max_k > 0 ? std::sqrt(2.0 * c.material.density / max_k) : std::numeric_limits<double>::infinity();
@@ -130,8 +134,15 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
 }
 
 void SimulationState::compute_forces(bool breaking) {
-    broken_bonds += force.compute(bonds, position, body.volume, force_density, breaking);
+    broken_bonds += lps ? lps->compute(bonds, position, body.volume, force_density, breaking)
+                        : force.compute(bonds, position, body.volume, force_density, breaking);
     ++force_evaluations;
+}
+
+std::vector<double> SimulationState::stiffness_bound() const {
+    if (lps)
+        return lps_stiffness_sum(bonds, body, lps->bulk_modulus(), lps->shear_modulus(), lps->weighted_volume());
+    return stiffness_sum(bonds, body, force.micromodulus());
 }
 
 void SimulationState::begin_stage(const Stage& stage) {
@@ -291,6 +302,11 @@ Energies SimulationState::energies() const {
     for (std::int64_t i = 0; i < n; ++i) {
         const double m = cs.material.density * body.volume[i];
         for (int k = 0; k < 3; ++k) e.kinetic_J += 0.5 * m * velocity[3 * i + k] * velocity[3 * i + k];
+    }
+    if (lps) {
+        e.strain_J = lps_strain_energy(bonds, body, lps->bulk_modulus(), lps->shear_modulus(),
+                                       lps->weighted_volume(), position);
+        return e;
     }
     const double c = force.micromodulus();
     for (std::int64_t i = 0; i < n; ++i) {
@@ -570,7 +586,8 @@ RunSummary Simulation::run(RunObserver& observer) {
     summary.dt = s.dt;
     summary.stable_dt = s.stable_dt;
     summary.neighbor_search_s = s.bonds.neighbor_search_s;
-    summary.bytes_per_bond = s.bonds.bytes_per_bond();
+    // lps walks the slots twice per step (dilatation, then force).
+    summary.bytes_per_bond = s.bonds.bytes_per_bond() * (s.lps ? 2 : 1);
     summary.threads = s.force.threads();
     summary.thickness_treatment = detail::thickness_text(s.cs);
     summary.solver = to_string(s.cs.solver.type);

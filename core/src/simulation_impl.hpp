@@ -3,10 +3,12 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "body.hpp"
+#include "lps_force.hpp"
 #include "peridyn/simulation.hpp"
 #include "pmb_force.hpp"
 
@@ -19,7 +21,8 @@ struct SimulationState {
     RunOptions options;
     Body body;
     BondFamily bonds;
-    PmbForce force;
+    PmbForce force;  // pmb's kernel; with lps, its break test (ADR) only
+    std::optional<LpsForce> lps;  // set for model lps
     std::map<std::string, std::vector<std::int32_t>> regions;
 
     // Per degree of freedom (3 per particle).
@@ -39,6 +42,8 @@ struct SimulationState {
     ImplicitTiming timing;
 
     void compute_forces(bool breaking = true);
+    // Per particle: the model's stiffness bound sum (PMB: sum_j (c/|xi|) w V_j; LPS: lps_stiffness_sum).
+    std::vector<double> stiffness_bound() const;
     void begin_stage(const Stage& stage);
     void velocity_verlet_step();
     void study_step();  // the study's scheme, Solver::Integrator::study

@@ -255,6 +255,54 @@ test('the server\'s errors appear next to the path and the field they name', { s
   await page.click('#tab-json');
 });
 
+test('the form offers the material model: lps adds Poisson\'s ratio and runs', { skip }, async () => {
+  await page.selectOption('#preset', 'smoke.json');
+  await waitFor(() => document.getElementById('case-text').value.includes('"name": "smoke"'));
+  await page.click('#tab-form');
+  const model = page.locator('#f_material_model');
+  assert.equal(await model.inputValue(), 'pmb');
+  assert.equal(await page.locator('.form-row[data-path="/material/nu"]').count(), 0, 'pmb has no nu');
+  await model.selectOption('lps');
+  const nu = page.locator('.form-row[data-path="/material/nu"] input');
+  await nu.waitFor();
+  assert.equal(await nu.inputValue(), '0.3');
+  assert.equal(await page.locator('.form-row[data-path="/material/influence"] select').inputValue(), 'inverse_distance');
+  await nu.fill('0.35');
+  await nu.dispatchEvent('change');
+  const doc = JSON.parse(await page.inputValue('#case-text'));
+  assert.equal(doc.material.model, 'lps');
+  assert.equal(doc.material.nu, 0.35);
+  assert.equal(doc.material.influence, 'inverse_distance');
+  await page.locator('.form-section[data-path="/material"]').scrollIntoViewIfNeeded();
+  await shot('11-form-lps');
+
+  // Out-of-range Poisson's ratio: the server's error sits beside the field.
+  await nu.fill('0.5');
+  await nu.dispatchEvent('change');
+  await page.click('#submit');
+  await page.locator('#submit-errors').waitFor({ state: 'visible' });
+  const row = page.locator('.form-row[data-path="/material/nu"]');
+  await row.locator('.field-error').waitFor({ state: 'visible' });
+  assert.match(await row.locator('.field-error').innerText(), /0\.5/);
+
+  // A valid lps case runs to the end like any other.
+  await nu.fill('0.3');
+  await nu.dispatchEvent('change');
+  await page.click('#submit');
+  await page.waitForURL(/#job=\d+/);
+  const id = Number(/job=(\d+)/.exec(page.url())[1]);
+  await waitFor((jobId) => ['succeeded', 'failed'].includes(document.querySelector(`#job-rows tr[data-job="${jobId}"] .badge`)?.textContent), id, 60_000);
+  assert.match(await text(`#job-rows tr[data-job="${id}"]`), /succeeded/);
+
+  // Back to pmb: the lps fields leave the document.
+  await page.click('#tab-form');
+  await page.locator('#f_material_model').selectOption('pmb');
+  const back = JSON.parse(await page.inputValue('#case-text'));
+  assert.equal(back.material.model, 'pmb');
+  assert.ok(!('nu' in back.material) && !('influence' in back.material), JSON.stringify(back.material));
+  await page.click('#tab-json');
+});
+
 // The smoke case with its grips pulled at `speed` m/s (the preset pulls at 0.5),
 // edited in the form: a slower pull runs for longer.
 async function slowSmokeCase(speed) {

@@ -144,6 +144,40 @@ TEST_F(Jobs, AnImplicitJobReportsProgressAfterEveryLoadIncrement) {
     EXPECT_EQ(summary["state"], "succeeded") << summary.dump();
 }
 
+TEST_F(Jobs, AnLpsJobRunsToFractureLikeAnyOtherAndLpsWithImplicitIsRefused) {
+    // The smoke case with the linear peridynamic solid at nu = 0.3.
+    auto doc = smoke_case();
+    doc["material"]["model"] = "lps";
+    doc["material"]["nu"] = 0.3;
+    auto id = submit(doc);
+    SseClient stream(server->port(), events_of(id), auth(alice_token));
+    ASSERT_EQ(stream.status(), 200);
+    auto events = read_to_end(stream);
+    ASSERT_FALSE(events.empty());
+    std::vector<std::string> states;
+    std::int64_t broken = 0, curve_points = 0;
+    for (const auto& e : events) {
+        if (e.event == "end") continue;
+        auto data = json::parse(e.data);
+        if (e.event == "state") states.push_back(data["state"]);
+        if (e.event == "curve") curve_points += static_cast<std::int64_t>(data["points"].size());
+        if (e.event == "progress") broken = data["broken_bonds"];
+    }
+    EXPECT_EQ(states, (std::vector<std::string>{"queued", "running", "succeeded"}));
+    EXPECT_GT(broken, 0) << "the lps smoke case fractures";
+    auto curve = alice().get("/api/v1/jobs/" + std::to_string(id) + "/curve").json()["points"];
+    EXPECT_EQ(curve_points, static_cast<std::int64_t>(curve.size()));
+    EXPECT_GT(curve_points, 2);
+
+    // The implicit solver does not take lps: refused at submission, naming the field.
+    doc["solver"] = {{"type", "implicit"}, {"increment", 2e-5}};
+    auto r = alice().post("/api/v1/jobs", {{"case", doc}});
+    EXPECT_EQ(r.status, 422) << r.body;
+    bool named = false;
+    for (const auto& e : r.json()["errors"]) named = named || e.value("path", "") == "/case/solver/type";
+    EXPECT_TRUE(named) << r.body;
+}
+
 TEST_F(Jobs, TheJobListStreamCarriesStateChangesAndHeartbeats) {
     SseClient list(server->port(), "/api/v1/events", auth(bob_token));
     ASSERT_EQ(list.status(), 200);

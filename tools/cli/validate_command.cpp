@@ -23,6 +23,7 @@ int validate_command(const ValidateOptions& o) {
     }
     const auto& c = *result.value;
     const auto& s = result.size;
+    const bool lps = c.material.model == Material::Model::lps;
     if (o.json) {
         nlohmann::json j = {{"valid", true},
                             {"name", c.name},
@@ -33,10 +34,19 @@ int validate_command(const ValidateOptions& o) {
                             {"dt_s", s.dt},
                             {"horizon_m", c.discretization.horizon},
                             {"critical_stretch", critical_stretch(c)},
-                            {"micromodulus", micromodulus(c)},
-                            // With the surface correction the run rescales bonds and recomputes both.
-                            {"dt_recomputed_by_run", c.discretization.surface_correction},
+                            {"model", to_string(c.material.model)},
+                            // With the surface correction the run rescales bonds and recomputes both;
+                            // with lps the run computes the stiffness bound from every particle's m.
+                            {"dt_recomputed_by_run", c.discretization.surface_correction || lps},
                             {"warnings", nlohmann::json::array()}};
+        if (lps) {
+            j["poisson_ratio"] = c.material.nu;
+            j["bulk_modulus_Pa"] = c.material.bulk_modulus();
+            j["shear_modulus_Pa"] = c.material.shear_modulus();
+            j["influence"] = to_string(c.material.influence);
+        } else {
+            j["micromodulus"] = micromodulus(c);
+        }
         for (const auto& w : c.warnings) j["warnings"].push_back({{"path", w.path}, {"message", w.message}});
         std::printf("%s\n", j.dump(2).c_str());
     } else {
@@ -47,10 +57,14 @@ int validate_command(const ValidateOptions& o) {
         std::printf("  memory          %.1f MiB (estimate)\n", s.memory_bytes / 1048576.0);
         std::printf("  horizon         %g m\n", c.discretization.horizon);
         std::printf("  critical stretch %g\n", critical_stretch(c));
+        if (lps)
+            std::printf("  material        lps: nu %g, K %g Pa, G %g Pa, influence %s\n", c.material.nu,
+                        c.material.bulk_modulus(), c.material.shear_modulus(), to_string(c.material.influence));
         std::printf("  stable dt       %g s; dt used %g s%s\n", s.stable_dt, s.dt,
                     c.discretization.surface_correction
                         ? " (before the surface correction, which rescales bonds; the run recomputes both)"
-                        : "");
+                    : lps ? " (interior estimate; the run computes the bound from every particle's m)"
+                          : "");
     }
     return ok;
 }

@@ -24,10 +24,22 @@ struct CriticalStretch {
 };
 
 struct Material {
+    // pmb: bond-based, Poisson ratio 1/4. lps: the linear peridynamic solid
+    // (Silling et al. 2007), state-based, any Poisson ratio in (-1, 1/2).
+    enum class Model { pmb, lps } model = Model::pmb;
+    // The LPS influence function omega(|xi|): 1/|xi| (LAMMPS peri/lps), 1, or 1 - |xi|/delta.
+    enum class Influence { inverse_distance, constant, linear } influence = Influence::inverse_distance;
     double E = 0;        // Pa
+    double nu = 0.25;    // Poisson's ratio (given for lps; 1/4 for pmb)
     double density = 0;  // kg/m^3
     CriticalStretch critical_stretch;
+    double bulk_modulus() const { return E / (3 * (1 - 2 * nu)); }   // K, Pa
+    double shear_modulus() const { return E / (2 * (1 + nu)); }      // G (mu), Pa
 };
+
+// The case format's names ("pmb", "lps"; "inverse_distance", "constant", "linear").
+const char* to_string(Material::Model m);
+const char* to_string(Material::Influence f);
 
 struct Geometry {
     enum class Shape { box, cylinder, scb } shape = Shape::box;

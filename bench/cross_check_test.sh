@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# ctest entry for the LAMMPS trajectory cross-check (bench/run.sh --cross-check --model MODEL):
+# skipped, with the reason, when LAMMPS or MPI is not installed (exit 77).
+set -euo pipefail
+model="${1:?usage: cross_check_test.sh pmb|lps}"
+for tool in lmp mpirun; do
+  if ! command -v "$tool" >/dev/null 2>&1; then
+    echo "skipped: '$tool' not found (apt-get install lammps openmpi-bin to run the cross-check with LAMMPS)"
+    exit 77
+  fi
+done
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+exec "$here/bench/run.sh" --cross-check --model "$model"

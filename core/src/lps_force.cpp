@@ -1,0 +1,382 @@
+#include "lps_force.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
+namespace peridyn::detail {
+
+double influence_function(Material::Influence f, double r, double delta) {
+    switch (f) {
+        case Material::Influence::inverse_distance:
+            return 1.0 / r;  // LAMMPS peri/lps
+        case Material::Influence::constant:
+            return 1.0;
+        case Material::Influence::linear:
+            return std::max(0.0, 1.0 - r / delta);
+    }
+    return 1.0;
+}
+
+LpsForce::LpsForce(double bulk_modulus, double shear_modulus, double critical_stretch, int threads,
+                   Kernel kernel)
+    : K_(bulk_modulus),
+      G_(shear_modulus),
+      s0_(critical_stretch),
+      threads_(threads > 0 ? threads : omp_get_max_threads()),
+      kernel_(PmbForce::simd_available() ? kernel : Kernel::scalar) {}
+
+void LpsForce::setup(const BondFamily& bonds, const Body& body) {
+    group_block_ = slot_balanced_blocks(bonds, threads_);
+    scratch_.assign(threads_, BigVector<double>());
+    // m_i over the reference family (every bond, broken or not: m is a property of x_i's
+    // reference neighbourhood, as LAMMPS's fix PERI_NEIGH computes it once).
+    const std::int64_t n = body.size();
+    m_.assign(n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i) {
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            const BondClass& k = bonds.class_of(b);
+            const double q = k.influence * k.length0 * k.length0 * k.weight;
+            m_[i] += q * body.volume[j];
+            m_[j] += q * body.volume[i];
+        });
+    }
+}
+
+namespace {
+
+constexpr int Lanes = BondFamily::lanes;
+
+// The two passes, one bond at a time (the reference kernel): the walker hands each
+// intact bond's d = x_j - x_i, r = |d| and e = r - |xi| to the pass. T: the thread's
+// theta sums; F*: its forces; A, B: a_i and b_i (see the header).
+template <class Pass>
+void walk_bonds(std::int64_t g0, std::int64_t g1, const BondFamily& bonds, const double* X,
+                const double* Y, const double* Z, Pass&& pass) {
+    for (std::int64_t i = Lanes * g0; i < Lanes * g1; ++i) {
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
+            if (!bonds.intact(b)) return;
+            const std::int64_t j = j32;
+            const double d[3] = {X[j] - X[i], Y[j] - Y[i], Z[j] - Z[i]};
+            const double r = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            const BondClass& k = bonds.class_of(b);
+            pass(b, i, j, d, r, k, r - k.length0);
+        });
+    }
+}
+
+template <bool Breaking>
+std::int64_t dilatation_groups(std::int64_t g0, std::int64_t g1, BondFamily& bonds, const double* X,
+                               const double* Y, const double* Z, const double* vol, double s0,
+                               double* T) {
+    std::int64_t broken = 0;
+    walk_bonds(g0, g1, bonds, X, Y, Z,
+               [&](std::int64_t b, std::int64_t i, std::int64_t j, const double*, double,
+                   const BondClass& k, double e) {
+                   if (Breaking && e > s0 * k.length0) {
+                       bonds.break_bond(b);
+                       ++broken;
+                       return;
+                   }
+                   const double t = k.influence * k.length0 * k.weight * e;
+                   T[i] += t * vol[j];
+                   T[j] += t * vol[i];
+               });
+    return broken;
+}
+
+void force_groups(std::int64_t g0, std::int64_t g1, const BondFamily& bonds, const double* X,
+                  const double* Y, const double* Z, const double* vol, const double* A,
+                  const double* B, double* FX, double* FY, double* FZ) {
+    walk_bonds(g0, g1, bonds, X, Y, Z,
+               [&](std::int64_t, std::int64_t i, std::int64_t j, const double* d, double r,
+                   const BondClass& k, double e) {
+                   const double t =
+                       k.influence * k.weight * (k.length0 * (A[i] + A[j]) + (B[i] + B[j]) * e);
+                   const double f = t / r;
+                   FX[i] += f * vol[j] * d[0];
+                   FY[i] += f * vol[j] * d[1];
+                   FZ[i] += f * vol[j] * d[2];
+                   FX[j] -= f * vol[i] * d[0];
+                   FY[j] -= f * vol[i] * d[1];
+                   FZ[j] -= f * vol[i] * d[2];
+               });
+}
+
+#if defined(__AVX512F__)
+// One slot (eight bonds of eight consecutive particles to eight consecutive
+// partners, one bond class) per iteration, as the PMB kernel walks them: the
+// walker loads the group's and the partners' positions as contiguous vectors and
+// hands the pass the bond vectors d, |d| = r and e = r - |xi| of the intact lanes
+// (r = 1 elsewhere: no NaN). The pass returns the lanes it kept (the break test).
+template <class Pass>
+void walk_slots_avx512(std::int64_t g0, std::int64_t g1, std::int64_t n, BondFamily& bonds,
+                       const double* X, const double* Y, const double* Z, Pass& pass) {
+    const std::int64_t* group_slot = bonds.group_slot.data();
+    const std::int32_t* offset = bonds.offset.data();
+    const std::uint32_t* klass = bonds.klass.data();
+    std::uint8_t* intact = bonds.intact_bits.data();
+    const BondClass* classes = bonds.classes.data();
+    const __m512d one = _mm512_set1_pd(1.0);
+    for (std::int64_t g = g0; g < g1; ++g) {
+        const std::int64_t i0 = Lanes * g;
+        const __mmask8 gm = n - i0 >= Lanes ? __mmask8(0xff) : __mmask8((1u << (n - i0)) - 1u);
+        const __m512d xi = _mm512_maskz_loadu_pd(gm, X + i0),
+                      yi = _mm512_maskz_loadu_pd(gm, Y + i0),
+                      zi = _mm512_maskz_loadu_pd(gm, Z + i0);
+        pass.begin(i0, gm);
+        for (std::int64_t s = group_slot[g]; s < group_slot[g + 1]; ++s) {
+            const __mmask8 k = intact[s];
+            const std::int64_t j0 = i0 + offset[s];
+            const BondClass& bc = classes[klass[s]];
+            const __m512d dx = _mm512_sub_pd(_mm512_maskz_loadu_pd(k, X + j0), xi);
+            const __m512d dy = _mm512_sub_pd(_mm512_maskz_loadu_pd(k, Y + j0), yi);
+            const __m512d dz = _mm512_sub_pd(_mm512_maskz_loadu_pd(k, Z + j0), zi);
+            // The scalar kernel's operation order (see pmb_force.cpp).
+            const __m512d r2 =
+                _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)));
+            const __m512d r = _mm512_mask_sqrt_pd(one, k, r2);
+            const __m512d e = _mm512_sub_pd(r, _mm512_set1_pd(bc.length0));
+            const __mmask8 kept = pass.slot(k, j0, bc, dx, dy, dz, r, e);
+            if (kept != k) intact[s] = kept;
+        }
+        pass.end(i0, gm);
+    }
+}
+
+// theta sums: the group's own in a register, the partners' read-modify-written.
+template <bool Breaking>
+struct DilatationPass {
+    const double* vol;
+    double* T;
+    __m512d vs0;
+    std::int64_t broken = 0;
+    __m512d vi, th;
+    void begin(std::int64_t i0, __mmask8 gm) {
+        vi = _mm512_maskz_loadu_pd(gm, vol + i0);
+        th = _mm512_setzero_pd();
+    }
+    __mmask8 slot(__mmask8 k, std::int64_t j0, const BondClass& bc, __m512d, __m512d, __m512d,
+                  __m512d, __m512d e) {
+        if (Breaking) {
+            const __m512d L = _mm512_set1_pd(bc.length0);
+            const __mmask8 breaks =
+                _mm512_mask_cmp_pd_mask(k, e, _mm512_mul_pd(vs0, L), _CMP_GT_OQ);
+            if (breaks) {
+                broken += __builtin_popcount(unsigned(breaks));
+                k = static_cast<__mmask8>(k & ~breaks);
+            }
+        }
+        const __m512d t =
+            _mm512_maskz_mul_pd(k, _mm512_set1_pd(bc.influence * bc.length0 * bc.weight), e);
+        th = _mm512_fmadd_pd(t, _mm512_maskz_loadu_pd(k, vol + j0), th);
+        _mm512_mask_storeu_pd(T + j0, k, _mm512_fmadd_pd(t, vi, _mm512_maskz_loadu_pd(k, T + j0)));
+        return k;
+    }
+    void end(std::int64_t i0, __mmask8 gm) {
+        _mm512_mask_storeu_pd(T + i0, gm, _mm512_add_pd(th, _mm512_maskz_loadu_pd(gm, T + i0)));
+    }
+};
+
+struct ForcePass {
+    const double *vol, *A, *B;
+    double *FX, *FY, *FZ;
+    __m512d vi, ai, bi, fx, fy, fz;
+    void begin(std::int64_t i0, __mmask8 gm) {
+        vi = _mm512_maskz_loadu_pd(gm, vol + i0);
+        ai = _mm512_maskz_loadu_pd(gm, A + i0);
+        bi = _mm512_maskz_loadu_pd(gm, B + i0);
+        fx = fy = fz = _mm512_setzero_pd();
+    }
+    __mmask8 slot(__mmask8 k, std::int64_t j0, const BondClass& bc, __m512d dx, __m512d dy,
+                  __m512d dz, __m512d r, __m512d e) {
+        const __m512d aa = _mm512_add_pd(ai, _mm512_maskz_loadu_pd(k, A + j0));
+        const __m512d bb = _mm512_add_pd(bi, _mm512_maskz_loadu_pd(k, B + j0));
+        const __m512d t =
+            _mm512_mul_pd(_mm512_set1_pd(bc.influence * bc.weight),
+                          _mm512_fmadd_pd(bb, e, _mm512_mul_pd(_mm512_set1_pd(bc.length0), aa)));
+        const __m512d f = _mm512_maskz_div_pd(k, t, r);
+        const __m512d kj = _mm512_mul_pd(f, _mm512_maskz_loadu_pd(k, vol + j0));
+        const __m512d ki = _mm512_mul_pd(f, vi);
+        fx = _mm512_fmadd_pd(kj, dx, fx);
+        fy = _mm512_fmadd_pd(kj, dy, fy);
+        fz = _mm512_fmadd_pd(kj, dz, fz);
+        _mm512_mask_storeu_pd(FX + j0, k,
+                              _mm512_fnmadd_pd(ki, dx, _mm512_maskz_loadu_pd(k, FX + j0)));
+        _mm512_mask_storeu_pd(FY + j0, k,
+                              _mm512_fnmadd_pd(ki, dy, _mm512_maskz_loadu_pd(k, FY + j0)));
+        _mm512_mask_storeu_pd(FZ + j0, k,
+                              _mm512_fnmadd_pd(ki, dz, _mm512_maskz_loadu_pd(k, FZ + j0)));
+        return k;
+    }
+    void end(std::int64_t i0, __mmask8 gm) {
+        _mm512_mask_storeu_pd(FX + i0, gm, _mm512_add_pd(fx, _mm512_maskz_loadu_pd(gm, FX + i0)));
+        _mm512_mask_storeu_pd(FY + i0, gm, _mm512_add_pd(fy, _mm512_maskz_loadu_pd(gm, FY + i0)));
+        _mm512_mask_storeu_pd(FZ + i0, gm, _mm512_add_pd(fz, _mm512_maskz_loadu_pd(gm, FZ + i0)));
+    }
+};
+#endif
+
+}  // namespace
+
+std::int64_t LpsForce::compute_raw(BondFamily& bonds, const double* position, const double* volume,
+                                   std::int64_t n, double* force_density, bool breaking) {
+    // Padded by one group so that a masked vector never reaches past an array's end.
+    const std::int64_t np = n + Lanes;
+    if (soa_.size() != std::size_t(5 * np)) soa_.assign(5 * np, 0.0);
+    double* X = soa_.data();
+    double* Y = X + np;
+    double* Z = Y + np;
+    double* A = Z + np;
+    double* B = A + np;
+    if (volume_.size() != std::size_t(np)) volume_.assign(np, 0.0);
+    std::copy(volume, volume + n, volume_.begin());  // padded: masked loads stay inside
+    const double* V = volume_.data();
+    theta_.resize(n);
+    const double dilatation_factor = 3 * K_ - 5 * G_;
+    std::int64_t broken = 0;
+#pragma omp parallel num_threads(threads_) reduction(+ : broken)
+    {
+        const int t = omp_get_thread_num();
+        const std::int64_t g_lo = group_block_[t], g_hi = group_block_[t + 1];
+        auto& S = scratch_[t];
+        if (S.size() != std::size_t(3 * np)) {
+            S.resize(3 * np);
+            for (std::int64_t p = 0; p < 3 * np; ++p) S[p] = 0.0;
+        }
+        double* T = S.data();  // theta sums: the first np entries, zeroed by the reduction
+        double* FX = S.data();
+        double* FY = FX + np;
+        double* FZ = FY + np;
+#pragma omp for schedule(static)
+        for (std::int64_t p = 0; p < n; ++p) {
+            X[p] = position[3 * p];
+            Y[p] = position[3 * p + 1];
+            Z[p] = position[3 * p + 2];
+        }  // implicit barrier
+           // Pass 1: the dilatation sums (and the break test).
+#if defined(__AVX512F__)
+        if (kernel_ == Kernel::simd) {
+            if (breaking) {
+                DilatationPass<true> pass{V, T, _mm512_set1_pd(s0_), 0, {}, {}};
+                walk_slots_avx512(g_lo, g_hi, n, bonds, X, Y, Z, pass);
+                broken += pass.broken;
+            } else {
+                DilatationPass<false> pass{V, T, _mm512_set1_pd(s0_), 0, {}, {}};
+                walk_slots_avx512(g_lo, g_hi, n, bonds, X, Y, Z, pass);
+            }
+        } else
+#endif
+        {
+            const std::int64_t hi = std::min(g_hi, bonds.group_count());
+            broken += breaking ? dilatation_groups<true>(g_lo, hi, bonds, X, Y, Z, V, s0_, T)
+                               : dilatation_groups<false>(g_lo, hi, bonds, X, Y, Z, V, s0_, T);
+        }
+#pragma omp barrier
+        // theta_i in fixed thread order, then a_i and b_i.
+#pragma omp for schedule(static)
+        for (std::int64_t p = 0; p < n; ++p) {
+            double sum = 0;
+            for (int u = 0; u < threads_; ++u) {
+                if (p < Lanes * group_block_[u]) break;
+                double* Q = scratch_[u].data();
+                sum += Q[p];
+                Q[p] = 0.0;
+            }
+            const double inv_m = m_[p] > 0 ? 1.0 / m_[p] : 0.0;
+            const double theta = 3.0 * sum * inv_m;
+            theta_[p] = theta;
+            A[p] = dilatation_factor * theta * inv_m;
+            B[p] = 15.0 * G_ * inv_m;
+        }  // implicit barrier
+           // Pass 2: the forces.
+#if defined(__AVX512F__)
+        if (kernel_ == Kernel::simd) {
+            ForcePass pass{V, A, B, FX, FY, FZ, {}, {}, {}, {}, {}, {}};
+            walk_slots_avx512(g_lo, g_hi, n, bonds, X, Y, Z, pass);
+        } else
+#endif
+        {
+            force_groups(g_lo, std::min(g_hi, bonds.group_count()), bonds, X, Y, Z, V, A, B, FX, FY,
+                         FZ);
+        }
+#pragma omp barrier
+#pragma omp for schedule(static)
+        for (std::int64_t p = 0; p < n; ++p)
+            gather_private_forces(p, np, group_block_, scratch_, force_density);
+    }
+    return broken;
+}
+
+std::vector<double> lps_stiffness_sum(const BondFamily& bonds, const Body& body, double K, double G,
+                                      const std::vector<double>& m) {
+    const std::int64_t n = body.size();
+    std::vector<double> A(n, 0.0), S(n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i)
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            const BondClass& k = bonds.class_of(b);
+            const double q = k.influence * k.length0 * k.weight;
+            A[i] += q * body.volume[j];
+            A[j] += q * body.volume[i];
+        });
+    std::vector<double> D(n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i) D[i] = m[i] > 0 ? 3 * A[i] / m[i] : 0.0;
+    const double f = std::fabs(3 * K - 5 * G);
+    for (std::int64_t i = 0; i < n; ++i) S[i] = m[i] > 0 ? f * A[i] * D[i] / m[i] : 0.0;
+    for (std::int64_t i = 0; i < n; ++i)
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            const BondClass& k = bonds.class_of(b);
+            const double inv_i = m[i] > 0 ? 1 / m[i] : 0.0, inv_j = m[j] > 0 ? 1 / m[j] : 0.0;
+            const double dev = 15 * G * k.influence * (inv_i + inv_j) * k.weight;
+            const double q = k.influence * k.length0 * k.weight;
+            S[i] += (dev + f * q * D[j] * inv_j) * body.volume[j];
+            S[j] += (dev + f * q * D[i] * inv_i) * body.volume[i];
+        });
+    return S;
+}
+
+double lps_strain_energy(const BondFamily& bonds, const Body& body, double K, double G,
+                         const std::vector<double>& m, const std::vector<double>& position) {
+    const std::int64_t n = body.size();
+    auto extension = [&](std::int64_t b, std::int64_t i, std::int64_t j) {
+        double r2 = 0;
+        for (int k = 0; k < 3; ++k) {
+            const double d = position[3 * j + k] - position[3 * i + k];
+            r2 += d * d;
+        }
+        return std::sqrt(r2) - bonds.length0_of(b);
+    };
+    std::vector<double> theta(n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i)
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            if (!bonds.intact(b)) return;
+            const BondClass& k = bonds.class_of(b);
+            const double t = k.influence * k.length0 * k.weight * extension(b, i, j);
+            theta[i] += t * body.volume[j];
+            theta[j] += t * body.volume[i];
+        });
+    for (std::int64_t i = 0; i < n; ++i) theta[i] = m[i] > 0 ? 3 * theta[i] / m[i] : 0.0;
+    std::vector<double> W(n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i) W[i] = 0.5 * K * theta[i] * theta[i];
+    for (std::int64_t i = 0; i < n; ++i)
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            if (!bonds.intact(b)) return;
+            const BondClass& k = bonds.class_of(b);
+            const double e = extension(b, i, j);
+            const double ei = e - theta[i] * k.length0 / 3, ej = e - theta[j] * k.length0 / 3;
+            if (m[i] > 0)
+                W[i] += 7.5 * G / m[i] * k.influence * ei * ei * k.weight * body.volume[j];
+            if (m[j] > 0)
+                W[j] += 7.5 * G / m[j] * k.influence * ej * ej * k.weight * body.volume[i];
+        });
+    double total = 0;
+    for (std::int64_t i = 0; i < n; ++i) total += W[i] * body.volume[i];
+    return total;
+}
+
+}  // namespace peridyn::detail

@@ -59,13 +59,28 @@ json literal_document(json doc) {
     return doc;
 }
 
+// The lps variant: the same case with the linear peridynamic solid (state-based,
+// nu = 0.3: no value for this PVC foam is sourced, 0.3 is the common figure for
+// polymer foams of its density), influence 1/|xi|, everything else the main run's
+// except the surface correction, which is calibrated for pmb's bond energy and
+// refused with lps (the LPS normalises its dilatation and deviatoric terms by each
+// particle's own weighted volume, so the layers' volume h*h*t/3 does not stiffen it).
+json lps_document(json doc) {
+    doc["material"]["model"] = "lps";
+    doc["material"]["nu"] = 0.3;
+    doc["material"]["influence"] = "inverse_distance";
+    doc["discretization"]["surface_correction"] = "none";
+    return doc;
+}
+
 // A variant: its name and how it turns a main case document into its own.
 struct VariantKind {
     std::string name;
     std::function<json(json)> document;
 };
 const std::vector<VariantKind>& variant_kinds() {
-    static const std::vector<VariantKind> kinds = {{"literal", literal_document}};
+    static const std::vector<VariantKind> kinds = {{"literal", literal_document},
+                                                   {"lps", lps_document}};
     return kinds;
 }
 

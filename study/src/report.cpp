@@ -343,9 +343,24 @@ std::string report(const Analysis& a, const RunInfo& info) {
                   "figures: `thickness-study.csv`.\n\n"
                << a.thickness_md << "\n";
     for (const auto& var : a.variants) {
-        if (var.name != "literal") continue;
+        if (var.name != "literal" && var.name != "lps") continue;
         const Run& r0 = var.runs.front();
         const FirstRun lit{r0.result ? &r0.result->summary : nullptr};
+        const std::string& vn = var.name;
+        if (vn == "lps")
+            report << "## The linear peridynamic solid (lps variant)\n\n"
+                   << "Every case again with the state-based linear peridynamic solid (Silling et "
+                      "al. 2007) instead of bond-based PMB: nu = "
+                   << num(r0.c().material.nu, 3) << " (PMB's is 1/4; no measured value for this "
+                   << "foam is sourced), K = " << num(r0.c().material.bulk_modulus() / 1e6, 4)
+                   << " MPa, G = " << num(r0.c().material.shear_modulus() / 1e6, 4)
+                   << " MPa from the same E, influence 1/|xi| (LAMMPS's peri/lps), the same "
+                      "critical stretch, no surface correction (it is calibrated for PMB; the LPS "
+                      "normalises by each particle's weighted volume), everything else as in the "
+                      "main runs. A shear-aware model: does the mixed-mode crack turn? Curves: "
+                      "`curves/lps/`; figures: `table1-lps.csv`, `tear-z-lps.csv`, "
+                      "`validation-lps.json`, and the lps rows of `mixed-sweep.csv`.\n\n";
+        else
         report
             << "## The study as written (literal variant)\n\n"
             << "Every case again as the study states it: "
@@ -361,7 +376,7 @@ std::string report(const Analysis& a, const RunInfo& info) {
             << lit.text([](const RunSummary& s) { return s.integrator; })
             << ". Curves: `curves/literal/`; figures: `table1-literal.csv`, `tear-z-literal.csv`, "
                "`validation-literal.json`.\n\n";
-        if (!var.dt_check.is_null() && r0.result)
+        if (vn == "literal" && !var.dt_check.is_null() && r0.result)
             report << "Time step: the study's 0.15 us is "
                    << fixed(r0.result->summary.dt / kStudyDt, 1)
                    << " times smaller than the step used, so it would take that many times the "
@@ -375,8 +390,8 @@ std::string report(const Analysis& a, const RunInfo& info) {
                    << num(var.dt_check["max_difference_N"].get<double>(), 3) << " N, "
                    << fixed(100 * var.dt_check["max_difference_rel"].get<double>(), 3)
                    << "% of its largest value.\n\n";
-        report << "### Main, literal and the study side by side\n\n"
-               << "| quantity | main | literal | study |\n|---|---|---|---|\n";
+        report << "### Main, " << vn << " and the study side by side\n\n"
+               << "| quantity | main | " << vn << " | study |\n|---|---|---|---|\n";
         auto side = [&](const std::string& what, const std::string& key, const std::string& field,
                         int dec, const std::string& study) {
             auto val = [&](const json& v) {
@@ -414,18 +429,19 @@ std::string report(const Analysis& a, const RunInfo& info) {
         report << "\n(The separation rows give the run's end, 120 mm, where the supports never "
                   "separated; the tables "
                   "below say which.)\n\n"
-               << "### Literal variant: mode I and mixed mode\n\n"
+               << "### " << (vn == "lps" ? "lps" : "Literal") << " variant: mode I and mixed mode\n\n"
                << "| case | peak force (N) | apex displacement at peak (mm) | crack angle at notch "
                   "tip "
                   "(deg from +y) | crack reaches y (mm) | max |x| of crack line (mm) "
                   "|\n|---|---|---|---|---|---|\n"
                << var.bending_md << "\n";
         if (!var.mixity_md.empty()) report << mixity_header << var.mixity_md << "\n";
-        report << "![bending, literal](mode1-mixed-literal.png)\n\n### Literal variant: in-plane "
-                  "tearing\n\n"
-               << var.t1md << "\n![tear-x, literal](tear-x-literal.png)\n\n"
-               << "### Literal variant: through-thickness tearing\n\n"
-               << var.tzmd << "\n![tear-z, literal](tear-z-literal.png)\n\n";
+        const std::string title = vn == "lps" ? "lps" : "Literal";
+        report << "![bending, " << vn << "](mode1-mixed-" << vn << ".png)\n\n### " << title
+               << " variant: in-plane tearing\n\n"
+               << var.t1md << "\n![tear-x, " << vn << "](tear-x-" << vn << ".png)\n\n"
+               << "### " << title << " variant: through-thickness tearing\n\n"
+               << var.tzmd << "\n![tear-z, " << vn << "](tear-z-" << vn << ".png)\n\n";
     }
     report << comparison_with_study(a) << likely_reasons(a)
            << "## Run log\n\n| variant | case | steps | wall (s) | broken bonds "

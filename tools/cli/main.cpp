@@ -71,7 +71,8 @@ int main(int argc, char** argv) {
     reproduce
         ->add_option("--variants", po.study.variants,
                      "Also run these variants of every case (comma-separated): 'literal', the "
-                     "study as written (unbonded layers, its loading rate and time step)")
+                     "study as written (unbonded layers, its loading rate and time step); 'lps', "
+                     "the linear peridynamic solid (nu = 0.3) instead of pmb")
         ->delimiter(',')
         ->check(CLI::IsMember(peridyn::study::variant_names()));
     reproduce

@@ -92,6 +92,31 @@ TEST(StudyPlan, VariantAndStudyDocumentsChangeOnlyWhatTheyStandFor) {
                      2 * file["discretization"]["spacing"].get<double>());
 }
 
+// The lps variant changes the material model (and drops the surface correction, which
+// lps refuses) and nothing else; its members load as valid cases.
+TEST(StudyPlan, LpsVariantChangesOnlyTheMaterialModelAndTheSurfaceCorrection) {
+    ReproduceOptions o = quick_options();
+    o.variants = {"lps"};
+    o.variant_only = {"scb-mode1", "tear-x-dy0"};
+    const Plan plan = plan_reproduce(o);
+    for (const std::string name : {"scb-mode1", "tear-x-dy0"}) {
+        const json& main = plan.find("main/" + name)->document;
+        const Member* lps = plan.find("lps/" + name);
+        ASSERT_NE(lps, nullptr) << name;
+        EXPECT_EQ(lps->document["material"]["model"], "lps");
+        EXPECT_EQ(lps->document["material"]["nu"], 0.3);
+        EXPECT_EQ(lps->document["discretization"]["surface_correction"], "none");
+        json same = lps->document;
+        same["material"] = main["material"];
+        if (main["discretization"].contains("surface_correction"))
+            same["discretization"]["surface_correction"] = main["discretization"]["surface_correction"];
+        else
+            same["discretization"].erase("surface_correction");
+        EXPECT_EQ(same, main) << name << ": the lps run differs from its main run by the model alone";
+        EXPECT_TRUE(load_case(lps->document).ok()) << name;
+    }
+}
+
 TEST(StudyPlan, MissingCaseFileIsAnIoErrorAndNoCaseSelectedIsInvalid) {
     ReproduceOptions o = quick_options();
     o.cases_dir = "/nonexistent";

@@ -55,7 +55,7 @@ paths:
       summary: Store a case after the core has validated it.
       requestBody:
         required: true
-        description: The case document itself, or `{"case": CASE}`.
+        description: 'The case document itself, or `{"case": CASE}`.'
         content:
           application/json:
             schema: {$ref: "schemas/case.schema.json"}
@@ -258,7 +258,7 @@ paths:
       - name: format
         in: query
         schema: {enum: [json, csv]}
-        description: Default json; `Accept: text/csv` also selects CSV.
+        description: 'Default json; `Accept: text/csv` also selects CSV.'
     get:
       summary: Force-displacement series of every observable, so far or final.
       responses:
@@ -305,7 +305,7 @@ paths:
       - name: format
         in: query
         schema: {enum: [binary, json]}
-        description: Default binary; `Accept: application/json` also selects JSON.
+        description: 'Default binary; `Accept: application/json` also selects JSON.'
     get:
       summary: One snapshot, as the compact binary blob or as JSON.
       description: |
@@ -353,6 +353,184 @@ paths:
           content:
             application/xml: {schema: {type: string}}
         "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies:
+    post:
+      summary: Submit a study, the reproduction or a sweep of one case; each member becomes an ordinary job.
+      description: |
+        `{"study": "reproduce", "options": {...}}` runs the reproduction of the PVC-foam SCB study
+        (the options of `peridyn reproduce`), or `{"base_case": CASE | "case_id": ID, "sweep":
+        [{"path": "/json/pointer", "values": [...]}, ...]}` runs the case once for each combination
+        of the axes' values (their cartesian product, the first axis varying slowest), at most 256
+        members. Every member's case is validated first: a path that is not in the base case, or a
+        value the case schema refuses, is a 422 whose errors name the member (`member`, its index)
+        and the JSON Pointer into its case (`path`); nothing is queued. A member whose case needs
+        another member's result (the reproduction's mode-mixity runs) is queued once that result is
+        there. Members do not count against the per-user queue limit.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/StudyRequest"}
+      responses:
+        "202":
+          description: Queued. Location names the study.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, state, kind, members]
+                properties:
+                  id: {type: integer}
+                  state: {$ref: "#/components/schemas/StudyState"}
+                  kind: {enum: [reproduce, sweep]}
+                  members: {type: integer}
+                  links: {type: object, additionalProperties: {type: string}}
+        "400": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+        "415": {$ref: "#/components/responses/Problem"}
+        "422": {$ref: "#/components/responses/Problem"}
+    get:
+      summary: List studies, newest first (without their members).
+      parameters:
+        - {$ref: "#/components/parameters/limit"}
+        - {$ref: "#/components/parameters/cursor"}
+        - {name: owner, in: query, schema: {type: string}, description: A user name, or `me`.}
+      responses:
+        "200":
+          description: One page.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  items: {type: array, items: {$ref: "#/components/schemas/Study"}}
+                  next_cursor: {type: [string, "null"]}
+        "400": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: A study with its members, their jobs' states and progress.
+      responses:
+        "200":
+          description: The study.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Study"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/tables:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: Every table of the study from the members finished so far.
+      responses:
+        "200":
+          description: The tables.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  items: {type: array, items: {$ref: "#/components/schemas/StudyTable"}}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/tables/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+      - {name: name, in: path, required: true, schema: {type: string}, description: "A table of the study: `table1`, `tear-z`, `mixed-sweep`, `rate-study`, `thickness-study`, `table1-literal`, ... (reproduce), `sweep` (sweep); the study lists its own under `tables`."}
+      - name: format
+        in: query
+        schema: {enum: [json, csv]}
+    get:
+      summary: One table; as CSV it holds the finished rows, the same bytes `peridyn reproduce` writes for the same results.
+      responses:
+        "200":
+          description: The table.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/StudyTable"}
+            text/csv: {schema: {type: string}}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/verdicts:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: The study's conclusions checked against each variant's numbers (reproduce; empty for a sweep).
+      responses:
+        "200":
+          description: One item per conclusion; `shown` is null while what it needs has not run.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  items:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        conclusion: {type: string}
+                        variants:
+                          type: array
+                          items:
+                            type: object
+                            properties:
+                              variant: {type: string}
+                              shown: {type: [string, "null"]}
+                              holds: {type: [boolean, "null"]}
+                              note: {type: string}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/report:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      summary: The study's report (markdown) from the members finished so far; rows still to come say `pending`.
+      responses:
+        "200":
+          description: The report.
+          content:
+            text/markdown: {schema: {type: string}}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/events:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+      - {$ref: "#/components/parameters/access_token"}
+    get:
+      summary: The study's members' state changes and progress as Server-Sent Events.
+      description: |
+        First `study` (the Study, with its members), then `member` for each state change
+        (JobStateEvent fields with `member`, its index, `job_id` and `study`) and progress
+        (`fraction`, `step`, `broken_bonds`) of a member's job, and when the study has read a
+        finished member's results (`analysed: true`); after each member's final state a short
+        `study` ({"id","state","progress","counts"}). The events carry no id: a client that
+        reconnects gets the whole study again. When every member has finished the server sends
+        `end` and closes.
+      security: [{bearer: []}, {query_token: []}]
+      responses:
+        "200":
+          description: The stream.
+          content:
+            text/event-stream: {schema: {type: string}}
+        "401": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/cancel:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    post:
+      summary: Cancel the members not yet finished (the study's owner or an admin).
+      responses:
+        "200":
+          description: Every member has finished (the study is cancelled).
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Study"}
+        "202":
+          description: Running members stop at their next poll; follow the events.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Study"}
+        "403": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
 components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}
@@ -392,6 +570,84 @@ components:
             properties:
               path: {type: string}
               message: {type: string}
+              member: {type: integer, description: "A study member's index; `path` is then into that member's case."}
+    StudyState: {enum: [queued, running, succeeded, failed, cancelled]}
+    StudyRequest:
+      oneOf:
+        - type: object
+          additionalProperties: false
+          required: [study]
+          properties:
+            study: {const: reproduce}
+            options:
+              type: object
+              additionalProperties: false
+              properties:
+                quick: {type: boolean, description: Twice the study's spacing.}
+                rate_scale: {type: number, minimum: 0, maximum: 1e9, description: "> 0: every case's loading-rate scale; 0: the cases' own."}
+                auto_dt: {type: boolean}
+                only: {type: array, items: {type: string}, description: Only these study cases (scb-mode1, scb-mixed, tear-x-dy0..3, tear-z-dy0..3, tear-z-confined).}
+                rate_study: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 1e9}}
+                thickness_study: {type: boolean}
+                variants: {type: array, items: {enum: [literal]}}
+                variant_only: {type: array, items: {type: string}}
+        - type: object
+          additionalProperties: false
+          required: [sweep]
+          properties:
+            study: {const: sweep}
+            base_case: {$ref: "schemas/case.schema.json"}
+            case_id: {type: integer}
+            sweep:
+              type: array
+              minItems: 1
+              items:
+                type: object
+                additionalProperties: false
+                required: [path, values]
+                properties:
+                  path: {type: string, description: A JSON Pointer into the case that exists in the base case.}
+                  values: {type: array, minItems: 1}
+    StudyMember:
+      type: object
+      properties:
+        index: {type: integer}
+        key: {type: string, description: "Stable within the study: `main/tear-x-dy0`, `literal/scb-mixed/x=-30`, `main/scb-mode1/mixity`, `sweep/3`."}
+        role: {enum: [study_case, mixity, support_sweep, dt_check, rate_study, thickness_study, sweep_point]}
+        variant: {type: string}
+        case_name: {type: string}
+        label: {type: string}
+        job_id: {type: [integer, "null"], description: Null while the member waits for another member's result.}
+        state: {enum: [queued, running, succeeded, failed, cancelled, waiting, skipped, deleted]}
+        fraction: {type: number, minimum: 0, maximum: 1}
+        analysed: {type: boolean, description: The study has read what it needs of the member's results.}
+        after: {type: [string, "null"], description: The key of the member whose result this member's case needs.}
+        values: {type: array, description: "Sweep members: the value of each axis."}
+    Study:
+      type: object
+      required: [id, kind, state, owner]
+      properties:
+        id: {type: integer}
+        kind: {enum: [reproduce, sweep]}
+        owner: {type: string}
+        created_at: {type: string, format: date-time}
+        cancel_requested: {type: boolean}
+        state: {$ref: "#/components/schemas/StudyState"}
+        progress: {type: number, minimum: 0, maximum: 1}
+        counts: {type: object, additionalProperties: {type: integer}, description: Members per state.}
+        request: {type: object, description: The study as stored (options or base case and sweep).}
+        members: {type: array, items: {$ref: "#/components/schemas/StudyMember"}}
+        tables: {type: array, items: {type: string}}
+        axes: {type: array, items: {type: object}}
+        links: {type: object, additionalProperties: {type: string}}
+    StudyTable:
+      type: object
+      properties:
+        name: {type: string}
+        columns: {type: array, items: {type: string}}
+        rows: {type: array, items: {type: array}, description: "The finished rows: numbers (null where not finite) and text."}
+        pending: {type: array, items: {type: string}, description: Member keys of the rows still to come.}
+        markdown: {type: string}
     Health:
       type: object
       properties:

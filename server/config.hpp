@@ -34,6 +34,8 @@ struct ServerConfig {
     int max_attempts = 3;  // a job interrupted by this many server deaths fails
 
     bool log_requests = false;
+
+    std::string study_cases_dir;  // the reproduction's case files (<name>.json)
 };
 
 // Flags give seconds as decimals; timers want the clock's duration.

@@ -86,6 +86,8 @@ int main(int argc, char** argv) {
     app.add_option("--max-attempts", config.max_attempts, "server deaths a job survives before it fails")
         ->capture_default_str();
     app.add_flag("--log-requests", config.log_requests, "one stderr line per request");
+    app.add_option("--study-cases", config.study_cases_dir,
+                   "folder of the reproduction's case files (default: the source tree's proto/cases)");
 
     auto* token = app.add_subcommand("token", "manage users' bearer tokens");
     token->require_subcommand(1);

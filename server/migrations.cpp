@@ -1,6 +1,8 @@
 #include "migrations.hpp"
 
+#include <algorithm>
 #include <array>
+#include <vector>
 #include <string_view>
 
 namespace peridyn::server {
@@ -113,7 +115,55 @@ CREATE TABLE job_checkpoints(
   created_at TEXT NOT NULL,
   blob BLOB NOT NULL);
 )sql"},
+    Migration{5, "studies: a plan of runs, each member an ordinary job", R"sql(
+CREATE TABLE studies(
+  id INTEGER PRIMARY KEY,
+  owner_id INTEGER NOT NULL REFERENCES users(id),
+  kind TEXT NOT NULL CHECK(kind IN ('reproduce','sweep')),
+  request TEXT NOT NULL,
+  members INTEGER NOT NULL CHECK(members > 0),
+  cancel_requested INTEGER NOT NULL DEFAULT 0,
+  created_at TEXT NOT NULL);
+CREATE INDEX studies_owner ON studies(owner_id, id);
+CREATE TABLE study_members(
+  study_id INTEGER NOT NULL REFERENCES studies(id) ON DELETE CASCADE,
+  idx INTEGER NOT NULL,
+  key TEXT NOT NULL,
+  job_id INTEGER REFERENCES jobs(id) ON DELETE SET NULL,
+  observables TEXT,
+  PRIMARY KEY(study_id, idx)) WITHOUT ROWID;
+CREATE UNIQUE INDEX study_members_job ON study_members(job_id);
+)sql"},
 };
+
+// The columns the store reads from each table of the studies (migration 5): a
+// store whose tables lack one was not written by this schema and is refused
+// rather than failing later, request by request.
+struct ExpectedTable {
+    std::string_view name;
+    std::array<std::string_view, 7> columns;  // empty entries unused
+};
+constexpr std::array kStudyTables{
+    ExpectedTable{"studies",
+                  {"id", "owner_id", "kind", "request", "members", "cancel_requested", "created_at"}},
+    ExpectedTable{"study_members", {"study_id", "idx", "key", "job_id", "observables", "", ""}},
+};
+
+void check_study_tables(Database& db, const std::string& path) {
+    for (const auto& t : kStudyTables) {
+        auto st = db.prepare("SELECT name FROM pragma_table_info(?)");
+        st.bind(1, t.name);
+        std::vector<std::string> have;
+        while (st.step()) have.push_back(st.text(0));
+        for (const auto column : t.columns) {
+            if (column.empty()) continue;
+            if (std::find(have.begin(), have.end(), column) == have.end())
+                throw ForeignDatabase(path + ": table " + std::string(t.name) +
+                                      (have.empty() ? " is missing" : " has no column " + std::string(column)) +
+                                      "; the store is damaged or not written by this schema, and is left as it is");
+        }
+    }
+}
 
 int scalar_int(Database& db, std::string_view sql) {
     auto st = db.prepare(sql);
@@ -148,6 +198,9 @@ int migrate(Database& db, const std::string& path) {
                                   "); upgrade peridynd, the store is left as it is");
         }
     }
+
+    // Checked before anything is written, so a refused store is left as it was.
+    if (current >= 5) check_study_tables(db, path);
 
     db.exec("PRAGMA journal_mode=WAL");
     db.exec("PRAGMA synchronous=NORMAL");

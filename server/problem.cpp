@@ -23,7 +23,11 @@ Response problem(http::status status, std::string detail, std::vector<FieldError
         {"detail", std::move(detail)},
     };
     auto list = nlohmann::json::array();
-    for (auto& e : errors) list.push_back({{"path", e.path}, {"message", e.message}});
+    for (auto& e : errors) {
+        nlohmann::json item = {{"path", e.path}, {"message", e.message}};
+        if (e.member) item["member"] = *e.member;
+        list.push_back(std::move(item));
+    }
     body["errors"] = std::move(list);
     auto res = text_response(status, body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
                              "application/problem+json");

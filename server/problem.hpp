@@ -2,6 +2,8 @@
 // ({"type","title","status","detail","errors":[{"path","message"}]}).
 #pragma once
 
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,7 @@ using Response = http::response<http::string_body>;
 struct FieldError {
     std::string path;  // JSON Pointer into the request body, or the parameter's name
     std::string message;
+    std::optional<std::int64_t> member = std::nullopt;  // a study member's index: path is into its case
 };
 
 Response json_response(http::status status, const nlohmann::json& body);

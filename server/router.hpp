@@ -22,6 +22,7 @@ using Request = http::request<http::string_body>;
 struct EventStreamRequest {
     std::int64_t topic = 0;  // job id, or 0 for the job list
     std::int64_t last_event_id = 0;
+    std::int64_t study_id = 0;  // > 0: the study's member changes (from the job list), not a job log
 };
 
 using Reply = std::variant<Response, EventStreamRequest>;

@@ -10,6 +10,7 @@
 #include "api_cases.hpp"
 #include "api_jobs.hpp"
 #include "api_results.hpp"
+#include "api_studies.hpp"
 #include "api_system.hpp"
 #include "http_listener.hpp"
 #include "job_worker.hpp"
@@ -23,12 +24,14 @@ void register_api_routes(Server& server) {
     register_cases_routes(server);
     register_jobs_routes(server);
     register_results_routes(server);
+    register_studies_routes(server);
 }
 
 Server::Server(ServerConfig config)
     : config_(std::move(config)),
       store_(config_.db_path, config_.io_threads + config_.handler_threads + config_.workers + 2),
       queue_(store_, hub_, solver_threads(config_)),
+      studies_(config_, store_, hub_, queue_),
       auth_(store_),
       static_files_(config_.web_dir),
       io_(std::max(1, config_.io_threads)),
@@ -158,6 +161,7 @@ int Server::run() {
               << " solver thread(s), checkpoints every " << config_.checkpoint_interval_s << " s (0: off)"
               << (config_.web_dir.empty() ? "" : ", web " + config_.web_dir) << std::endl;
     listener->run();
+    studies_.start();
 
     JobWorkers workers(config_, store_, hub_, queue_, metrics_);
     workers.start();
@@ -177,6 +181,7 @@ int Server::run() {
     listener->stop();
     queue_.stop();   // running solvers stop at their next poll ...
     workers.join();  // ... and their jobs go back to the queue
+    studies_.stop();
     hub_.broadcast_shutdown();
     // Let streams send their last frame and in-flight responses finish.
     auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);

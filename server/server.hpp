@@ -19,6 +19,7 @@
 #include "router.hpp"
 #include "static_files.hpp"
 #include "store.hpp"
+#include "study_service.hpp"
 
 namespace peridyn::server {
 
@@ -43,6 +44,7 @@ public:
     Store& store() { return store_; }
     EventHub& hub() { return hub_; }
     JobQueue& queue() { return queue_; }
+    StudyService& studies() { return studies_; }
     Metrics& metrics() { return metrics_; }
     Router& router() { return router_; }
     boost::asio::io_context& io() { return io_; }
@@ -59,6 +61,7 @@ private:
     EventHub hub_;
     Metrics metrics_;
     JobQueue queue_;
+    StudyService studies_;
     Authenticator auth_;
     Router router_;
     StaticFiles static_files_;

@@ -41,6 +41,7 @@ SseStream::SseStream(beast::tcp_stream&& stream, Server& server, EventStreamRequ
       server_(server),
       topic_(request.topic),
       last_sent_(request.last_event_id),
+      study_id_(request.study_id),
       heartbeat_(stream_.get_executor()) {
     ++server_.open_event_streams;
 }
@@ -59,6 +60,15 @@ void SseStream::start() {
         auto job = server_.store().get_job(topic_);
         finished_at_start_ = !job || job->terminal();
     }
+    if (study_id_ != 0) {
+        replaying_ = false;  // a study has no log of its own: its state comes first
+        study_subscription_ = server_.hub().subscribe(
+            -study_id_, [weak, executor](std::shared_ptr<const StoredEvent> e) {
+                net::post(executor, [weak, e] {
+                    if (auto self = weak.lock()) self->on_live(*e);
+                });
+            });
+    }
     enqueue(
         "HTTP/1.1 200 OK\r\n"
         "Server: peridynd\r\n"
@@ -69,7 +79,66 @@ void SseStream::start() {
         "retry: 2000\n\n");
     watch_peer();
     arm_heartbeat();
-    if (server_.shutting_down()) end("server shutting down");
+    if (server_.shutting_down()) return end("server shutting down");
+    if (study_id_ != 0) send_study(true);
+}
+
+void SseStream::send_study(bool full) {
+    auto study = server_.store().get_study(study_id_);
+    if (!study) return end("study deleted");
+    nlohmann::json status;
+    try {
+        status = server_.studies().status_json(*study);
+    } catch (const std::exception& e) {
+        return end(std::string("study unavailable: ") + e.what());
+    }
+    if (full) {
+        study_jobs_.clear();
+        for (const auto& m : status["members"])
+            if (m["job_id"].is_number()) study_jobs_[m["job_id"].get<std::int64_t>()] = m["index"];
+    }
+    nlohmann::json data = full ? status
+                               : nlohmann::json{{"id", status["id"]},
+                                                {"state", status["state"]},
+                                                {"progress", status["progress"]},
+                                                {"counts", status["counts"]}};
+    enqueue(sse_frame(StoredEvent{0, 0, "study", data.dump()}));
+    const std::string state = status["state"];
+    if (state == "succeeded" || state == "failed" || state == "cancelled") end("study finished");
+}
+
+std::optional<std::int64_t> SseStream::member_of(std::int64_t job_id) {
+    if (auto it = study_jobs_.find(job_id); it != study_jobs_.end()) return it->second;
+    if (other_jobs_.count(job_id)) return std::nullopt;
+    if (server_.store().study_of_job(job_id) != study_id_) {
+        other_jobs_.insert(job_id);
+        return std::nullopt;
+    }
+    for (const auto& row : server_.store().study_members(study_id_))
+        if (row.job_id) study_jobs_[*row.job_id] = row.index;
+    if (auto it = study_jobs_.find(job_id); it != study_jobs_.end()) return it->second;
+    return std::nullopt;
+}
+
+// A job-list event of one of the study's members, forwarded with its member index.
+void SseStream::on_study_event(const StoredEvent& e) {
+    if (ending_ || closed_) return;
+    if (e.kind == "analysed") {
+        enqueue(sse_frame(StoredEvent{0, 0, "member", e.data}));
+        return send_study(false);
+    }
+    if (e.kind != "state" && e.kind != "progress") return;
+    auto data = nlohmann::json::parse(e.data, nullptr, false);
+    if (!data.is_object() || !data.contains("id") || !data["id"].is_number_integer()) return;
+    const auto job_id = data["id"].get<std::int64_t>();
+    const auto member = member_of(job_id);
+    if (!member) return;
+    data["job_id"] = job_id;
+    data["member"] = *member;
+    data["study"] = study_id_;
+    data.erase("id");
+    enqueue(sse_frame(StoredEvent{0, 0, "member", data.dump()}));
+    if (e.kind == "state" && is_final_state(e)) send_study(false);
 }
 
 // Subscribed before the replay starts, so nothing falls between the two:
@@ -78,6 +147,7 @@ void SseStream::start() {
 // read, on this strand, switches to live delivery.
 void SseStream::on_live(const StoredEvent& e) {
     if (e.kind == "shutdown") return end("server shutting down");
+    if (study_id_ != 0) return on_study_event(e);
     if (replaying_) return;
     deliver(e);
 }
@@ -158,6 +228,7 @@ void SseStream::close() {
     if (closed_) return;
     closed_ = true;
     subscription_.reset();
+    study_subscription_.reset();
     heartbeat_.cancel();
     beast::error_code ignored;
     stream_.socket().shutdown(net::ip::tcp::socket::shutdown_both, ignored);

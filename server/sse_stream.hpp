@@ -1,12 +1,17 @@
 // A Server-Sent Events response: replays the stored log after Last-Event-ID
 // page by page, then forwards live events from the hub, with a heartbeat comment while
 // quiet. A job's stream ends after the job's final state; the job-list stream
-// runs until the client or the server goes away. Everything happens on the
+// runs until the client or the server goes away. A study's stream sends the
+// study first, then its members' state changes and progress, and ends when
+// every member has finished. Everything happens on the
 // connection's strand, one write at a time from one outgoing queue.
 #pragma once
 
 #include <deque>
+#include <map>
 #include <memory>
+#include <optional>
+#include <set>
 #include <string>
 
 #include <boost/asio/steady_timer.hpp>
@@ -27,6 +32,10 @@ public:
 
 private:
     void on_live(const StoredEvent& event);
+    void on_study_event(const StoredEvent& event);
+    // The member index of a job of this study, refreshing the links when the job is new.
+    std::optional<std::int64_t> member_of(std::int64_t job_id);
+    void send_study(bool full);
     void deliver(const StoredEvent& event);
     // The next page of the stored log, read when the queue has drained, so a
     // long log never sits in memory at once.
@@ -43,6 +52,9 @@ private:
     Server& server_;
     std::int64_t topic_;
     std::int64_t last_sent_;
+    std::int64_t study_id_;
+    std::map<std::int64_t, std::int64_t> study_jobs_;  // job id -> member index
+    std::set<std::int64_t> other_jobs_;                // jobs of no concern to this study
     boost::asio::steady_timer heartbeat_;
     std::deque<std::string> queue_;
     std::array<char, 512> peer_bytes_{};
@@ -52,6 +64,7 @@ private:
     bool ending_ = false;
     bool closed_ = false;
     std::unique_ptr<EventHub::Subscription> subscription_;
+    std::unique_ptr<EventHub::Subscription> study_subscription_;  // the study's own notices
 };
 
 // "id: N\nevent: KIND\ndata: JSON\n\n" (no id line for unstored events).

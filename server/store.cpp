@@ -154,6 +154,22 @@ void emit_state(Database& db, std::int64_t job_id, const std::string& reason,
     out.push_back(append_list_event(db, job_id, "state", data.dump()));
 }
 
+// A new queued job (its state event left to the caller).
+std::int64_t insert_job(Database& db, const NewJob& job, const std::string& now) {
+    db.prepare(
+          "INSERT INTO jobs(owner_id, case_id, rerun_of, case_name, document, particles, state, "
+          "created_at) VALUES(?,?,?,?,?,?, 'queued', ?)")
+        .bind(1, job.owner_id)
+        .bind(2, job.case_id)
+        .bind(3, job.rerun_of)
+        .bind(4, job.case_name)
+        .bind(5, job.document)
+        .bind(6, job.particles)
+        .bind(7, now)
+        .run();
+    return db.last_insert_rowid();
+}
+
 std::vector<double> json_doubles(const std::string& text) {
     return json::parse(text).get<std::vector<double>>();
 }
@@ -310,7 +326,9 @@ SubmitResult Store::submit_job(const NewJob& job, std::int64_t max_queued_per_ow
         }
     }
     {
-        auto st = db->prepare("SELECT count(*) FROM jobs WHERE owner_id = ? AND state = 'queued'");
+        auto st = db->prepare(
+            "SELECT count(*) FROM jobs WHERE owner_id = ? AND state = 'queued' "
+            "AND id NOT IN (SELECT job_id FROM study_members WHERE job_id IS NOT NULL)");
         st.bind(1, job.owner_id);
         st.step();
         result.queued_for_owner = st.int64(0);
@@ -320,18 +338,7 @@ SubmitResult Store::submit_job(const NewJob& job, std::int64_t max_queued_per_ow
         }
     }
     auto now = now_iso8601();
-    db->prepare(
-          "INSERT INTO jobs(owner_id, case_id, rerun_of, case_name, document, particles, state, "
-          "created_at) VALUES(?,?,?,?,?,?, 'queued', ?)")
-        .bind(1, job.owner_id)
-        .bind(2, job.case_id)
-        .bind(3, job.rerun_of)
-        .bind(4, job.case_name)
-        .bind(5, job.document)
-        .bind(6, job.particles)
-        .bind(7, now)
-        .run();
-    std::int64_t id = db->last_insert_rowid();
+    std::int64_t id = insert_job(*db, job, now);
     if (job.idempotency_key) {
         db->prepare(
               "INSERT INTO idempotency_keys(user_id, key, request_sha256, job_id, created_at) "
@@ -795,6 +802,166 @@ Store::Counts Store::job_counts() {
             c.cancelled = n;
     }
     return c;
+}
+
+
+// ---- studies ----
+
+namespace {
+
+constexpr const char* kStudyColumns =
+    "SELECT s.id, s.owner_id, u.name, s.kind, s.request, s.members, s.cancel_requested, "
+    "s.created_at FROM studies s JOIN users u ON u.id = s.owner_id ";
+
+StudyRecord read_study(const Statement& st) {
+    StudyRecord s;
+    s.id = st.int64(0);
+    s.owner_id = st.int64(1);
+    s.owner = st.text(2);
+    s.kind = st.text(3);
+    s.request = st.text(4);
+    s.members = st.int64(5);
+    s.cancel_requested = st.int64(6) != 0;
+    s.created_at = st.text(7);
+    return s;
+}
+
+std::optional<StudyRecord> load_study(Database& db, std::int64_t id) {
+    auto st = db.prepare(std::string(kStudyColumns) + "WHERE s.id = ?");
+    st.bind(1, id);
+    if (!st.step()) return std::nullopt;
+    return read_study(st);
+}
+
+}  // namespace
+
+StudyRecord Store::create_study(std::int64_t owner_id, const std::string& kind,
+                                const std::string& request,
+                                const std::vector<NewStudyMember>& members,
+                                std::vector<StoredEvent>& events) {
+    auto db = lease();
+    Transaction tx(*db);
+    const auto now = now_iso8601();
+    db->prepare(
+          "INSERT INTO studies(owner_id, kind, request, members, created_at) VALUES(?,?,?,?,?)")
+        .bind(1, owner_id)
+        .bind(2, kind)
+        .bind(3, request)
+        .bind(4, static_cast<std::int64_t>(members.size()))
+        .bind(5, now)
+        .run();
+    const std::int64_t study_id = db->last_insert_rowid();
+    auto insert = db->prepare(
+        "INSERT INTO study_members(study_id, idx, key, job_id) VALUES(?,?,?,?)");
+    for (std::size_t k = 0; k < members.size(); ++k) {
+        std::optional<std::int64_t> job_id;
+        if (members[k].job) job_id = insert_job(*db, *members[k].job, now);
+        insert.bind(1, study_id)
+            .bind(2, static_cast<std::int64_t>(k))
+            .bind(3, members[k].key)
+            .bind(4, job_id)
+            .run();
+        insert.reset();
+        if (job_id) emit_state(*db, *job_id, "submitted", events);
+    }
+    auto study = *load_study(*db, study_id);
+    tx.commit();
+    return study;
+}
+
+std::optional<StudyRecord> Store::get_study(std::int64_t id) {
+    auto db = lease();
+    return load_study(*db, id);
+}
+
+std::vector<StudyRecord> Store::list_studies(std::optional<std::int64_t> owner_id,
+                                             std::optional<std::int64_t> before_id, int limit) {
+    auto db = lease();
+    auto st = db->prepare(std::string(kStudyColumns) +
+                          "WHERE (?1 IS NULL OR s.owner_id = ?1) AND (?2 IS NULL OR s.id < ?2) "
+                          "ORDER BY s.id DESC LIMIT ?3");
+    st.bind(1, owner_id).bind(2, before_id).bind(3, static_cast<std::int64_t>(limit));
+    std::vector<StudyRecord> out;
+    while (st.step()) out.push_back(read_study(st));
+    return out;
+}
+
+std::vector<StudyMemberRow> Store::study_members(std::int64_t study_id) {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT m.idx, m.key, m.job_id, j.state, j.progress, m.observables FROM study_members m "
+        "LEFT JOIN jobs j ON j.id = m.job_id WHERE m.study_id = ? ORDER BY m.idx");
+    st.bind(1, study_id);
+    std::vector<StudyMemberRow> out;
+    while (st.step())
+        out.push_back({st.int64(0), st.text(1), st.optional_int64(2), st.optional_text(3),
+                       st.optional_text(4), st.optional_text(5)});
+    return out;
+}
+
+std::optional<std::int64_t> Store::study_of_job(std::int64_t job_id) {
+    auto db = lease();
+    auto st = db->prepare("SELECT study_id FROM study_members WHERE job_id = ?");
+    st.bind(1, job_id);
+    if (!st.step()) return std::nullopt;
+    return st.int64(0);
+}
+
+std::vector<std::int64_t> Store::unfinished_studies() {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT DISTINCT m.study_id FROM study_members m LEFT JOIN jobs j ON j.id = m.job_id "
+        "WHERE j.id IS NULL OR j.state IN ('queued','running') OR "
+        "(j.state = 'succeeded' AND m.observables IS NULL) ORDER BY m.study_id");
+    std::vector<std::int64_t> out;
+    while (st.step()) out.push_back(st.int64(0));
+    return out;
+}
+
+std::optional<JobRecord> Store::attach_member_job(std::int64_t study_id, std::int64_t index,
+                                                  const NewJob& job,
+                                                  std::vector<StoredEvent>& events) {
+    auto db = lease();
+    Transaction tx(*db);
+    auto st = db->prepare(
+        "SELECT m.job_id, s.cancel_requested FROM study_members m JOIN studies s ON s.id = "
+        "m.study_id WHERE m.study_id = ? AND m.idx = ?");
+    st.bind(1, study_id).bind(2, index);
+    if (!st.step() || st.optional_int64(0) || st.int64(1) != 0) return std::nullopt;
+    const std::int64_t id = insert_job(*db, job, now_iso8601());
+    db->prepare("UPDATE study_members SET job_id = ? WHERE study_id = ? AND idx = ?")
+        .bind(1, id)
+        .bind(2, study_id)
+        .bind(3, index)
+        .run();
+    emit_state(*db, id, "submitted", events);
+    auto record = load_job(*db, id);
+    tx.commit();
+    return record;
+}
+
+void Store::set_member_observables(std::int64_t study_id, std::int64_t index,
+                                   const std::string& observables_json) {
+    auto db = lease();
+    db->prepare("UPDATE study_members SET observables = ? WHERE study_id = ? AND idx = ?")
+        .bind(1, observables_json)
+        .bind(2, study_id)
+        .bind(3, index)
+        .run();
+}
+
+std::vector<std::int64_t> Store::cancel_study(std::int64_t id) {
+    auto db = lease();
+    Transaction tx(*db);
+    db->prepare("UPDATE studies SET cancel_requested = 1 WHERE id = ?").bind(1, id).run();
+    auto st = db->prepare(
+        "SELECT j.id FROM study_members m JOIN jobs j ON j.id = m.job_id WHERE m.study_id = ? "
+        "AND j.state IN ('queued','running') ORDER BY m.idx");
+    st.bind(1, id);
+    std::vector<std::int64_t> out;
+    while (st.step()) out.push_back(st.int64(0));
+    tx.commit();
+    return out;
 }
 
 }  // namespace peridyn::server

@@ -131,6 +131,31 @@ struct ChangeResult {
     std::vector<StoredEvent> events;
 };
 
+// A study: its request (the plan's input, JSON) and its members' links to jobs.
+struct StudyRecord {
+    std::int64_t id = 0;
+    std::int64_t owner_id = 0;
+    std::string owner;
+    std::string kind;     // "reproduce" or "sweep"
+    std::string request;  // JSON
+    std::int64_t members = 0;
+    bool cancel_requested = false;
+    std::string created_at;
+};
+
+struct StudyMemberRow {
+    std::int64_t index = 0;
+    std::string key;
+    std::optional<std::int64_t> job_id;  // empty: waiting for another member's result, or deleted
+    std::optional<std::string> job_state, progress;  // the job's, JSON progress
+    std::optional<std::string> observables;          // JSON, what the study keeps of its final state
+};
+
+struct NewStudyMember {
+    std::string key;
+    std::optional<NewJob> job;  // empty: the member's job comes later
+};
+
 class Store {
 public:
     // Opens or creates the file, checks it and migrates it. Throws
@@ -209,6 +234,28 @@ public:
     std::optional<std::vector<std::byte>> snapshot_blob(std::int64_t job_id, std::int64_t index,
                                                         SnapshotInfo* info = nullptr);
     std::optional<std::vector<std::byte>> body_positions(std::int64_t job_id);
+
+    // Studies. create_study inserts the study and the jobs of its members in one
+    // transaction (the members' jobs do not count against the per-user queue limit).
+    StudyRecord create_study(std::int64_t owner_id, const std::string& kind,
+                             const std::string& request, const std::vector<NewStudyMember>& members,
+                             std::vector<StoredEvent>& events);
+    std::optional<StudyRecord> get_study(std::int64_t id);
+    std::vector<StudyRecord> list_studies(std::optional<std::int64_t> owner_id,
+                                          std::optional<std::int64_t> before_id, int limit);
+    std::vector<StudyMemberRow> study_members(std::int64_t study_id);
+    // The study a job belongs to, if any.
+    std::optional<std::int64_t> study_of_job(std::int64_t job_id);
+    // Studies with a member not finished (or waiting for its job), for start-up.
+    std::vector<std::int64_t> unfinished_studies();
+    // A waiting member gets its job, unless it has one or the study was cancelled.
+    std::optional<JobRecord> attach_member_job(std::int64_t study_id, std::int64_t index,
+                                               const NewJob& job, std::vector<StoredEvent>& events);
+    void set_member_observables(std::int64_t study_id, std::int64_t index,
+                                const std::string& observables_json);
+    // Flags the study so that no waiting member gets a job; returns the member
+    // jobs that have not finished.
+    std::vector<std::int64_t> cancel_study(std::int64_t id);
 
     struct Counts {
         std::int64_t queued = 0, running = 0, succeeded = 0, failed = 0, cancelled = 0;

@@ -13,7 +13,8 @@ add_executable(peridynd_tests
   test_jobs.cpp
   test_checkpoint_resume.cpp
   test_load.cpp
-  test_security.cpp)
+  test_security.cpp
+  test_studies.cpp)
 target_link_libraries(peridynd_tests PRIVATE peridyn_server GTest::gtest_main SQLite::SQLite3)
 target_compile_definitions(peridynd_tests PRIVATE ${PERIDYN_TEST_DEFINES}
   PERIDYND="$<TARGET_FILE:peridynd>"

@@ -100,6 +100,25 @@ TEST_F(StoreTest, StoreFromANewerServerIsRefusedAndLeftUntouched) {
     EXPECT_EQ(file_bytes(path), before);
 }
 
+TEST_F(StoreTest, StoreWithADamagedStudiesTableIsRefusedAndLeftUntouched) {
+    auto path = dir / "damaged.db";
+    { Store store(path.string(), 1); }
+    raw_exec(path,
+             "PRAGMA journal_mode=DELETE; PRAGMA foreign_keys=OFF; DROP TABLE study_members; "
+             "CREATE TABLE study_members(study_id INTEGER, idx INTEGER);");
+    auto before = file_bytes(path);
+    try {
+        Store store(path.string(), 1);
+        ADD_FAILURE() << "a store with a damaged study_members table was opened";
+    } catch (const ForeignDatabase& e) {
+        EXPECT_NE(std::string(e.what()).find("study_members has no column key"), std::string::npos)
+            << e.what();
+    }
+    EXPECT_EQ(file_bytes(path), before);
+    raw_exec(path, "DROP TABLE studies;");
+    EXPECT_THROW(Store(path.string(), 1), ForeignDatabase);
+}
+
 TEST_F(StoreTest, TokensAreStoredOnlyAsHashes) {
     auto path = dir / "t.db";
     std::string token = generate_token();

@@ -1,6 +1,7 @@
 // The peridynd page: submit a case, follow the job list and one job live, read the results.
 import { api, auth, ApiError, ResumableStream } from './api.js';
 import { CurvePlot } from './curve.js';
+import { StudyView } from './study.js';
 import { parseVtuPositions, parseSnapshot, latticeOf, projectDamage, drawDamage, drawCracks, DAMAGE_GRADIENT_CSS } from './damage.js';
 import { jsonValueRanges, nearestExisting, lineOf, renderForm, setByPointer, showFormErrors } from './case-editor.js';
 
@@ -13,6 +14,8 @@ const state = {
   jobs: new Map(), // id -> Job (with a local `_rate` for the ETA estimate)
   listStream: null,
   view: null, // JobView
+  study: null, // StudyView
+  studiesTimer: null,
   presets: [],
   errors: [], // the last submission's [{path, message}]
   editorView: 'json',
@@ -78,7 +81,34 @@ async function signIn() {
   $('who').textContent = `signed in as ${state.me.name}${state.me.admin ? ' (admin)' : ''}`;
   $('sign-out').hidden = false;
   await startJobList();
+  startStudyList();
   routeFromHash();
+}
+
+// ---------- studies ----------
+
+// The newest studies, refreshed every few seconds while signed in.
+function startStudyList() {
+  clearInterval(state.studiesTimer);
+  refreshStudies();
+  state.studiesTimer = setInterval(refreshStudies, 3000);
+}
+
+async function refreshStudies() {
+  let page;
+  try {
+    page = await api('GET', '/api/v1/studies?limit=20');
+  } catch {
+    return; // the server is restarting; the next tick tries again
+  }
+  $('study-rows').innerHTML = page.items
+    .map(
+      (s) => `<tr data-study-id="${s.id}"><td><a href="#study=${s.id}">${s.id}</a></td><td>${escapeHtml(s.kind)}</td>
+        <td>${escapeHtml(s.owner)}</td><td>${escapeHtml(s.state)}</td>
+        <td class="progress-col"><div class="bar"><div class="bar-fill" style="width:${Math.round(100 * s.progress)}%"></div></div></td></tr>`,
+    )
+    .join('');
+  $('studies-empty').hidden = page.items.length > 0;
 }
 
 function showTokenPanel(message) {
@@ -101,6 +131,9 @@ $('token-form').addEventListener('submit', (e) => {
 });
 $('sign-out').addEventListener('click', () => {
   state.listStream?.close();
+  clearInterval(state.studiesTimer);
+  state.study?.close();
+  state.study = null;
   state.view?.close();
   state.view = null;
   auth.token = '';
@@ -506,6 +539,14 @@ async function submitCase() {
 
 window.addEventListener('hashchange', routeFromHash);
 function routeFromHash() {
+  const studyId = Number(/study=(\d+)/.exec(location.hash)?.[1]);
+  if (studyId) {
+    if (state.study?.id === studyId) return;
+    state.study?.close();
+    state.study = new StudyView($('study-card'), studyId, { onStatus: (s) => setStreamStatus('study', s) });
+    state.study.open();
+    return;
+  }
   const id = Number(/job=(\d+)/.exec(location.hash)?.[1]);
   if (!id) return;
   if (state.view?.id === id) return;

@@ -11,70 +11,17 @@
 //   CHROMIUM         the browser (/usr/bin/chromium)
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn, execFileSync } from 'node:child_process';
-import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
-import { createRequire } from 'node:module';
+import { execFileSync } from 'node:child_process';
+import { mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { dirname, join, resolve } from 'node:path';
-import { fileURLToPath } from 'node:url';
+import { join } from 'node:path';
+import { ARTIFACTS, PERIDYND, PROTO, WEB, Peridynd, launchChromium, skipUnlessReady } from './harness.mjs';
 
-const here = dirname(fileURLToPath(import.meta.url));
-const root = resolve(here, '..', '..');
-const WEB = process.env.PERIDYN_WEB_DIR ?? join(root, 'web');
-const PROTO = process.env.PERIDYN_PROTO_DIR ?? join(root, 'proto');
-const PERIDYND = process.env.PERIDYND ?? join(process.env.PERIDYN_BUILD_DIR ?? join(root, 'build'), 'server', 'peridynd');
-const ARTIFACTS = process.env.PERIDYN_ARTIFACTS ?? join(root, 'tests', 'artifacts');
-const CHROMIUM = process.env.CHROMIUM ?? '/usr/bin/chromium';
-const IN_CI = process.env.CI === 'true' || process.env.CI === '1';
-
-// What this test needs; in CI a missing piece is a failure, elsewhere a skip that says why.
-function missingPrerequisite() {
-  if (!existsSync(CHROMIUM)) return `chromium not found at ${CHROMIUM} (apt-get install chromium)`;
-  if (!existsSync(PERIDYND)) return `peridynd not built at ${PERIDYND}`;
-  if (!existsSync(join(WEB, 'node_modules', 'playwright-core'))) return `playwright-core not installed (cd ${WEB} && npm ci)`;
-  return null;
-}
-const missing = missingPrerequisite();
-if (missing && IN_CI) throw new Error(`e2e browser test cannot run: ${missing}`);
-const skip = missing ? `skipped: ${missing}` : false;
-
+const skip = skipUnlessReady('e2e browser test');
 const TIMEOUT_MS = 30_000;
-let work, dbPath, port, server, serverLog = '', context, page, token;
-
-function startServer(listen) {
-  return new Promise((resolvePort, reject) => {
-    const child = spawn(
-      PERIDYND,
-      ['--listen', listen, '--db', dbPath, '--web', WEB, '--workers', '1', '--threads', '1', '--progress-interval', '0.1', '--heartbeat', '2'],
-      { stdio: ['ignore', 'pipe', 'pipe'] },
-    );
-    const timer = setTimeout(() => reject(new Error(`peridynd did not start:\n${serverLog}`)), 15_000);
-    child.stderr.on('data', (d) => (serverLog += d));
-    child.stdout.on('data', (d) => {
-      serverLog += d;
-      const m = /listening on http:\/\/[^:]+:(\d+)/.exec(String(d));
-      if (m) {
-        clearTimeout(timer);
-        resolvePort(Number(m[1]));
-      }
-    });
-    child.on('exit', (code) => {
-      clearTimeout(timer);
-      if (server === child) server = null;
-      reject(new Error(`peridynd exited with ${code}:\n${serverLog}`));
-    });
-    server = child;
-  });
-}
-
-function stopServer() {
-  const child = server;
-  if (!child) return Promise.resolve();
-  return new Promise((done) => {
-    child.once('exit', () => done());
-    child.kill('SIGTERM');
-  });
-}
+let work, dbPath, port, peridynd, context, page, token;
+const startServer = (listen) => peridynd.start(listen);
+const stopServer = () => peridynd?.stop() ?? Promise.resolve();
 
 const shot = (name) => page.screenshot({ path: join(ARTIFACTS, `${name}.png`), fullPage: true });
 const text = (selector) => page.locator(selector).innerText();
@@ -89,18 +36,10 @@ before(async () => {
   dbPath = join(work, 'peridyn.db');
   const out = execFileSync(PERIDYND, ['token', 'add', 'alice', '--db', dbPath], { encoding: 'utf8' });
   token = out.trim().split('\n').pop().trim();
+  peridynd = new Peridynd(dbPath, ['--workers', '1', '--threads', '1', '--progress-interval', '0.1', '--heartbeat', '2']);
   port = await startServer('127.0.0.1:0');
 
-  const { chromium } = createRequire(join(WEB, 'package.json'))('playwright-core');
-  context = await chromium.launchPersistentContext(join(work, 'chromium-profile'), {
-    executablePath: CHROMIUM,
-    headless: true,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-    viewport: { width: 1400, height: 1000 },
-    acceptDownloads: true,
-  });
-  page = context.pages()[0] ?? (await context.newPage());
-  page.on('pageerror', (e) => console.error('page error:', e.message));
+  ({ context, page } = await launchChromium(join(work, 'chromium-profile')));
 });
 
 after(async () => {

@@ -131,6 +131,12 @@ const std::vector<std::string>& study_case_names() {
     return names;
 }
 
+const std::vector<std::string>& quasi_static_cases() {
+    static const std::vector<std::string> names = {"scb-mode1",  "scb-mixed",  "tear-x-dy0",
+                                                   "tear-x-dy1", "tear-x-dy2", "tear-x-dy3"};
+    return names;
+}
+
 const char* to_string(Role r) {
     switch (r) {
         case Role::study_case:
@@ -145,6 +151,8 @@ const char* to_string(Role r) {
             return "rate_study";
         case Role::thickness_study:
             return "thickness_study";
+        case Role::quasi_static:
+            return "quasi_static";
         case Role::sweep_point:
             return "sweep_point";
     }
@@ -325,6 +333,27 @@ Plan plan_reproduce(const ReproduceOptions& o) {
             m.damage_base = "damage/" + name + "-lattice-final";
             add(std::move(m));
         }
+    // Quasi-static reference: the main bending and in-plane tearing cases with the
+    // implicit solver and its defaults (load increments of s0 h / 2).
+    if (o.quasi_static)
+        for (const auto& name : quasi_static_cases()) {
+            const Member* base = plan.find("main/" + name);
+            if (!base) continue;
+            Member m;
+            m.key = base->key + "/quasi-static";
+            m.role = Role::quasi_static;
+            m.variant = "main";
+            m.case_name = name;
+            m.label = name + " quasi-static";
+            m.document = with_solver(*base->loaded, Solver::Type::implicit).source;
+            m.curve_file = "curves/" + name + "-quasi-static.csv";
+            m.summary_file = "curves/" + name + "-quasi-static.summary.json";
+            add(std::move(m));
+            // Its cost, for the order of the runs: the implicit SCB curve took about
+            // twice the explicit one (bench/RESULTS.md).
+            if (!derived.empty() && derived.back().key == base->key + "/quasi-static")
+                derived.back().cost = 2 * base->cost;
+        }
     if (!errors.empty()) {
         std::string all;
         for (const auto& e : errors) all += (all.empty() ? "" : "\n") + e;
@@ -369,6 +398,7 @@ json options_to_json(const ReproduceOptions& o) {
     return {{"quick", o.quick},           {"rate_scale", o.rate_scale},
             {"auto_dt", o.auto_dt},       {"only", o.only},
             {"rate_study", o.rate_study}, {"thickness_study", o.thickness_study},
+            {"quasi_static", o.quasi_static},
             {"variants", o.variants},     {"variant_only", o.variant_only}};
 }
 
@@ -404,12 +434,13 @@ ReproduceOptions options_from_json(const json& j, std::vector<CaseError>& errors
     };
     for (const auto& [key, value] : j.items())
         if (!contains({"quick", "rate_scale", "auto_dt", "only", "rate_study", "thickness_study",
-                       "variants", "variant_only"},
+                       "quasi_static", "variants", "variant_only"},
                       key))
             errors.push_back({"/" + key, "unknown option"});
     boolean("quick", o.quick);
     boolean("auto_dt", o.auto_dt);
     boolean("thickness_study", o.thickness_study);
+    boolean("quasi_static", o.quasi_static);
     if (j.contains("rate_scale")) {
         // 0 means the cases' own scale, as on the command line without --rate-scale.
         const auto& v = j["rate_scale"];

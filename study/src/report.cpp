@@ -275,8 +275,9 @@ std::string report(const Analysis& a, const RunInfo& info) {
               "(complete separation) or Delta_z = 120 mm, whichever comes first.\n\n"
            << "## Mode I and mixed mode\n\n"
            << "| case | peak force (N) | apex displacement at peak (mm) | crack angle at notch tip "
-              "(deg from +y) | crack reaches y (mm) | max |x| of crack line (mm) |\n"
-           << "|---|---|---|---|---|---|\n"
+              "(deg from +y) | crack reaches y (mm) | max |x| of crack line (mm) | quasi-static peak "
+              "force (N) |\n"
+           << "|---|---|---|---|---|---|---|\n"
            << mainv.bending_md << "\n"
            << "LEFM estimate of the mode-I peak from the model's own G0: K_Ic = sqrt(E G0) = "
            << num(K_Ic, 4) << " Pa m^0.5, P = K_Ic 2 R t / (Y sqrt(pi a)) with Y = 6.1: **"
@@ -310,7 +311,12 @@ std::string report(const Analysis& a, const RunInfo& info) {
                   "for each variant; mixity measured as above at 40% of each run's peak. Figures: "
                   "`mixed-sweep.csv`.\n\n"
                << a.sweep_md << "\n![mixed sweep](mixed-sweep.png)\n\n";
-    report << "## In-plane tearing (Table 1)\n\n" << mainv.t1md << "\n![tear-x](tear-x.png)\n\n";
+    report << "## In-plane tearing (Table 1)\n\n" << mainv.t1md
+           << "\nQuasi-static columns (here and in the bending table): the same case with the "
+              "implicit solver (Newton on each load increment's static equilibrium, increments of "
+              "s0 h / 2, bonds broken only at equilibrium), free of the rate scaling of the main "
+              "runs; '-' where it was not run (--no-quasi-static).\n"
+           << "\n![tear-x](tear-x.png)\n\n";
     if (mainv.max_fx.size() == 4)
         report << "Pre-bending to Delta_y = 3 mm changes max F_x by "
                << fixed(100 * (mainv.max_fx[3] - mainv.max_fx[0]) / mainv.max_fx[0], 1)
@@ -418,7 +424,7 @@ std::string report(const Analysis& a, const RunInfo& info) {
                << "| case | peak force (N) | apex displacement at peak (mm) | crack angle at notch "
                   "tip "
                   "(deg from +y) | crack reaches y (mm) | max |x| of crack line (mm) "
-                  "|\n|---|---|---|---|---|---|\n"
+                  "| quasi-static peak force (N) |\n|---|---|---|---|---|---|---|\n"
                << var.bending_md << "\n";
         if (!var.mixity_md.empty()) report << mixity_header << var.mixity_md << "\n";
         report << "![bending, literal](mode1-mixed-literal.png)\n\n### Literal variant: in-plane "

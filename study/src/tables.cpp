@@ -34,6 +34,22 @@ std::vector<std::string> cells(const T&... v) {
     return {cell(v)...};
 }
 
+// The quasi-static reference run of a main run: whether the plan has one, and its
+// result once finished.
+struct QuasiStatic {
+    bool planned = false;
+    const MemberResult* result = nullptr;
+};
+QuasiStatic quasi_static_of(const Analysis& a, const Run& r) {
+    const std::string key = r.member->key + "/quasi-static";
+    return {a.plan.find(key) != nullptr, a.result(key)};
+}
+// Its markdown cell: the value, "pending", or "-" (not run).
+std::string quasi_static_md(const QuasiStatic& q, double value, int decimals) {
+    if (q.result) return fixed(value, decimals);
+    return q.planned ? "pending" : "-";
+}
+
 Mixity mixity_of(const Analysis& a, const Member& parent) {
     Mixity mx;
     const MemberResult* pr = a.result(parent.key);
@@ -64,7 +80,7 @@ void analyse_variant(Analysis& a, VariantView& var) {
         const Run* r = var.find(name);
         if (!r) continue;
         if (!r->result) {
-            bending_md << pending_row(name, 6);
+            bending_md << pending_row(name, 7);
             continue;
         }
         const auto ob = observable_index(r->c(), "apex_Fy");
@@ -79,6 +95,15 @@ void analyse_variant(Analysis& a, VariantView& var) {
         json pts = json::array();
         for (const auto& q : path.points) pts.push_back({q.x_m * 1e3, q.y_m * 1e3});
         validation[key]["crack_path_mm"] = pts;
+        const QuasiStatic qs = quasi_static_of(a, *r);
+        double qs_peak = 0;
+        if (qs.result) {
+            const Peak q = peak_of(qs.result->curve, ob, -1);
+            qs_peak = std::fabs(q.force_N);
+            validation[key]["quasi_static_peak_N"] = qs_peak;
+            validation[key]["quasi_static_displacement_at_peak_mm"] = std::fabs(q.displacement_m) * 1e3;
+            validation[key]["quasi_static_wall_s"] = qs.result->wall_s;
+        }
         std::ostringstream cp;
         cp << "x_mm,y_mm,particles\n";
         for (const auto& q : path.points)
@@ -87,7 +112,8 @@ void analyse_variant(Analysis& a, VariantView& var) {
         bending_md << "| " << name << " | " << fixed(std::fabs(p.force_N), 0) << " | "
                    << fixed(std::fabs(p.displacement_m) * 1e3, 3) << " | "
                    << fixed(path.angle_at_start_deg, 1) << " | " << fixed(path.top_y_m * 1e3, 1)
-                   << " | " << fixed(path.max_abs_x_m * 1e3, 1) << " |\n";
+                   << " | " << fixed(path.max_abs_x_m * 1e3, 1) << " | "
+                   << quasi_static_md(qs, qs_peak, 0) << " |\n";
     }
     for (const std::string name : {"scb-mode1", "scb-mixed"}) {
         const Run* r = var.find(name);
@@ -124,17 +150,18 @@ void analyse_variant(Analysis& a, VariantView& var) {
     t1.name = "table1" + var.suffix;
     t1.columns = split(
         "delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_stage1_mm,"
-        "study_delta_x_at_max_mm,study_max_fx_N,rel_diff");
+        "study_delta_x_at_max_mm,study_max_fx_N,rel_diff,qs_delta_x_at_max_mm,qs_max_fx_N,"
+        "qs_rel_diff");
     std::ostringstream t1md;
     t1md << "| Delta_y (mm) | Delta_x stage 1 (mm) | study | total Delta_x at max F_x (mm) | study "
-            "| max F_x (N) | study | rel. diff |\n"
-         << "|---|---|---|---|---|---|---|---|\n";
+            "| max F_x (N) | study | rel. diff | quasi-static max F_x (N) |\n"
+         << "|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& row : kStudyTable1) {
         const Run* r = var.find("tear-x-dy" + std::to_string(row.dy_mm));
         if (!r) continue;
         if (!r->result) {
             t1.pending.push_back(r->member->key);
-            t1md << pending_row(std::to_string(row.dy_mm), 8);
+            t1md << pending_row(std::to_string(row.dy_mm), 9);
             continue;
         }
         const TearXRow tx = tear_x_row(r->c(), r->result->curve);
@@ -148,10 +175,24 @@ void analyse_variant(Analysis& a, VariantView& var) {
             {"delta_x_stage1_mm", dx1 * 1e3}};
         t1.rows.push_back(cells(row.dy_mm, dx1 * 1e3, p.displacement_m * 1e3, std::fabs(p.force_N),
                                 row.dx_stage1_mm, row.dx_at_max_mm, row.max_fx_N, rel));
+        // The quasi-static reference (empty cells without one); qs_rel_diff is the
+        // rate-scaled run against it.
+        const QuasiStatic qs = quasi_static_of(a, *r);
+        double qs_fx = 0;
+        if (qs.result) {
+            const TearXRow q = tear_x_row(r->c(), qs.result->curve);
+            qs_fx = std::fabs(q.peak.force_N);
+            validation["tear-x-dy" + std::to_string(row.dy_mm)]["quasi_static_max_fx_N"] = qs_fx;
+            for (const double v : {q.peak.displacement_m * 1e3, qs_fx, (std::fabs(p.force_N) - qs_fx) / qs_fx})
+                t1.rows.back().push_back(cell(v));
+        } else {
+            t1.rows.back().insert(t1.rows.back().end(), 3, "");
+        }
         t1md << "| " << row.dy_mm << " | " << fixed(dx1 * 1e3, 2) << " | "
              << fixed(row.dx_stage1_mm, 2) << " | " << fixed(p.displacement_m * 1e3, 2) << " | "
              << fixed(row.dx_at_max_mm, 2) << " | " << fixed(std::fabs(p.force_N), 0) << " | "
-             << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% |\n";
+             << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% | " << quasi_static_md(qs, qs_fx, 0)
+             << " |\n";
     }
     var.t1md = t1md.str();
     t1.markdown = var.t1md;

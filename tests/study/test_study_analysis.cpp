@@ -48,7 +48,8 @@ TEST(StudyAnalysis, ReproduceWithNoResultsShowsEveryRowPending) {
     EXPECT_NE(t1->markdown.find("| 2 | pending |"), std::string::npos);
     EXPECT_EQ(t1->csv(),
               "delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_stage1_mm,"
-              "study_delta_x_at_max_mm,study_max_fx_N,rel_diff\n");
+              "study_delta_x_at_max_mm,study_max_fx_N,rel_diff,qs_delta_x_at_max_mm,qs_max_fx_N,"
+              "qs_rel_diff\n");
     const Table* rate = find_table(*a, "rate-study");
     ASSERT_NE(rate, nullptr);
     EXPECT_EQ(rate->pending.size(), 4u) << "two cases at the main rate and at 30000";

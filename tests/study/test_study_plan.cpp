@@ -35,6 +35,38 @@ std::vector<std::string> keys(const Plan& p) {
     return k;
 }
 
+// The quasi-static reference runs: the main bending and in-plane tearing cases
+// again, with the implicit solver's defaults and otherwise the same document;
+// none with quasi_static off.
+TEST(StudyPlan, QuasiStaticMembersRunTheMainCasesWithTheImplicitSolver) {
+    ReproduceOptions o = quick_options();
+    const Plan plan = plan_reproduce(o);
+    for (const std::string name : {"scb-mode1", "tear-x-dy0", "tear-x-dy1"}) {
+        const Member* qs = plan.find("main/" + name + "/quasi-static");
+        const Member* base = plan.find("main/" + name);
+        ASSERT_NE(qs, nullptr) << name;
+        EXPECT_EQ(qs->role, Role::quasi_static);
+        EXPECT_EQ(qs->variant, "main");
+        EXPECT_EQ(qs->loaded->solver.type, Solver::Type::implicit);
+        EXPECT_DOUBLE_EQ(qs->loaded->solver.increment,
+                         0.5 * critical_stretch(*base->loaded) * base->loaded->discretization.spacing);
+        json a = qs->document, b = base->document;
+        a.erase("solver"), b.erase("solver");
+        EXPECT_EQ(a, b) << name << ": only the solver differs";
+        EXPECT_EQ(qs->particles, base->particles);
+    }
+    EXPECT_EQ(plan.find("main/tear-z-dy0/quasi-static"), nullptr) << "through-thickness: no column";
+    o.quasi_static = false;
+    for (const auto& m : plan_reproduce(o).members) EXPECT_NE(m.role, Role::quasi_static) << m.key;
+    // The option round-trips through JSON (the server's options object).
+    std::vector<CaseError> errors;
+    EXPECT_FALSE(options_from_json(options_to_json(o), errors).quasi_static);
+    EXPECT_TRUE(errors.empty());
+    options_from_json({{"quasi_static", "no"}}, errors);
+    ASSERT_EQ(errors.size(), 1u);
+    EXPECT_EQ(errors[0].path, "/quasi_static");
+}
+
 TEST(StudyPlan, ReproduceMembersHaveStableKeysRolesAndDependencies) {
     const Plan plan = plan_reproduce(quick_options());
     const std::vector<std::string> expected = {"main/scb-mode1",
@@ -45,7 +77,10 @@ TEST(StudyPlan, ReproduceMembersHaveStableKeysRolesAndDependencies) {
                                                "main/tear-z-dy0",
                                                "main/tear-x-dy0/rate=30000",
                                                "main/tear-x-dy1/rate=30000",
-                                               "main/tear-z-dy0/lattice"};
+                                               "main/tear-z-dy0/lattice",
+                                               "main/scb-mode1/quasi-static",
+                                               "main/tear-x-dy0/quasi-static",
+                                               "main/tear-x-dy1/quasi-static"};
     auto got = keys(plan);
     EXPECT_EQ(std::set<std::string>(got.begin(), got.end()),
               std::set<std::string>(expected.begin(), expected.end()));

@@ -82,6 +82,10 @@ int main(int argc, char** argv) {
         "--thickness-study", po.study.thickness_study,
         "Also run the through-thickness tearing cases with a true 3D lattice through the thickness "
         "and tabulate them beside the layered runs");
+    reproduce->add_flag(
+        "--no-quasi-static{false}", po.study.quasi_static,
+        "Skip the quasi-static reference runs (scb-mode1, scb-mixed and tear-x-dy* with the "
+        "implicit solver, beside the rate-scaled runs in Table 1 and the bending table)");
 
     try {
         app.parse(argc, argv);

@@ -38,6 +38,9 @@ struct ReproduceOptions {
     std::vector<double> rate_study;
     // Thickness study: the through-thickness tearing cases again on a true 3D lattice.
     bool thickness_study = false;
+    // Quasi-static reference: scb-mode1, scb-mixed and the in-plane tearing cases again
+    // with the implicit solver (rate-free), beside the rate-scaled main runs.
+    bool quasi_static = true;
     std::vector<std::string> variants;      // beside the main runs: see variant_names()
     std::vector<std::string> variant_only;  // non-empty: the variants run only these cases
 };
@@ -47,6 +50,8 @@ const std::vector<std::string>& variant_names();
 
 // The study's cases, in the order of its tables.
 const std::vector<std::string>& study_case_names();
+// Those with a quasi-static reference run (ReproduceOptions::quasi_static).
+const std::vector<std::string>& quasi_static_cases();
 
 // What a member's result feeds.
 enum class Role {
@@ -57,6 +62,7 @@ enum class Role {
     rate_study,       // an in-plane tearing case at another rate scale (param: the scale)
     thickness_study,  // a through-thickness tearing case on a 3D lattice
     sweep_point,      // one point of a parameter sweep (values: one per axis)
+    quasi_static,     // a main study case again with the implicit solver (rate-free reference)
 };
 const char* to_string(Role r);
 

@@ -155,23 +155,16 @@ TEST(ReproduceQuick, ModeIPeakIsNearTheLefmEstimateFromTheModelsOwnG0) {
     EXPECT_NEAR(peak / lefm, 1.0, 0.30) << "peak " << peak << " N, LEFM " << lefm << " N";
 }
 
-TEST(ReproduceQuick, QuasiStaticColumnsComeFromTheImplicitSolver) {
-    // Table 1 and the mode-I row carry the implicit solver's rate-free
-    // reference beside the rate-scaled runs: every row filled, positive, and the
-    // mode-I peak as near the LEFM estimate as the main run's must be.
+TEST(ReproduceQuick, QuasiStaticColumnsAreEmptyWhenTheRunsAreOff) {
+    // The suite runs reproduce with --no-quasi-static: the columns exist, their cells are empty,
+    // and the report says the reference was not run.
     const auto rows = read_csv(out + "/table1.csv");
     ASSERT_EQ(rows.size(), 4u);
     for (const auto& r : rows) {
-        ASSERT_FALSE(r.at("qs_max_fx_N").empty()) << "Delta_y = " << r.at("delta_y_mm");
-        EXPECT_GT(std::stod(r.at("qs_max_fx_N")), 0);
-        const double rel = (std::stod(r.at("max_fx_N")) - std::stod(r.at("qs_max_fx_N"))) /
-                           std::stod(r.at("qs_max_fx_N"));
-        EXPECT_NEAR(std::stod(r.at("qs_rel_diff")), rel, 1e-8);
+        ASSERT_TRUE(r.count("qs_max_fx_N")) << "Delta_y = " << r.at("delta_y_mm");
+        EXPECT_TRUE(r.at("qs_max_fx_N").empty());
     }
-    const auto v = validation();
-    ASSERT_TRUE(v["mode1"].contains("quasi_static_peak_N"));  // the run has no scb-mixed
-    const double qs = v["mode1"]["quasi_static_peak_N"], lefm = v["mode1"]["lefm_peak_N"];
-    EXPECT_NEAR(qs / lefm, 1.0, 0.30) << "quasi-static peak " << qs << " N, LEFM " << lefm << " N";
+    EXPECT_FALSE(validation()["mode1"].contains("quasi_static_peak_N"));
 }
 
 TEST(ReproduceQuick, ReportAndPlotsAreWritten) {

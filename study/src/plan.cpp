@@ -132,8 +132,10 @@ const std::vector<std::string>& study_case_names() {
 }
 
 const std::vector<std::string>& quasi_static_cases() {
-    static const std::vector<std::string> names = {"scb-mode1",  "scb-mixed",  "tear-x-dy0",
-                                                   "tear-x-dy1", "tear-x-dy2", "tear-x-dy3"};
+    // Not the in-plane tearing cases: at --quick spacing the implicit solver did not
+    // converge on tear-x-dy0 (increment 103 after 10 halvings, 1,151 s), so Table 1's
+    // quasi-static columns stay empty until it does.
+    static const std::vector<std::string> names = {"scb-mode1", "scb-mixed"};
     return names;
 }
 
@@ -333,7 +335,7 @@ Plan plan_reproduce(const ReproduceOptions& o) {
             m.damage_base = "damage/" + name + "-lattice-final";
             add(std::move(m));
         }
-    // Quasi-static reference: the main bending and in-plane tearing cases with the
+    // Quasi-static reference: the main bending cases (quasi_static_cases()) with the
     // implicit solver and its defaults (load increments of s0 h / 2).
     if (o.quasi_static)
         for (const auto& name : quasi_static_cases()) {

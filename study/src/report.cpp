@@ -315,7 +315,8 @@ std::string report(const Analysis& a, const RunInfo& info) {
            << "\nQuasi-static columns (here and in the bending table): the same case with the "
               "implicit solver (Newton on each load increment's static equilibrium, increments of "
               "s0 h / 2, bonds broken only at equilibrium), free of the rate scaling of the main "
-              "runs; '-' where it was not run (--no-quasi-static).\n"
+              "runs; '-' where it was not run (reproduce --quasi-static runs it for the bending "
+              "cases).\n"
            << "\n![tear-x](tear-x.png)\n\n";
     if (mainv.max_fx.size() == 4)
         report << "Pre-bending to Delta_y = 3 mm changes max F_x by "

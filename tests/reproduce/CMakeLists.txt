@@ -6,10 +6,7 @@ set(reproduce_out ${CMAKE_CURRENT_BINARY_DIR}/quick)
 add_test(NAME reproduce_quick_run
          COMMAND $<TARGET_FILE:peridyn> reproduce --quick --threads 1 --jobs 2 --out ${reproduce_out}
                  --only scb-mode1,tear-x-dy0,tear-x-dy1,tear-x-dy2,tear-x-dy3,tear-z-dy0,tear-z-confined
-                 --rate-study 30000 --thickness-study --variants literal --variant-only tear-z-dy0
-                 # The quasi-static reference runs cost 430 s for scb-mode1 alone at this
-                 # spacing (against 64 s for its explicit run): not part of the suite.
-                 --no-quasi-static)
+                 --rate-study 30000 --thickness-study --variants literal --variant-only tear-z-dy0)
 set_tests_properties(reproduce_quick_run PROPERTIES FIXTURES_SETUP reproduce_quick TIMEOUT 1500)
 
 add_executable(peridyn_reproduce_tests test_reproduce_quick.cpp)

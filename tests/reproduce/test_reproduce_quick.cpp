@@ -156,8 +156,8 @@ TEST(ReproduceQuick, ModeIPeakIsNearTheLefmEstimateFromTheModelsOwnG0) {
 }
 
 TEST(ReproduceQuick, QuasiStaticColumnsAreEmptyWhenTheRunsAreOff) {
-    // The suite runs reproduce with --no-quasi-static: the columns exist, their cells are empty,
-    // and the report says the reference was not run.
+    // The suite runs reproduce without --quasi-static (430 s for scb-mode1's implicit run alone
+    // at this spacing): the columns exist and their cells are empty.
     const auto rows = read_csv(out + "/table1.csv");
     ASSERT_EQ(rows.size(), 4u);
     for (const auto& r : rows) {

@@ -26,6 +26,7 @@ ReproduceOptions quick_options() {
     o.variant_only = {"tear-x-dy0"};
     o.rate_study = {30000};
     o.thickness_study = true;
+    o.quasi_static = true;
     return o;
 }
 
@@ -41,7 +42,7 @@ std::vector<std::string> keys(const Plan& p) {
 TEST(StudyPlan, QuasiStaticMembersRunTheMainCasesWithTheImplicitSolver) {
     ReproduceOptions o = quick_options();
     const Plan plan = plan_reproduce(o);
-    for (const std::string name : {"scb-mode1", "tear-x-dy0", "tear-x-dy1"}) {
+    for (const std::string name : {"scb-mode1"}) {
         const Member* qs = plan.find("main/" + name + "/quasi-static");
         const Member* base = plan.find("main/" + name);
         ASSERT_NE(qs, nullptr) << name;
@@ -55,12 +56,16 @@ TEST(StudyPlan, QuasiStaticMembersRunTheMainCasesWithTheImplicitSolver) {
         EXPECT_EQ(a, b) << name << ": only the solver differs";
         EXPECT_EQ(qs->particles, base->particles);
     }
-    EXPECT_EQ(plan.find("main/tear-z-dy0/quasi-static"), nullptr) << "through-thickness: no column";
+    EXPECT_EQ(plan.find("main/tear-x-dy0/quasi-static"), nullptr) << "tearing: not yet";
+    EXPECT_EQ(plan.find("main/tear-z-dy0/quasi-static"), nullptr);
     o.quasi_static = false;
     for (const auto& m : plan_reproduce(o).members) EXPECT_NE(m.role, Role::quasi_static) << m.key;
     // The option round-trips through JSON (the server's options object).
     std::vector<CaseError> errors;
     EXPECT_FALSE(options_from_json(options_to_json(o), errors).quasi_static);
+    o.quasi_static = true;
+    EXPECT_TRUE(options_from_json(options_to_json(o), errors).quasi_static);
+    EXPECT_FALSE(ReproduceOptions{}.quasi_static) << "off unless asked for";
     EXPECT_TRUE(errors.empty());
     options_from_json({{"quasi_static", "no"}}, errors);
     ASSERT_EQ(errors.size(), 1u);
@@ -78,9 +83,7 @@ TEST(StudyPlan, ReproduceMembersHaveStableKeysRolesAndDependencies) {
                                                "main/tear-x-dy0/rate=30000",
                                                "main/tear-x-dy1/rate=30000",
                                                "main/tear-z-dy0/lattice",
-                                               "main/scb-mode1/quasi-static",
-                                               "main/tear-x-dy0/quasi-static",
-                                               "main/tear-x-dy1/quasi-static"};
+                                               "main/scb-mode1/quasi-static"};
     auto got = keys(plan);
     EXPECT_EQ(std::set<std::string>(got.begin(), got.end()),
               std::set<std::string>(expected.begin(), expected.end()));

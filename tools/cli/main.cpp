@@ -83,9 +83,9 @@ int main(int argc, char** argv) {
         "Also run the through-thickness tearing cases with a true 3D lattice through the thickness "
         "and tabulate them beside the layered runs");
     reproduce->add_flag(
-        "--no-quasi-static{false}", po.study.quasi_static,
-        "Skip the quasi-static reference runs (scb-mode1, scb-mixed and tear-x-dy* with the "
-        "implicit solver, beside the rate-scaled runs in Table 1 and the bending table)");
+        "--quasi-static", po.study.quasi_static,
+        "Also run scb-mode1 and scb-mixed with the implicit solver and show their rate-free peaks "
+        "beside the rate-scaled runs (expensive: 430 s against 64 s for scb-mode1 at --quick)");
 
     try {
         app.parse(argc, argv);

@@ -38,9 +38,10 @@ struct ReproduceOptions {
     std::vector<double> rate_study;
     // Thickness study: the through-thickness tearing cases again on a true 3D lattice.
     bool thickness_study = false;
-    // Quasi-static reference: scb-mode1, scb-mixed and the in-plane tearing cases again
-    // with the implicit solver (rate-free), beside the rate-scaled main runs.
-    bool quasi_static = true;
+    // Quasi-static reference: scb-mode1 and scb-mixed again with the implicit solver
+    // (rate-free), beside the rate-scaled main runs. Off by default: at --quick spacing
+    // scb-mode1's implicit run took 430 s against 64 s for its explicit one.
+    bool quasi_static = false;
     std::vector<std::string> variants;      // beside the main runs: see variant_names()
     std::vector<std::string> variant_only;  // non-empty: the variants run only these cases
 };

@@ -155,6 +155,18 @@ TEST(ReproduceQuick, ModeIPeakIsNearTheLefmEstimateFromTheModelsOwnG0) {
     EXPECT_NEAR(peak / lefm, 1.0, 0.30) << "peak " << peak << " N, LEFM " << lefm << " N";
 }
 
+TEST(ReproduceQuick, QuasiStaticColumnsAreEmptyWhenTheRunsAreOff) {
+    // The suite runs reproduce without --quasi-static (430 s for scb-mode1's implicit run alone
+    // at this spacing): the columns exist and their cells are empty.
+    const auto rows = read_csv(out + "/table1.csv");
+    ASSERT_EQ(rows.size(), 4u);
+    for (const auto& r : rows) {
+        ASSERT_TRUE(r.count("qs_max_fx_N")) << "Delta_y = " << r.at("delta_y_mm");
+        EXPECT_TRUE(r.at("qs_max_fx_N").empty());
+    }
+    EXPECT_FALSE(validation()["mode1"].contains("quasi_static_peak_N"));
+}
+
 TEST(ReproduceQuick, ReportAndPlotsAreWritten) {
     for (const char* f :
          {"report.md", "rate-study.csv", "thickness-study.csv", "table1.md", "validation.json",

@@ -83,6 +83,10 @@ int main(int argc, char** argv) {
         "--thickness-study", po.study.thickness_study,
         "Also run the through-thickness tearing cases with a true 3D lattice through the thickness "
         "and tabulate them beside the layered runs");
+    reproduce->add_flag(
+        "--quasi-static", po.study.quasi_static,
+        "Also run scb-mode1 and scb-mixed with the implicit solver and show their rate-free peaks "
+        "beside the rate-scaled runs (expensive: 430 s against 64 s for scb-mode1 at --quick)");
 
     try {
         app.parse(argc, argv);

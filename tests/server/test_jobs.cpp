@@ -173,8 +173,10 @@ TEST_F(Jobs, AnLpsJobRunsToFractureLikeAnyOtherAndLpsWithImplicitIsRefused) {
     doc["solver"] = {{"type", "implicit"}, {"increment", 2e-5}};
     auto r = alice().post("/api/v1/jobs", {{"case", doc}});
     EXPECT_EQ(r.status, 422) << r.body;
+    // The body is kept: a range-for over a member of the temporary r.json() would dangle.
+    const json body = r.json();
     bool named = false;
-    for (const auto& e : r.json()["errors"]) named = named || e.value("path", "") == "/case/solver/type";
+    for (const auto& e : body["errors"]) named = named || e.value("path", "") == "/solver/type";
     EXPECT_TRUE(named) << r.body;
 }
 

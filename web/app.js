@@ -334,9 +334,17 @@ async function rerunJob(id) {
   }
 }
 
+// A request's answer (a cancel's) can arrive after the list stream has already delivered a
+// later state of the same attempt, e.g. a cancel that took effect at once: a final state the
+// stream gave is never taken back by the older answer.
 function mergeJob(job) {
   const old = state.jobs.get(job.id);
-  state.jobs.set(job.id, { ...old, ...job });
+  const merged = { ...old, ...job };
+  if (old && TERMINAL.has(old.state) && !TERMINAL.has(job.state) && (job.attempt ?? old.attempt) === old.attempt) {
+    merged.state = old.state;
+    merged.cancel_requested = old.cancel_requested;
+  }
+  state.jobs.set(job.id, merged);
   renderJobs();
 }
 

@@ -27,6 +27,15 @@ const shot = (name) => page.screenshot({ path: join(ARTIFACTS, `${name}.png`), f
 const text = (selector) => page.locator(selector).innerText();
 const waitFor = (fn, arg, timeout = TIMEOUT_MS) => page.waitForFunction(fn, arg, { timeout, polling: 100 });
 
+// Submits the form and returns the new job's id once the page has opened it. The page may
+// still show an earlier job's hash, so the wait is for a hash other than the one before.
+async function submitAndOpen() {
+  const previous = new URL(page.url()).hash;
+  await page.click('#submit');
+  await page.waitForURL((url) => /#job=\d+/.test(url.hash) && url.hash !== previous);
+  return Number(/job=(\d+)/.exec(page.url())[1]);
+}
+
 before(async () => {
   if (skip) return;
   // The presets the page offers come from proto/cases; refresh them in case a case changed.
@@ -227,9 +236,7 @@ test('the form offers the material model: lps adds Poisson\'s ratio and runs', {
   // A valid lps case runs to the end like any other.
   await nu.fill('0.3');
   await nu.dispatchEvent('change');
-  await page.click('#submit');
-  await page.waitForURL(/#job=\d+/);
-  const id = Number(/job=(\d+)/.exec(page.url())[1]);
+  const id = await submitAndOpen();
   await waitFor((jobId) => ['succeeded', 'failed'].includes(document.querySelector(`#job-rows tr[data-job="${jobId}"] .badge`)?.textContent), id, 60_000);
   assert.match(await text(`#job-rows tr[data-job="${id}"]`), /succeeded/);
 
@@ -261,9 +268,7 @@ test('the page rides out a server restart, then cancels the job', { skip }, asyn
   // A slower smoke run (grips pulled at a 100th of the speed, about 20 s of work): it
   // must still be running after the restart, when it is cancelled.
   await slowSmokeCase(0.005);
-  await page.click('#submit');
-  await page.waitForURL((url) => /#job=\d+/.test(url.hash) && !url.hash.endsWith('=1'));
-  const id = Number(/job=(\d+)/.exec(page.url())[1]);
+  const id = await submitAndOpen();
   await waitFor(() => Number(document.getElementById('curve').dataset.points ?? 0) > 3);
 
   await stopServer();

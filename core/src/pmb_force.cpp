@@ -47,6 +47,16 @@ void PmbForce::partition(const BondFamily& bonds) {
 
 namespace {
 
+// |x_j - x_i| from packed xyz positions, summed x, y, z as the breaking checks always did.
+double current_length(const std::vector<double>& position, std::int64_t i, std::int32_t j) {
+    double r2 = 0;
+    for (int k = 0; k < 3; ++k) {
+        const double d = position[3 * std::int64_t(j) + k] - position[3 * i + k];
+        r2 += d * d;
+    }
+    return std::sqrt(r2);
+}
+
 constexpr int Lanes = BondFamily::lanes;
 
 // Groups g0 .. g1 of the family, one bond at a time (the reference kernel).
@@ -294,13 +304,8 @@ std::int64_t PmbForce::break_overstretched(BondFamily& bonds,
         for (std::int64_t i = Lanes * g; i < std::min(n, Lanes * (g + 1)); ++i) {
             bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
                 if (!bonds.intact(b)) return;
-                double r2 = 0;
-                for (int k = 0; k < 3; ++k) {
-                    const double d = position[3 * std::int64_t(j) + k] - position[3 * i + k];
-                    r2 += d * d;
-                }
                 const double L = bonds.length0_of(b);
-                if (std::sqrt(r2) - L > s0_ * L) {
+                if (current_length(position, i, j) - L > s0_ * L) {
                     bonds.break_bond(b);
                     ++broken;
                 }
@@ -317,13 +322,8 @@ double PmbForce::max_stretch(const BondFamily& bonds, const std::vector<double>&
     for (std::int64_t i = 0; i < n; ++i) {
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             if (!bonds.intact(b)) return;
-            double r2 = 0;
-            for (int k = 0; k < 3; ++k) {
-                const double d = position[3 * std::int64_t(j) + k] - position[3 * i + k];
-                r2 += d * d;
-            }
             const double L = bonds.length0_of(b);
-            largest = std::max(largest, (std::sqrt(r2) - L) / L);
+            largest = std::max(largest, (current_length(position, i, j) - L) / L);
         });
     }
     return largest;

@@ -241,10 +241,6 @@ void check_material(const Case& c, std::vector<CaseError>& errors) {
         errors.push_back({"/material/critical_stretch/rule",
                           "'energy' derives s0 from G0 for pmb's micromodulus; with model 'lps' give 'strength' "
                           "(s0 = sigma_max / E) or 'direct' (s0)"});
-    if (c.discretization.surface_correction)
-        errors.push_back({"/discretization/surface_correction",
-                          "'energy' is calibrated for pmb's bond energy; model 'lps' runs with 'none' (its "
-                          "dilatation is normalised by each particle's own weighted volume)"});
     if (c.solver.type == Solver::Type::implicit)
         errors.push_back({"/solver/type", "'implicit' assembles pmb's tangent only; model 'lps' runs with 'explicit' "
                                           "or 'adr'"});

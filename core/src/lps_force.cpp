@@ -31,7 +31,7 @@ LpsForce::LpsForce(double bulk_modulus, double shear_modulus, double critical_st
       threads_(threads > 0 ? threads : omp_get_max_threads()),
       kernel_(PmbForce::simd_available() ? kernel : Kernel::scalar) {}
 
-void LpsForce::setup(const BondFamily& bonds, const Body& body) {
+void LpsForce::setup(const BondFamily& bonds, const Body& body, bool surface_correction) {
     group_block_ = slot_balanced_blocks(bonds, threads_);
     scratch_.assign(threads_, BigVector<double>());
     // m_i over the reference family (every bond, broken or not: m is a property of x_i's
@@ -46,6 +46,29 @@ void LpsForce::setup(const BondFamily& bonds, const Body& body) {
             m_[j] += q * body.volume[i];
         });
     }
+    correction_ = LpsSurfaceCorrection();
+    coefficient_.clear();
+    if (!surface_correction) return;
+    correction_ = lps_surface_correction(bonds, body, K_, G_, m_);
+    // alpha in the quartic basis (n_k^2 = n_k^2 sum_l n_l^2), then beta's P.
+    coefficient_.resize(12 * n);
+    for (std::int64_t i = 0; i < n; ++i) {
+        const double* A = &correction_.A[3 * i];
+        double* c = &coefficient_[12 * i];
+        c[0] = A[0], c[1] = A[1], c[2] = A[2];
+        c[3] = A[1] + A[2], c[4] = A[2] + A[0], c[5] = A[0] + A[1];
+        for (int p = 0; p < 6; ++p) c[6 + p] = correction_.P[6 * i + p];
+    }
+}
+
+std::vector<double> LpsForce::stiffness_sum(const BondFamily& bonds, const Body& body) const {
+    return lps_stiffness_sum(bonds, body, K_, G_, m_, correction_.empty() ? nullptr : &correction_);
+}
+
+double LpsForce::strain_energy(const BondFamily& bonds, const Body& body,
+                               const std::vector<double>& position) const {
+    return lps_strain_energy(bonds, body, K_, G_, m_, position,
+                             correction_.empty() ? nullptr : &correction_);
 }
 
 namespace {
@@ -98,6 +121,57 @@ void force_groups(std::int64_t g0, std::int64_t g1, const BondFamily& bonds, con
                    const BondClass& k, double e) {
                    const double t =
                        k.influence * k.weight * (k.length0 * (A[i] + A[j]) + (B[i] + B[j]) * e);
+                   const double f = t / r;
+                   FX[i] += f * vol[j] * d[0];
+                   FY[i] += f * vol[j] * d[1];
+                   FZ[i] += f * vol[j] * d[2];
+                   FX[j] -= f * vol[i] * d[0];
+                   FY[j] -= f * vol[i] * d[1];
+                   FZ[j] -= f * vol[i] * d[2];
+               });
+}
+
+// The corrected passes (lps_force.hpp): six direction-resolved dilatation sums
+// T_p (blocks of np), and the force from the twelve coefficients U_p | W_p.
+template <bool Breaking>
+std::int64_t corrected_dilatation_groups(std::int64_t g0, std::int64_t g1, BondFamily& bonds,
+                                         const double* X, const double* Y, const double* Z,
+                                         const double* vol, double s0, double* T, std::int64_t np) {
+    std::int64_t broken = 0;
+    walk_bonds(g0, g1, bonds, X, Y, Z,
+               [&](std::int64_t b, std::int64_t i, std::int64_t j, const double*, double,
+                   const BondClass& k, double e) {
+                   if (Breaking && e > s0 * k.length0) {
+                       bonds.break_bond(b);
+                       ++broken;
+                       return;
+                   }
+                   double phi[6];
+                   quartic_basis(k.n2, phi);
+                   const double t = k.influence * k.length0 * k.weight * e;
+                   for (int p = 0; p < 6; ++p) {
+                       T[p * np + i] += t * phi[p] * vol[j];
+                       T[p * np + j] += t * phi[p] * vol[i];
+                   }
+               });
+    return broken;
+}
+
+void corrected_force_groups(std::int64_t g0, std::int64_t g1, const BondFamily& bonds,
+                            const double* X, const double* Y, const double* Z, const double* vol,
+                            const double* U, const double* W, std::int64_t np, double* FX,
+                            double* FY, double* FZ) {
+    walk_bonds(g0, g1, bonds, X, Y, Z,
+               [&](std::int64_t, std::int64_t i, std::int64_t j, const double* d, double r,
+                   const BondClass& k, double e) {
+                   double phi[6];
+                   quartic_basis(k.n2, phi);
+                   double su = 0, sw = 0;
+                   for (int p = 0; p < 6; ++p) {
+                       su += phi[p] * (U[p * np + i] + U[p * np + j]);
+                       sw += phi[p] * (W[p * np + i] + W[p * np + j]);
+                   }
+                   const double t = k.influence * k.weight * (k.length0 * su + sw * e);
                    const double f = t / r;
                    FX[i] += f * vol[j] * d[0];
                    FY[i] += f * vol[j] * d[1];
@@ -220,6 +294,99 @@ struct ForcePass {
         _mm512_mask_storeu_pd(FZ + i0, gm, _mm512_add_pd(fz, _mm512_maskz_loadu_pd(gm, FZ + i0)));
     }
 };
+
+template <bool Breaking>
+struct CorrectedDilatationPass {
+    const double* vol;
+    double* T;
+    std::int64_t np;
+    __m512d vs0;
+    std::int64_t broken = 0;
+    __m512d vi, th[6];
+    void begin(std::int64_t i0, __mmask8 gm) {
+        vi = _mm512_maskz_loadu_pd(gm, vol + i0);
+        for (auto& t : th) t = _mm512_setzero_pd();
+    }
+    __mmask8 slot(__mmask8 k, std::int64_t j0, const BondClass& bc, __m512d, __m512d, __m512d,
+                  __m512d, __m512d e) {
+        if (Breaking) {
+            const __m512d L = _mm512_set1_pd(bc.length0);
+            const __mmask8 breaks =
+                _mm512_mask_cmp_pd_mask(k, e, _mm512_mul_pd(vs0, L), _CMP_GT_OQ);
+            if (breaks) {
+                broken += __builtin_popcount(unsigned(breaks));
+                k = static_cast<__mmask8>(k & ~breaks);
+            }
+        }
+        double phi[6];
+        quartic_basis(bc.n2, phi);
+        const __m512d t =
+            _mm512_maskz_mul_pd(k, _mm512_set1_pd(bc.influence * bc.length0 * bc.weight), e);
+        const __m512d vj = _mm512_maskz_loadu_pd(k, vol + j0);
+        for (int p = 0; p < 6; ++p) {
+            const __m512d tp = _mm512_mul_pd(t, _mm512_set1_pd(phi[p]));
+            th[p] = _mm512_fmadd_pd(tp, vj, th[p]);
+            double* Tp = T + p * np + j0;
+            _mm512_mask_storeu_pd(Tp, k, _mm512_fmadd_pd(tp, vi, _mm512_maskz_loadu_pd(k, Tp)));
+        }
+        return k;
+    }
+    void end(std::int64_t i0, __mmask8 gm) {
+        for (int p = 0; p < 6; ++p) {
+            double* Tp = T + p * np + i0;
+            _mm512_mask_storeu_pd(Tp, gm, _mm512_add_pd(th[p], _mm512_maskz_loadu_pd(gm, Tp)));
+        }
+    }
+};
+
+struct CorrectedForcePass {
+    const double *vol, *U, *W;
+    std::int64_t np;
+    double *FX, *FY, *FZ;
+    __m512d vi, ui[6], wi[6], fx, fy, fz;
+    void begin(std::int64_t i0, __mmask8 gm) {
+        vi = _mm512_maskz_loadu_pd(gm, vol + i0);
+        for (int p = 0; p < 6; ++p) {
+            ui[p] = _mm512_maskz_loadu_pd(gm, U + p * np + i0);
+            wi[p] = _mm512_maskz_loadu_pd(gm, W + p * np + i0);
+        }
+        fx = fy = fz = _mm512_setzero_pd();
+    }
+    __mmask8 slot(__mmask8 k, std::int64_t j0, const BondClass& bc, __m512d dx, __m512d dy,
+                  __m512d dz, __m512d r, __m512d e) {
+        double phi[6];
+        quartic_basis(bc.n2, phi);
+        __m512d su = _mm512_setzero_pd(), sw = _mm512_setzero_pd();
+        for (int p = 0; p < 6; ++p) {
+            const __m512d ph = _mm512_set1_pd(phi[p]);
+            su = _mm512_fmadd_pd(
+                ph, _mm512_add_pd(ui[p], _mm512_maskz_loadu_pd(k, U + p * np + j0)), su);
+            sw = _mm512_fmadd_pd(
+                ph, _mm512_add_pd(wi[p], _mm512_maskz_loadu_pd(k, W + p * np + j0)), sw);
+        }
+        const __m512d t =
+            _mm512_mul_pd(_mm512_set1_pd(bc.influence * bc.weight),
+                          _mm512_fmadd_pd(sw, e, _mm512_mul_pd(_mm512_set1_pd(bc.length0), su)));
+        const __m512d f = _mm512_maskz_div_pd(k, t, r);
+        const __m512d kj = _mm512_mul_pd(f, _mm512_maskz_loadu_pd(k, vol + j0));
+        const __m512d ki = _mm512_mul_pd(f, vi);
+        fx = _mm512_fmadd_pd(kj, dx, fx);
+        fy = _mm512_fmadd_pd(kj, dy, fy);
+        fz = _mm512_fmadd_pd(kj, dz, fz);
+        _mm512_mask_storeu_pd(FX + j0, k,
+                              _mm512_fnmadd_pd(ki, dx, _mm512_maskz_loadu_pd(k, FX + j0)));
+        _mm512_mask_storeu_pd(FY + j0, k,
+                              _mm512_fnmadd_pd(ki, dy, _mm512_maskz_loadu_pd(k, FY + j0)));
+        _mm512_mask_storeu_pd(FZ + j0, k,
+                              _mm512_fnmadd_pd(ki, dz, _mm512_maskz_loadu_pd(k, FZ + j0)));
+        return k;
+    }
+    void end(std::int64_t i0, __mmask8 gm) {
+        _mm512_mask_storeu_pd(FX + i0, gm, _mm512_add_pd(fx, _mm512_maskz_loadu_pd(gm, FX + i0)));
+        _mm512_mask_storeu_pd(FY + i0, gm, _mm512_add_pd(fy, _mm512_maskz_loadu_pd(gm, FY + i0)));
+        _mm512_mask_storeu_pd(FZ + i0, gm, _mm512_add_pd(fz, _mm512_maskz_loadu_pd(gm, FZ + i0)));
+    }
+};
 #endif
 
 }  // namespace
@@ -236,6 +403,7 @@ std::int64_t LpsForce::compute_raw(BondFamily& bonds, const double* position, co
     double* B = A + np;
     if (volume_.size() != std::size_t(np)) volume_.assign(np, 0.0);
     std::copy(volume, volume + n, volume_.begin());  // padded: masked loads stay inside
+    if (!correction_.empty()) return compute_corrected(bonds, position, n, force_density, breaking);
     const double* V = volume_.data();
     theta_.resize(n);
     const double dilatation_factor = 3 * K_ - 5 * G_;
@@ -313,8 +481,151 @@ std::int64_t LpsForce::compute_raw(BondFamily& bonds, const double* position, co
     return broken;
 }
 
+namespace {
+
+std::vector<double> corrected_stiffness_sum(const BondFamily& bonds, const Body& body, double K,
+                                            double G, const std::vector<double>& m,
+                                            const LpsSurfaceCorrection& c) {
+    const std::int64_t n = body.size();
+    auto inv = [&](std::int64_t i) { return m[i] > 0 ? 1 / m[i] : 0.0; };
+    std::vector<double> D(n, 0.0), DQ(n, 0.0), S(n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i)
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            const BondClass& k = bonds.class_of(b);
+            const double q = k.influence * k.length0 * k.weight;
+            for (const auto& [p, v] :
+                 {std::pair{i, body.volume[j]}, std::pair{std::int64_t(j), body.volume[i]}}) {
+                const double a = c.alpha(p, k.n2), be = c.beta(p, k.n2);
+                D[p] += 3 * inv(p) * a * q * v;
+                DQ[p] += std::fabs(be - a * c.m_beta[p] * inv(p)) * q * v;
+            }
+        });
+    for (std::int64_t i = 0; i < n; ++i)
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            const BondClass& k = bonds.class_of(b);
+            const double ai = c.alpha(i, k.n2), bi = c.beta(i, k.n2);
+            const double aj = c.alpha(j, k.n2), bj = c.beta(j, k.n2);
+            const double ii = inv(i), ij = inv(j);
+            const double direct = k.influence * k.weight * 15 * G * (bi * ii + bj * ij);
+            const double q = k.influence * k.length0 * k.weight;
+            const double own_i =
+                std::fabs(3 * K * ai - 5 * G * bi) * D[i] * ii + 15 * G * ai * DQ[i] * ii * ii;
+            const double own_j =
+                std::fabs(3 * K * aj - 5 * G * bj) * D[j] * ij + 15 * G * aj * DQ[j] * ij * ij;
+            // Bond (i, j) in i's row: t_ij through i's own state, t_ji through j's; and the
+            // same bond in j's row.
+            S[i] += (direct + q * (own_i + own_j)) * body.volume[j];
+            S[j] += (direct + q * (own_j + own_i)) * body.volume[i];
+        });
+    return S;
+}
+
+}  // namespace
+
+// The corrected force of compute_raw, its two passes with the corrected kernels.
+std::int64_t LpsForce::compute_corrected(BondFamily& bonds, const double* position, std::int64_t n,
+                                         double* force_density, bool breaking) {
+    const std::int64_t np = n + Lanes;
+    if (soa_.size() != std::size_t(15 * np)) soa_.assign(15 * np, 0.0);
+    double* X = soa_.data();
+    double* Y = X + np;
+    double* Z = Y + np;
+    double* U = Z + np;      // 6 blocks
+    double* W = U + 6 * np;  // 6 blocks
+    const double* V = volume_.data();
+    theta_.resize(n);
+    const double K = K_, G = G_;
+    std::int64_t broken = 0;
+#pragma omp parallel num_threads(threads_) reduction(+ : broken)
+    {
+        const int t = omp_get_thread_num();
+        const std::int64_t g_lo = group_block_[t], g_hi = group_block_[t + 1];
+        auto& S = scratch_[t];
+        if (S.size() != std::size_t(6 * np)) {
+            S.resize(6 * np);
+            for (std::int64_t p = 0; p < 6 * np; ++p) S[p] = 0.0;
+        }
+        double* T = S.data();  // six dilatation sums, zeroed by the reduction
+        double* FX = S.data();
+        double* FY = FX + np;
+        double* FZ = FY + np;
+#pragma omp for schedule(static)
+        for (std::int64_t p = 0; p < n; ++p) {
+            X[p] = position[3 * p];
+            Y[p] = position[3 * p + 1];
+            Z[p] = position[3 * p + 2];
+        }  // implicit barrier
+#if defined(__AVX512F__)
+        if (kernel_ == Kernel::simd) {
+            if (breaking) {
+                CorrectedDilatationPass<true> pass{V, T, np, _mm512_set1_pd(s0_), 0, {}, {}};
+                walk_slots_avx512(g_lo, g_hi, n, bonds, X, Y, Z, pass);
+                broken += pass.broken;
+            } else {
+                CorrectedDilatationPass<false> pass{V, T, np, _mm512_set1_pd(s0_), 0, {}, {}};
+                walk_slots_avx512(g_lo, g_hi, n, bonds, X, Y, Z, pass);
+            }
+        } else
+#endif
+        {
+            const std::int64_t hi = std::min(g_hi, bonds.group_count());
+            broken +=
+                breaking
+                    ? corrected_dilatation_groups<true>(g_lo, hi, bonds, X, Y, Z, V, s0_, T, np)
+                    : corrected_dilatation_groups<false>(g_lo, hi, bonds, X, Y, Z, V, s0_, T, np);
+        }
+#pragma omp barrier
+        // theta_i and Q_i in fixed thread order, then the twelve coefficients.
+#pragma omp for schedule(static)
+        for (std::int64_t p = 0; p < n; ++p) {
+            double sum[6] = {0, 0, 0, 0, 0, 0};
+            for (int u = 0; u < threads_; ++u) {
+                if (p < Lanes * group_block_[u]) break;
+                double* Q = scratch_[u].data();
+                for (int a = 0; a < 6; ++a) {
+                    sum[a] += Q[a * np + p];
+                    Q[a * np + p] = 0.0;
+                }
+            }
+            const double inv_m = m_[p] > 0 ? 1.0 / m_[p] : 0.0;
+            const double* c = &coefficient_[12 * p];  // A-hat | P
+            double th = 0, sb = 0;
+            for (int a = 0; a < 6; ++a) {
+                th += c[a] * sum[a];
+                sb += c[6 + a] * sum[a];
+            }
+            const double theta = 3.0 * th * inv_m;
+            theta_[p] = theta;
+            const double Q = sb - theta * correction_.m_beta[p] / 3;
+            const double Pd = 3.0 * inv_m * (K * theta - 5.0 * G * Q * inv_m);
+            const double R = -5.0 * G * theta * inv_m;
+            const double b = 15.0 * G * inv_m;
+            for (int a = 0; a < 6; ++a) {
+                U[a * np + p] = c[a] * Pd + c[6 + a] * R;
+                W[a * np + p] = c[6 + a] * b;
+            }
+        }  // implicit barrier
+#if defined(__AVX512F__)
+        if (kernel_ == Kernel::simd) {
+            CorrectedForcePass pass{V, U, W, np, FX, FY, FZ, {}, {}, {}, {}, {}, {}};
+            walk_slots_avx512(g_lo, g_hi, n, bonds, X, Y, Z, pass);
+        } else
+#endif
+        {
+            corrected_force_groups(g_lo, std::min(g_hi, bonds.group_count()), bonds, X, Y, Z, V, U,
+                                   W, np, FX, FY, FZ);
+        }
+#pragma omp barrier
+#pragma omp for schedule(static)
+        for (std::int64_t p = 0; p < n; ++p)
+            gather_private_forces(p, np, group_block_, scratch_, force_density);
+    }
+    return broken;
+}
+
 std::vector<double> lps_stiffness_sum(const BondFamily& bonds, const Body& body, double K, double G,
-                                      const std::vector<double>& m) {
+                                      const std::vector<double>& m, const LpsSurfaceCorrection* c) {
+    if (c) return corrected_stiffness_sum(bonds, body, K, G, m, *c);
     const std::int64_t n = body.size();
     std::vector<double> A(n, 0.0), S(n, 0.0);
     for (std::int64_t i = 0; i < n; ++i)
@@ -341,7 +652,8 @@ std::vector<double> lps_stiffness_sum(const BondFamily& bonds, const Body& body,
 }
 
 double lps_strain_energy(const BondFamily& bonds, const Body& body, double K, double G,
-                         const std::vector<double>& m, const std::vector<double>& position) {
+                         const std::vector<double>& m, const std::vector<double>& position,
+                         const LpsSurfaceCorrection* c) {
     const std::int64_t n = body.size();
     auto extension = [&](std::int64_t b, std::int64_t i, std::int64_t j) {
         double r2 = 0;
@@ -357,8 +669,8 @@ double lps_strain_energy(const BondFamily& bonds, const Body& body, double K, do
             if (!bonds.intact(b)) return;
             const BondClass& k = bonds.class_of(b);
             const double t = k.influence * k.length0 * k.weight * extension(b, i, j);
-            theta[i] += t * body.volume[j];
-            theta[j] += t * body.volume[i];
+            theta[i] += t * (c ? c->alpha(i, k.n2) : 1.0) * body.volume[j];
+            theta[j] += t * (c ? c->alpha(j, k.n2) : 1.0) * body.volume[i];
         });
     for (std::int64_t i = 0; i < n; ++i) theta[i] = m[i] > 0 ? 3 * theta[i] / m[i] : 0.0;
     std::vector<double> W(n, 0.0);
@@ -369,10 +681,11 @@ double lps_strain_energy(const BondFamily& bonds, const Body& body, double K, do
             const BondClass& k = bonds.class_of(b);
             const double e = extension(b, i, j);
             const double ei = e - theta[i] * k.length0 / 3, ej = e - theta[j] * k.length0 / 3;
+            const double bi = c ? c->beta(i, k.n2) : 1.0, bj = c ? c->beta(j, k.n2) : 1.0;
             if (m[i] > 0)
-                W[i] += 7.5 * G / m[i] * k.influence * ei * ei * k.weight * body.volume[j];
+                W[i] += 7.5 * G / m[i] * k.influence * bi * ei * ei * k.weight * body.volume[j];
             if (m[j] > 0)
-                W[j] += 7.5 * G / m[j] * k.influence * ej * ej * k.weight * body.volume[i];
+                W[j] += 7.5 * G / m[j] * k.influence * bj * ej * ej * k.weight * body.volume[i];
         });
     double total = 0;
     for (std::int64_t i = 0; i < n; ++i) total += W[i] * body.volume[i];

@@ -109,7 +109,7 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
     if (c.discretization.surface_correction) apply_surface_correction();
     if (c.material.model == Material::Model::lps) {
         lps.emplace(c.material.bulk_modulus(), c.material.shear_modulus(), critical_stretch(c), options.threads);
-        lps->setup(bonds, body);
+        lps->setup(bonds, body, c.discretization.surface_correction);
     }
 
     const auto stiffness = stiffness_bound();
@@ -141,7 +141,7 @@ void SimulationState::compute_forces(bool breaking) {
 
 std::vector<double> SimulationState::stiffness_bound() const {
     if (lps)
-        return lps_stiffness_sum(bonds, body, lps->bulk_modulus(), lps->shear_modulus(), lps->weighted_volume());
+        return lps->stiffness_sum(bonds, body);
     return stiffness_sum(bonds, body, force.micromodulus());
 }
 
@@ -304,8 +304,7 @@ Energies SimulationState::energies() const {
         for (int k = 0; k < 3; ++k) e.kinetic_J += 0.5 * m * velocity[3 * i + k] * velocity[3 * i + k];
     }
     if (lps) {
-        e.strain_J = lps_strain_energy(bonds, body, lps->bulk_modulus(), lps->shear_modulus(),
-                                       lps->weighted_volume(), position);
+        e.strain_J = lps->strain_energy(bonds, body, position);
         return e;
     }
     const double c = force.micromodulus();

@@ -61,15 +61,12 @@ json literal_document(json doc) {
 
 // The lps variant: the same case with the linear peridynamic solid (state-based,
 // nu = 0.3: no value for this PVC foam is sourced, 0.3 is the common figure for
-// polymer foams of its density), influence 1/|xi|, everything else the main run's
-// except the surface correction, which is calibrated for pmb's bond energy and
-// refused with lps (the LPS normalises its dilatation and deviatoric terms by each
-// particle's own weighted volume, so the layers' volume h*h*t/3 does not stiffen it).
+// polymer foams of its density), influence 1/|xi|, everything else the main run's,
+// the surface correction included (the LPS's own calibration, docs/model.md).
 json lps_document(json doc) {
     doc["material"]["model"] = "lps";
     doc["material"]["nu"] = 0.3;
     doc["material"]["influence"] = "inverse_distance";
-    doc["discretization"]["surface_correction"] = "none";
     return doc;
 }
 

@@ -362,9 +362,11 @@ std::string report(const Analysis& a, const RunInfo& info) {
                    << "foam is sourced), K = " << num(r0.c().material.bulk_modulus() / 1e6, 4)
                    << " MPa, G = " << num(r0.c().material.shear_modulus() / 1e6, 4)
                    << " MPa from the same E, influence 1/|xi| (LAMMPS's peri/lps), the same "
-                      "critical stretch, no surface correction (it is calibrated for PMB; the LPS "
-                      "normalises by each particle's weighted volume), everything else as in the "
-                      "main runs. A shear-aware model: does the mixed-mode crack turn? Curves: "
+                      "critical stretch, the surface correction as in the main runs (the LPS's "
+                      "own: each particle's dilatation and deviatoric factors calibrated so that "
+                      "three uniaxial strains and three shears give the classical dilatation and "
+                      "energy density), everything else as in the main runs. A shear-aware "
+                      "model: does the mixed-mode crack turn? Curves: "
                       "`curves/lps/`; figures: `table1-lps.csv`, `tear-z-lps.csv`, "
                       "`validation-lps.json`, and the lps rows of `mixed-sweep.csv`.\n\n";
         else

@@ -130,9 +130,9 @@ TEST(StudyPlan, VariantAndStudyDocumentsChangeOnlyWhatTheyStandFor) {
                      2 * file["discretization"]["spacing"].get<double>());
 }
 
-// The lps variant changes the material model (and drops the surface correction, which
-// lps refuses) and nothing else; its members load as valid cases.
-TEST(StudyPlan, LpsVariantChangesOnlyTheMaterialModelAndTheSurfaceCorrection) {
+// The lps variant changes the material model and nothing else (the surface correction
+// included); its members load as valid cases.
+TEST(StudyPlan, LpsVariantChangesOnlyTheMaterialModel) {
     ReproduceOptions o = quick_options();
     o.variants = {"lps"};
     o.variant_only = {"scb-mode1", "tear-x-dy0"};
@@ -143,13 +143,9 @@ TEST(StudyPlan, LpsVariantChangesOnlyTheMaterialModelAndTheSurfaceCorrection) {
         ASSERT_NE(lps, nullptr) << name;
         EXPECT_EQ(lps->document["material"]["model"], "lps");
         EXPECT_EQ(lps->document["material"]["nu"], 0.3);
-        EXPECT_EQ(lps->document["discretization"]["surface_correction"], "none");
+        EXPECT_EQ(lps->document["discretization"]["surface_correction"], "energy");
         json same = lps->document;
         same["material"] = main["material"];
-        if (main["discretization"].contains("surface_correction"))
-            same["discretization"]["surface_correction"] = main["discretization"]["surface_correction"];
-        else
-            same["discretization"].erase("surface_correction");
         EXPECT_EQ(same, main) << name << ": the lps run differs from its main run by the model alone";
         EXPECT_TRUE(load_case(lps->document).ok()) << name;
     }

@@ -57,7 +57,7 @@ void SimulationState::apply_surface_correction() {
 // and G/2.
 namespace {
 
-// Solves the n x n system a x = b in place (partial pivoting); false when a pivot is
+// Solves a x = b into b (partial pivoting); false when a pivot is
 // below 1e-12 of the largest entry (no solution to trust).
 template <std::size_t N>
 bool solve(std::array<std::array<double, N>, N> a, std::array<double, N>& b) {

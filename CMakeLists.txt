@@ -41,6 +41,21 @@ if(PERIDYN_WITH_CHOLMOD)
   endif()
 endif()
 
+# MPI (Debian libopenmpi-dev): the explicit solver and ADR over ranks, each rank a
+# spatially compact part of the body with ghost copies of its neighbours'
+# particles (docs/model.md, "Running on MPI ranks"). Optional: without it the
+# same binary runs on one process only.
+option(PERIDYN_WITH_MPI "Run on MPI ranks when MPI is installed" ON)
+if(PERIDYN_WITH_MPI)
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    message(STATUS "MPI: ${MPI_CXX_LIBRARIES} (peridyn run under mpirun decomposes the body)")
+    set(PERIDYN_HAVE_MPI ON)
+  else()
+    message(STATUS "MPI not found (install libopenmpi-dev): peridyn runs on one process only")
+  endif()
+endif()
+
 set(PERIDYN_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
 set(PERIDYN_WEB_DIR ${CMAKE_CURRENT_SOURCE_DIR}/web)
 

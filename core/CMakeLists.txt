@@ -25,6 +25,8 @@ add_library(peridyn_core
   src/output.cpp
   src/crack_path.cpp
   src/checkpoint.cpp
+  src/decomposition.cpp
+  src/mpi_comm.cpp
   ${schema_cpp})
 add_library(peridyn::core ALIAS peridyn_core)
 target_include_directories(peridyn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -35,6 +37,10 @@ if(PERIDYN_HAVE_CHOLMOD)
   target_include_directories(peridyn_core PRIVATE ${CHOLMOD_INCLUDE_DIR})
   target_link_libraries(peridyn_core PRIVATE ${CHOLMOD_LIBRARY})
   target_compile_definitions(peridyn_core PRIVATE PERIDYN_HAVE_CHOLMOD=1)
+endif()
+if(PERIDYN_HAVE_MPI)
+  target_link_libraries(peridyn_core PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(peridyn_core PRIVATE PERIDYN_HAVE_MPI=1)
 endif()
 # GCC 12 reports -Wmaybe-uninitialized inside its own avx512fintrin.h when it
 # inlines Eigen's AVX-512 packet code (a known false positive of that header).

@@ -62,6 +62,9 @@ std::vector<double> fictitious_density(const SimulationState& s) {
 void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
     const auto& stages = s.cs.stages;
     const std::int64_t ndof = static_cast<std::int64_t>(s.displacement.size());
+    // Sums run over this rank's own degrees of freedom (all of them on one rank).
+    const Domain& domain = s.domain;
+    const Comm& comm = domain.comm;
     const auto lambda = fictitious_density(s);
     std::vector<double> previous_force(ndof, 0.0);
     const double tol = s.cs.solver.tolerance;
@@ -80,16 +83,19 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
         double vmax = 0;
         const std::vector<double> delta = s.increment_displacement(vmax);
         if (!sp.started) s.start_quasi_static_stage(st);
-        if (st.end.type == EndCondition::Type::displacement && vmax == 0 && sp.start_displacement != st.end.value) {
+        if (st.end.type == EndCondition::Type::displacement && vmax == 0 &&
+            sp.start_displacement != st.end.value) {
             summary.status = RunSummary::Status::failed;
-            summary.error = "stage '" + st.name + "' waits for a displacement but drives nothing at a velocity";
+            summary.error =
+                "stage '" + st.name + "' waits for a displacement but drives nothing at a velocity";
             return;
         }
         bool done = false;
         while (!done) {
             if (sp.stage_increments >= st.max_steps) {
                 summary.status = RunSummary::Status::failed;
-                summary.error = "stage '" + st.name + "' reached max_steps (" + std::to_string(st.max_steps) +
+                summary.error = "stage '" + st.name + "' reached max_steps (" +
+                                std::to_string(st.max_steps) +
                                 " increments) before its end condition";
                 return;
             }
@@ -111,24 +117,35 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 double num = 0, den = 0;
                 if (!first) {
                     for (std::int64_t d = 0; d < ndof; ++d) {
-                        if (s.prescribed[d] || s.velocity[d] == 0.0) continue;
-                        const double k1 = -(s.force_density[d] - previous_force[d]) / (lambda[d] * s.velocity[d]);
+                        if (s.prescribed[d] || s.velocity[d] == 0.0 || !domain.owns(d / 3))
+                            continue;
+                        const double k1 =
+                            -(s.force_density[d] - previous_force[d]) / (lambda[d] * s.velocity[d]);
                         num += s.displacement[d] * k1 * s.displacement[d];
                         den += s.displacement[d] * s.displacement[d];
                     }
+                }
+                if (comm.distributed()) {
+                    double v[2] = {num, den};
+                    comm.sum(v, 2);
+                    num = v[0], den = v[1];
                 }
                 double cn = (den > 0 && num > 0) ? 2.0 * std::sqrt(num / den) : 0.0;
                 cn = std::min(cn, 1.99);
                 for (std::int64_t d = 0; d < ndof; ++d) {
                     if (s.prescribed[d]) continue;
                     const double F = s.force_density[d];
-                    if (first) s.velocity[d] = 0.5 * F / lambda[d];
-                    else s.velocity[d] = ((2.0 - cn) * s.velocity[d] + 2.0 * F / lambda[d]) / (2.0 + cn);
+                    if (first)
+                        s.velocity[d] = 0.5 * F / lambda[d];
+                    else
+                        s.velocity[d] =
+                            ((2.0 - cn) * s.velocity[d] + 2.0 * F / lambda[d]) / (2.0 + cn);
                     s.displacement[d] += s.velocity[d];
                     s.position[d] = s.body.reference[d] + s.displacement[d];
                 }
                 first = false;
-                // compute_forces rewrites every entry of force_density, so the old array can be reused.
+                // compute_forces rewrites every entry of force_density, so the old array can be
+                // reused.
                 previous_force.swap(s.force_density);
                 s.compute_forces(false);  // bonds break only at equilibrium, below
                 ++iterations;
@@ -137,35 +154,53 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 // Residual on free DOFs against the reaction on prescribed DOFs, both in N.
                 double residual = 0, reaction = 0;
                 for (std::int64_t d = 0; d < ndof; ++d) {
+                    if (!domain.owns(d / 3)) continue;
                     const double f = s.force_density[d] * s.body.volume[d / 3];
                     (s.prescribed[d] ? reaction : residual) += f * f;
+                }
+                if (comm.distributed()) {
+                    double v[2] = {residual, reaction};
+                    comm.sum(v, 2);
+                    residual = v[0], reaction = v[1];
                 }
                 residual = std::sqrt(residual);
                 reaction = std::sqrt(reaction);
                 // Once the body has separated, what the drives still hold can be ~0: judge
                 // against the largest reaction of the stage so far as well.
                 sp.max_reaction = std::max(sp.max_reaction, reaction);
-                const double floor = std::max(1e-9 * s.cs.material.E * h * h, 1e-3 * sp.max_reaction);
+                const double floor =
+                    std::max(1e-9 * s.cs.material.E * h * h, 1e-3 * sp.max_reaction);
                 if (residual <= tol * std::max(reaction, floor)) {
-                    // Equilibrium: break what is over-stretched and relax again, until nothing breaks.
-                    const std::int64_t newly = s.force.break_overstretched(s.bonds, s.position);
+                    // Equilibrium: break what is over-stretched and relax again, until nothing
+                    // breaks.
+                    std::int64_t newly = s.force.break_overstretched(s.bonds, s.position);
+                    if (comm.distributed()) {
+                        if (newly > 0) s.account_breaks();
+                        newly = comm.sum(newly);  // > 0 when a bond broke on any rank
+                    }
                     if (newly == 0) {
                         converged = true;
                         break;
                     }
-                    s.broken_bonds += newly;
+                    if (comm.distributed())
+                        s.sync_broken_bonds();
+                    else
+                        s.broken_bonds += newly;
                     s.compute_forces(false);
                     first = true;
                 }
                 if ((iterations & 63) == 0) {
                     const auto now = Clock::now();
-                    if (std::chrono::duration<double>(now - last_report).count() >= s.options.progress_interval_s) {
+                    std::int64_t due = std::chrono::duration<double>(now - last_report).count() >=
+                                       s.options.progress_interval_s;
+                    comm.broadcast(&due, 1);  // rank 0's clock decides for all
+                    if (due) {
                         last_report = now;
-                        Progress p = s.progress_report(si, last_fraction,
-                                                       std::chrono::duration<double>(now - start).count());
+                        Progress p = s.progress_report(
+                            si, last_fraction, std::chrono::duration<double>(now - start).count());
                         p.iterations_in_increment = iterations;
                         observer.on_progress(p);
-                        if (observer.cancel_requested()) {
+                        if (comm.any(observer.cancel_requested())) {
                             summary.status = RunSummary::Status::cancelled;
                             return;
                         }
@@ -174,8 +209,9 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
             }
             s.iterations_per_increment.push_back(iterations);
             if (!converged)
-                observer.on_message("increment " + std::to_string(increment) + " of stage '" + st.name +
-                                    "' did not relax within " + std::to_string(iterations) + " iterations");
+                observer.on_message("increment " + std::to_string(increment) + " of stage '" +
+                                    st.name + "' did not relax within " +
+                                    std::to_string(iterations) + " iterations");
 
             const double stage_fraction = s.stage_fraction(st, sp.stage_increments, done);
             auto p = s.curve_point(si);
@@ -183,7 +219,8 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
             for (double f : p.force_N)
                 if (!std::isfinite(f)) {
                     summary.status = RunSummary::Status::failed;
-                    summary.error = "the relaxation diverged in increment " + std::to_string(increment);
+                    summary.error =
+                        "the relaxation diverged in increment " + std::to_string(increment);
                     return;
                 }
             s.curve.push_back(p);
@@ -192,17 +229,18 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 observer.on_snapshot(s.snapshot(si));
 
             last_fraction = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
-            Progress pr = s.progress_report(si, last_fraction,
-                                            std::chrono::duration<double>(Clock::now() - start).count());
+            Progress pr = s.progress_report(
+                si, last_fraction, std::chrono::duration<double>(Clock::now() - start).count());
             pr.iterations_in_increment = iterations;
             observer.on_progress(pr);
-            if (observer.cancel_requested()) {
+            if (comm.any(observer.cancel_requested())) {
                 summary.status = RunSummary::Status::cancelled;
                 return;
             }
             const auto now = Clock::now();
-            if (s.options.checkpoint_interval_s > 0 && !done &&
-                std::chrono::duration<double>(now - last_checkpoint).count() >= s.options.checkpoint_interval_s) {
+            if (s.options.checkpoint_interval_s > 0 && !done && !comm.distributed() &&
+                std::chrono::duration<double>(now - last_checkpoint).count() >=
+                    s.options.checkpoint_interval_s) {
                 last_checkpoint = now;
                 observer.on_checkpoint(s.checkpoint());
             }

@@ -2,6 +2,7 @@
 // bond family of each particle in one flat, contiguous half list.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -64,6 +65,8 @@ struct BondFamily {
     BigVector<std::uint8_t> mask;          // per slot: lanes that hold a bond
     BigVector<std::uint8_t> intact_bits;   // per slot: lanes whose bond is intact
     std::vector<BondClass> classes;
+    // Per class, the quantized key it was built from (ranks agree on classes by it).
+    std::vector<std::array<std::int64_t, 3>> class_keys;
     // Empty, or the surface-correction factors in three blocks of padded_particles():
     // g_x | g_y | g_z (1 in the padding).
     std::vector<double> surface_factor;

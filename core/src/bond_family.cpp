@@ -402,7 +402,10 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
     all.erase(std::unique(all.begin(), all.end(),
                           [](const auto& a, const auto& b) { return a.first == b.first; }),
               all.end());
-    for (const auto& [key, bc] : all) bf.classes.push_back(bc);
+    for (const auto& [key, bc] : all) {
+        bf.classes.push_back(bc);
+        bf.class_keys.push_back({key.q[0], key.q[1], key.q[2]});
+    }
     std::vector<std::vector<std::uint32_t>> global_class(threads);
     for (int t = 0; t < threads; ++t)
         for (const auto& key : part[t].keys)

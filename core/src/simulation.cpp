@@ -2,13 +2,13 @@
 // adaptive dynamic relaxation (adr.cpp), with prescribed-displacement drives.
 #include "peridyn/simulation.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-
-#include <omp.h>
 
 #include "body.hpp"
 #include "geometry.hpp"
@@ -22,7 +22,9 @@ using detail::SimulationState;
 
 nlohmann::json RunSummary::to_json() const {
     nlohmann::json j;
-    j["status"] = status == Status::succeeded ? "succeeded" : status == Status::cancelled ? "cancelled" : "failed";
+    j["status"] = status == Status::succeeded   ? "succeeded"
+                  : status == Status::cancelled ? "cancelled"
+                                                : "failed";
     if (!error.empty()) j["error"] = error;
     j["particles"] = particles;
     j["bonds"] = bonds;
@@ -36,12 +38,21 @@ nlohmann::json RunSummary::to_json() const {
     j["bond_evaluations_per_s"] = bond_evaluations_per_s;
     j["bytes_per_bond"] = bytes_per_bond;
     j["threads"] = threads;
+    j["ranks"] = ranks;
+    if (ranks > 1)
+        j["decomposition"] = {
+            {"method", "recursive coordinate bisection"},
+            {"ghost_fraction", ghost_fraction},
+            {"duplicated_bond_fraction", duplicated_bond_fraction},
+            {"exchange_bytes_per_step", exchange_bytes_per_step},
+            {"max_rank_exchange_bytes_per_step", max_rank_exchange_bytes_per_step}};
     j["integrator"] = integrator;
     j["solver"] = solver;
     j["contact"] = false;  // no short-range contact pass: bonds only
     j["thickness_treatment"] = thickness_treatment;
     j["warnings"] = nlohmann::json::array();
-    for (const auto& w : warnings) j["warnings"].push_back({{"path", w.path}, {"message", w.message}});
+    for (const auto& w : warnings)
+        j["warnings"].push_back({{"path", w.path}, {"message", w.message}});
     if (!separated_stages.empty()) j["separated_stages"] = separated_stages;
     j["observables"] = nlohmann::json::array();
     for (const auto& o : observables) {
@@ -76,7 +87,8 @@ std::string thickness_text(const Case& c) {
     const auto& d = c.discretization;
     std::string s;
     if (d.layered) {
-        s = "layers: " + std::to_string(d.layers) + " over " + std::to_string(shape_thickness(c.geometry)) +
+        s = "layers: " + std::to_string(d.layers) + " over " +
+            std::to_string(shape_thickness(c.geometry)) +
             " m (volume h*h*t/layers), layer_spacing " + std::to_string(d.layer_spacing) + " m";
     } else {
         s = "lattice: cubic, spacing " + std::to_string(d.spacing) + " m in x, y and z";
@@ -87,8 +99,9 @@ std::string thickness_text(const Case& c) {
 SimulationState::SimulationState(const Case& c, const RunOptions& options)
     : cs(c),
       options(options),
-      body(build_body(c)),
-      bonds(build_bond_family(body, c, options.threads)),
+      domain(decompose(c)),
+      body(std::move(domain.local_body)),
+      bonds(build_local_family(body, c, options.threads, domain)),
       force(micromodulus(c), critical_stretch(c), options.threads) {
     const std::int64_t n = body.size();
     force.partition(bonds);
@@ -102,20 +115,31 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
     for (const auto& [name, r] : c.regions) {
         auto& list = regions[name];
         for (std::int64_t i = 0; i < n; ++i)
-            if (region_contains(r, body.reference[3 * i], body.reference[3 * i + 1], body.reference[3 * i + 2]))
+            if (region_contains(r, body.reference[3 * i], body.reference[3 * i + 1],
+                                body.reference[3 * i + 2]))
                 list.push_back(static_cast<std::int32_t>(i));
     }
 
-    if (c.discretization.surface_correction) apply_surface_correction();
+    if (c.discretization.surface_correction) {
+        apply_surface_correction();
+        // A ghost's factor needs its whole family: its owner's.
+        const std::int64_t np = bonds.padded_particles();
+        for (int k = 0; k < 3; ++k) domain.exchange(bonds.surface_factor.data() + k * np, 1);
+    }
     if (c.material.model == Material::Model::lps) {
-        lps.emplace(c.material.bulk_modulus(), c.material.shear_modulus(), critical_stretch(c), options.threads);
+        lps.emplace(c.material.bulk_modulus(), c.material.shear_modulus(), critical_stretch(c),
+                    options.threads);
         lps->setup(bonds, body);
     }
 
     const auto stiffness = stiffness_bound();
     double max_k = 0;
-    for (double k : stiffness) max_k = std::max(max_k, k);
-    stable_dt = max_k > 0 ? std::sqrt(2.0 * c.material.density / max_k) : std::numeric_limits<double>::infinity();
+    // Owned particles only: a ghost's family may be incomplete here.
+    for (std::int64_t i = 0; i < body.size(); ++i)
+        if (domain.owns(i)) max_k = std::max(max_k, stiffness[i]);
+    max_k = domain.comm.max(max_k);
+    stable_dt = max_k > 0 ? std::sqrt(2.0 * c.material.density / max_k)
+                          : std::numeric_limits<double>::infinity();
     dt = c.solver.dt.value_or(c.solver.safety_factor * stable_dt);
 
     if (c.initial_velocity.present) {
@@ -124,16 +148,64 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
             for (int k = 0; k < 3; ++k) {
                 double v = iv.value[k];
                 if (iv.linear)
-                    for (int m = 0; m < 3; ++m) v += iv.gradient[k][m] * (body.reference[3 * i + m] - iv.origin[m]);
+                    for (int m = 0; m < 3; ++m)
+                        v += iv.gradient[k][m] * (body.reference[3 * i + m] - iv.origin[m]);
                 velocity[3 * i + k] = v;
             }
         }
     }
     for (const auto& k : c.constraints)
         for (std::int32_t i : regions.at(k.region)) velocity[3 * i + int(k.component)] = 0.0;
+
+    global_bonds = bonds.bond_count();
+    if (domain.distributed()) {
+        for (const auto& [name, list] : regions) {
+            std::int64_t owned_count = 0;
+            for (std::int32_t i : list) owned_count += domain.owns(i);
+            region_size[name] = domain.comm.sum(owned_count);
+        }
+        std::int64_t ends = 0;
+        for (std::int64_t i = 0; i < body.size(); ++i)
+            bonds.for_each_in_row(
+                i, [&](std::int64_t, std::int32_t j) { ends += domain.owns(i) + domain.owns(j); });
+        global_bonds = domain.comm.sum(ends) / 2;
+        intact_seen.assign(bonds.intact_bits.begin(), bonds.intact_bits.end());
+    }
+}
+
+void SimulationState::account_breaks() {
+    constexpr int L = BondFamily::lanes;
+    for (std::int64_t g = 0; g < bonds.group_count(); ++g)
+        for (std::int64_t s = bonds.group_slot[g]; s < bonds.group_slot[g + 1]; ++s) {
+            const unsigned gone = intact_seen[s] & ~bonds.intact_bits[s] & 0xffu;
+            if (!gone) continue;
+            for (int l = 0; l < L; ++l)
+                if (gone >> l & 1u) {
+                    const std::int64_t i = L * g + l, j = i + bonds.offset[s];
+                    broken_ends += domain.owns(i) + domain.owns(j);
+                }
+            intact_seen[s] = bonds.intact_bits[s];
+        }
+}
+
+void SimulationState::sync_broken_bonds() {
+    if (domain.distributed()) broken_bonds = domain.comm.sum(broken_ends) / 2;
 }
 
 void SimulationState::compute_forces(bool breaking) {
+    if (domain.distributed()) {
+        domain.exchange(position.data(), 3);
+        const std::int64_t newly =
+            lps ? lps->compute(bonds, position, body.volume, force_density, breaking)
+                : force.compute(bonds, position, body.volume, force_density, breaking);
+        // A ghost's force misses bonds held elsewhere: its owner integrates it.
+        for (std::int64_t i = 0; i < body.size(); ++i)
+            if (!domain.owns(i))
+                force_density[3 * i] = force_density[3 * i + 1] = force_density[3 * i + 2] = 0.0;
+        if (newly > 0) account_breaks();
+        ++force_evaluations;
+        return;
+    }
     broken_bonds += lps ? lps->compute(bonds, position, body.volume, force_density, breaking)
                         : force.compute(bonds, position, body.volume, force_density, breaking);
     ++force_evaluations;
@@ -141,7 +213,8 @@ void SimulationState::compute_forces(bool breaking) {
 
 std::vector<double> SimulationState::stiffness_bound() const {
     if (lps)
-        return lps_stiffness_sum(bonds, body, lps->bulk_modulus(), lps->shear_modulus(), lps->weighted_volume());
+        return lps_stiffness_sum(bonds, body, lps->bulk_modulus(), lps->shear_modulus(),
+                                 lps->weighted_volume());
     return stiffness_sum(bonds, body, force.micromodulus());
 }
 
@@ -149,13 +222,15 @@ void SimulationState::begin_stage(const Stage& stage) {
     std::fill(prescribed.begin(), prescribed.end(), 0);
     std::fill(prescribed_velocity.begin(), prescribed_velocity.end(), 0.0);
     for (const auto& k : cs.constraints)
-        for (std::int32_t i : regions.at(k.region)) prescribed[3 * i + int(k.component)] = 1;  // held at zero
+        for (std::int32_t i : regions.at(k.region))
+            prescribed[3 * i + int(k.component)] = 1;  // held at zero
     for (const auto& d : stage.drives) {
         if (d.mode == Drive::Mode::free) continue;
         const double v = d.mode == Drive::Mode::velocity ? d.velocity * cs.solver.rate_scale : 0.0;
         for (std::int32_t i : regions.at(d.region)) {
             const std::int64_t dof = 3 * std::int64_t(i) + int(d.component);
-            if (prescribed[dof] && d.mode == Drive::Mode::velocity && v != 0.0) continue;  // constraints win
+            if (prescribed[dof] && d.mode == Drive::Mode::velocity && v != 0.0)
+                continue;  // constraints win
             prescribed[dof] = 1;
             prescribed_velocity[dof] = v;
         }
@@ -167,6 +242,13 @@ void SimulationState::begin_stage(const Stage& stage) {
 double SimulationState::mean_displacement(const std::string& region, Component k) const {
     const auto& list = regions.at(region);
     double s = 0;
+    if (domain.distributed()) {
+        for (std::int32_t i : list) {
+            if (!domain.owns(i)) continue;
+            s += displacement[3 * i + int(k)];
+        }
+        return domain.comm.sum(s) / static_cast<double>(region_size.at(region));
+    }
     for (std::int32_t i : list) s += displacement[3 * i + int(k)];
     return s / static_cast<double>(list.size());
 }
@@ -174,6 +256,13 @@ double SimulationState::mean_displacement(const std::string& region, Component k
 double SimulationState::reaction_force(const std::string& region, Component k) const {
     // The force the drive applies: it balances the internal force on the region's particles.
     double s = 0;
+    if (domain.distributed()) {
+        for (std::int32_t i : regions.at(region)) {
+            if (!domain.owns(i)) continue;
+            s -= force_density[3 * i + int(k)] * body.volume[i];
+        }
+        return domain.comm.sum(s);
+    }
     for (std::int32_t i : regions.at(region)) s -= force_density[3 * i + int(k)] * body.volume[i];
     return s;
 }
@@ -205,8 +294,8 @@ void SimulationState::velocity_verlet_step() {
 }
 
 void SimulationState::study_step() {
-    // v(t) = v(t - dt) + a(t - dt) dt; u(t) = u(t - dt) + (v(t) + v(t - dt)) dt / 2, with a from the
-    // forces of the configuration at t - dt (already in force_density).
+    // v(t) = v(t - dt) + a(t - dt) dt; u(t) = u(t - dt) + (v(t) + v(t - dt)) dt / 2, with a from
+    // the forces of the configuration at t - dt (already in force_density).
     const Dofs a = dofs();
     const double h = dt, inv_rho = 1.0 / cs.material.density, gamma = cs.solver.damping;
 #pragma omp parallel for schedule(static) num_threads(force.threads())
@@ -222,11 +311,18 @@ void SimulationState::study_step() {
 }
 
 SimulationState::Dofs SimulationState::dofs() {
-    return {static_cast<std::int64_t>(displacement.size()), displacement.data(), velocity.data(), position.data(),
-            body.reference.data(), force_density.data(), prescribed_velocity.data(), prescribed.data()};
+    return {static_cast<std::int64_t>(displacement.size()),
+            displacement.data(),
+            velocity.data(),
+            position.data(),
+            body.reference.data(),
+            force_density.data(),
+            prescribed_velocity.data(),
+            prescribed.data()};
 }
 
 bool SimulationState::regions_separated(const std::string& a, const std::string& b) const {
+    if (domain.distributed()) return regions_separated_on_ranks(a, b);
     const std::int64_t n = body.size();
     std::vector<std::int32_t> parent(n);
     for (std::int64_t i = 0; i < n; ++i) parent[i] = static_cast<std::int32_t>(i);
@@ -247,14 +343,61 @@ bool SimulationState::regions_separated(const std::string& a, const std::string&
     return true;
 }
 
-CurvePoint SimulationState::curve_point(int stage_index) const {
+// Components over ranks: each local component of intact bonds takes the least
+// global particle id among its members' labels, ghosts take their owners' labels,
+// until no label falls on any rank; then the regions' labels are compared.
+bool SimulationState::regions_separated_on_ranks(const std::string& a, const std::string& b) const {
+    const std::int64_t n = body.size();
+    std::vector<std::int32_t> parent(n);
+    for (std::int64_t i = 0; i < n; ++i) parent[i] = static_cast<std::int32_t>(i);
+    auto root = [&](std::int32_t i) {
+        while (parent[i] != i) i = parent[i] = parent[parent[i]];
+        return i;
+    };
+    for (std::int64_t i = 0; i < n; ++i)
+        bonds.for_each_in_row(i, [&](std::int64_t k, std::int32_t j) {
+            if (!bonds.intact(k)) return;
+            const std::int32_t ri = root(static_cast<std::int32_t>(i)), rj = root(j);
+            if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj);
+        });
+    std::vector<double> label(n), least(n);  // global ids (< 2^53: exact in double)
+    for (std::int64_t i = 0; i < n; ++i) label[i] = double(domain.global_id[i]);
+    for (;;) {
+        domain.exchange(label.data(), 1);
+        std::fill(least.begin(), least.end(), std::numeric_limits<double>::infinity());
+        for (std::int64_t i = 0; i < n; ++i) {
+            const auto r = root(static_cast<std::int32_t>(i));
+            least[r] = std::min(least[r], label[i]);
+        }
+        bool fell = false;
+        for (std::int64_t i = 0; i < n; ++i) {
+            const double v = least[root(static_cast<std::int32_t>(i))];
+            if (v < label[i]) label[i] = v, fell = true;
+        }
+        if (!domain.comm.any(fell)) break;
+    }
+    std::vector<double> in_a;
+    for (std::int32_t i : regions.at(a))
+        if (domain.owns(i)) in_a.push_back(label[i]);
+    auto all_a = domain.comm.all_gather(in_a);
+    std::sort(all_a.begin(), all_a.end());
+    bool joined = false;
+    for (std::int32_t j : regions.at(b))
+        if (domain.owns(j) && std::binary_search(all_a.begin(), all_a.end(), label[j]))
+            joined = true;
+    return !domain.comm.any(joined);
+}
+
+CurvePoint SimulationState::curve_point(int stage_index) {
+    sync_broken_bonds();
     CurvePoint p;
     p.step = step;
     p.time_s = time;
     p.stage_index = stage_index;
     p.broken_bonds = broken_bonds;
     for (const auto& o : cs.outputs.observables) {
-        p.displacement_m.push_back(mean_displacement(o.displacement_region, o.displacement_component));
+        p.displacement_m.push_back(
+            mean_displacement(o.displacement_region, o.displacement_component));
         p.force_N.push_back(reaction_force(o.force_region, o.force_component));
     }
     return p;
@@ -279,7 +422,8 @@ std::vector<double> SimulationState::damage() const {
     }
     std::vector<double> phi(n, 0.0);
     for (std::int64_t i = 0; i < n; ++i) {
-        const double initial = by_volume ? bonds.initial_weighted_volume[i] : bonds.initial_bonds[i];
+        const double initial =
+            by_volume ? bonds.initial_weighted_volume[i] : bonds.initial_bonds[i];
         phi[i] = initial > 0 ? 1.0 - intact[i] / initial : 0.0;
     }
     return phi;
@@ -291,6 +435,13 @@ DamageSnapshot SimulationState::snapshot(int stage_index) const {
     s.time_s = time;
     s.stage_index = stage_index;
     const auto phi = damage();
+    if (domain.distributed()) {  // gathered on rank 0
+        const auto d = domain.gather(phi.data(), 1);
+        const auto u = domain.gather(displacement.data(), 3);
+        s.damage.assign(d.begin(), d.end());
+        s.displacement.assign(u.begin(), u.end());
+        return s;
+    }
     s.damage.assign(phi.begin(), phi.end());
     s.displacement.assign(displacement.begin(), displacement.end());
     return s;
@@ -298,10 +449,12 @@ DamageSnapshot SimulationState::snapshot(int stage_index) const {
 
 Energies SimulationState::energies() const {
     Energies e;
+    if (domain.distributed()) return energies_on_ranks();
     const std::int64_t n = body.size();
     for (std::int64_t i = 0; i < n; ++i) {
         const double m = cs.material.density * body.volume[i];
-        for (int k = 0; k < 3; ++k) e.kinetic_J += 0.5 * m * velocity[3 * i + k] * velocity[3 * i + k];
+        for (int k = 0; k < 3; ++k)
+            e.kinetic_J += 0.5 * m * velocity[3 * i + k] * velocity[3 * i + k];
     }
     if (lps) {
         e.strain_J = lps_strain_energy(bonds, body, lps->bulk_modulus(), lps->shear_modulus(),
@@ -326,14 +479,62 @@ Energies SimulationState::energies() const {
     return e;
 }
 
+Energies SimulationState::energies_on_ranks() const {
+    if (lps) throw std::logic_error("the lps strain energy is not summed over ranks");
+    Energies e;
+    for (std::int64_t i = 0; i < body.size(); ++i) {
+        if (!domain.owns(i)) continue;
+        const double m = cs.material.density * body.volume[i];
+        for (int k = 0; k < 3; ++k)
+            e.kinetic_J += 0.5 * m * velocity[3 * i + k] * velocity[3 * i + k];
+    }
+    const double c = force.micromodulus();
+    for (std::int64_t i = 0; i < body.size(); ++i) {
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            const int ends =
+                domain.owns(i) + domain.owns(j);  // a bond held on two ranks: half on each
+            if (!ends || !bonds.intact(b)) return;
+            double r2 = 0;
+            for (int k = 0; k < 3; ++k) {
+                const double d = position[3 * j + k] - position[3 * i + k];
+                r2 += d * d;
+            }
+            const double L = bonds.length0_of(b);
+            const double s = (std::sqrt(r2) - L) / L;
+            e.strain_J += 0.25 * ends * c * s * s * L * body.volume[i] * body.volume[j] *
+                          bonds.weight_of(b, i, j);
+        });
+    }
+    double v[2] = {e.kinetic_J, e.strain_J};
+    domain.comm.sum(v, 2);
+    return {v[0], v[1]};
+}
+
 ParticleState SimulationState::particle_state() const {
     ParticleState p;
+    if (domain.distributed()) {  // gathered on rank 0, in the order of one rank
+        const auto X = domain.gather(body.reference.data(), 3);
+        const auto u = domain.gather(displacement.data(), 3);
+        const auto phi = damage();
+        p.damage = domain.gather(phi.data(), 1);
+        p.volume = domain.gather(body.volume.data(), 1);
+        const std::size_t m = p.volume.size();
+        p.x.resize(m), p.y.resize(m), p.z.resize(m);
+        p.ux.resize(m), p.uy.resize(m), p.uz.resize(m);
+        for (std::size_t i = 0; i < m; ++i) {
+            p.x[i] = X[3 * i], p.y[i] = X[3 * i + 1], p.z[i] = X[3 * i + 2];
+            p.ux[i] = u[3 * i], p.uy[i] = u[3 * i + 1], p.uz[i] = u[3 * i + 2];
+        }
+        return p;
+    }
     const std::int64_t n = body.size();
     p.x.resize(n), p.y.resize(n), p.z.resize(n);
     p.ux.resize(n), p.uy.resize(n), p.uz.resize(n);
     for (std::int64_t i = 0; i < n; ++i) {
-        p.x[i] = body.reference[3 * i], p.y[i] = body.reference[3 * i + 1], p.z[i] = body.reference[3 * i + 2];
-        p.ux[i] = displacement[3 * i], p.uy[i] = displacement[3 * i + 1], p.uz[i] = displacement[3 * i + 2];
+        p.x[i] = body.reference[3 * i], p.y[i] = body.reference[3 * i + 1],
+        p.z[i] = body.reference[3 * i + 2];
+        p.ux[i] = displacement[3 * i], p.uy[i] = displacement[3 * i + 1],
+        p.uz[i] = displacement[3 * i + 2];
     }
     p.damage = damage();
     p.volume = body.volume;
@@ -343,7 +544,8 @@ ParticleState SimulationState::particle_state() const {
 // Runs the stages with the explicit integrator, from wherever s.progress stands.
 class ExplicitDriver {
 public:
-    ExplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary) : s_(s), obs_(obs), sum_(summary) {}
+    ExplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary)
+        : s_(s), obs_(obs), sum_(summary) {}
 
     void run() {
         const auto& stages = s_.cs.stages;
@@ -366,8 +568,8 @@ public:
             while (!done) {
                 const std::int64_t k = s_.step - sp.stage_start_step;
                 if (k >= st.max_steps) {
-                    fail("stage '" + st.name + "' reached max_steps (" + std::to_string(st.max_steps) +
-                         ") before its end condition");
+                    fail("stage '" + st.name + "' reached max_steps (" +
+                         std::to_string(st.max_steps) + ") before its end condition");
                     return;
                 }
                 if (s_.cs.solver.integrator == Solver::Integrator::study)
@@ -381,17 +583,20 @@ public:
                     auto p = s_.curve_point(si);
                     for (std::size_t o = 0; o < p.force_N.size(); ++o) {
                         if (!std::isfinite(p.force_N[o]) || !std::isfinite(p.displacement_m[o])) {
-                            fail("the solution became non-finite at step " + std::to_string(s_.step) +
+                            fail("the solution became non-finite at step " +
+                                 std::to_string(s_.step) +
                                  " (unstable time step or runaway motion)");
                             return;
                         }
                     }
                     done |= s_.force_dropped(st, p);
                     // Connectivity changes only where bonds broke: check every 10 curve points.
-                    if (!done && !st.end_on_separation[0].empty() && (ks / s_.cs.outputs.curve_every) % 10 == 0 &&
+                    if (!done && !st.end_on_separation[0].empty() &&
+                        (ks / s_.cs.outputs.curve_every) % 10 == 0 &&
                         s_.broken_bonds > checked_broken_) {
                         checked_broken_ = s_.broken_bonds;
-                        if (s_.regions_separated(st.end_on_separation[0], st.end_on_separation[1])) {
+                        if (s_.regions_separated(st.end_on_separation[0],
+                                                 st.end_on_separation[1])) {
                             done = true;
                             sum_.separated_stages.push_back(si);
                         }
@@ -402,18 +607,29 @@ public:
                     obs_.on_snapshot(s_.snapshot(si));
                 if ((s_.step & 15) == 0 || done) {
                     const auto now = Clock::now();
-                    if (std::chrono::duration<double>(now - last_report).count() >= s_.options.progress_interval_s ||
-                        done) {
+                    bool report = std::chrono::duration<double>(now - last_report).count() >=
+                                      s_.options.progress_interval_s ||
+                                  done;
+                    bool checkpoint_due =
+                        s_.options.checkpoint_interval_s > 0 && !done &&
+                        std::chrono::duration<double>(now - last_checkpoint).count() >=
+                            s_.options.checkpoint_interval_s;
+                    if (s_.domain.distributed()) {  // rank 0's clock decides for all
+                        std::int64_t due[2] = {report, 0};
+                        s_.domain.comm.broadcast(due, 2);
+                        report = due[0] != 0, checkpoint_due = false;
+                    }
+                    if (report) {
                         last_report = now;
-                        obs_.on_progress(s_.progress_report(si, (si + std::min(stage_fraction, 1.0)) / stages.size(),
-                                                            std::chrono::duration<double>(now - start).count()));
-                        if (obs_.cancel_requested()) {
+                        obs_.on_progress(s_.progress_report(
+                            si, (si + std::min(stage_fraction, 1.0)) / stages.size(),
+                            std::chrono::duration<double>(now - start).count()));
+                        if (s_.domain.comm.any(obs_.cancel_requested())) {
                             sum_.status = RunSummary::Status::cancelled;
                             return;
                         }
                     }
-                    if (s_.options.checkpoint_interval_s > 0 && !done &&
-                        std::chrono::duration<double>(now - last_checkpoint).count() >= s_.options.checkpoint_interval_s) {
+                    if (checkpoint_due) {
                         last_checkpoint = now;
                         obs_.on_checkpoint(s_.checkpoint());
                     }
@@ -450,7 +666,8 @@ std::vector<double> SimulationState::increment_displacement(double& vmax) const 
         if (prescribed[d]) vmax = std::max(vmax, std::fabs(prescribed_velocity[d]));
     std::vector<double> delta(ndof, 0.0);
     for (std::size_t d = 0; d < ndof; ++d)
-        if (prescribed[d] && vmax > 0) delta[d] = cs.solver.increment * prescribed_velocity[d] / vmax;
+        if (prescribed[d] && vmax > 0)
+            delta[d] = cs.solver.increment * prescribed_velocity[d] / vmax;
     return delta;
 }
 
@@ -458,8 +675,9 @@ void SimulationState::start_quasi_static_stage(const Stage& st) {
     auto& sp = progress;
     sp.started = true;
     std::fill(velocity.begin(), velocity.end(), 0.0);
-    sp.start_displacement =
-        st.end.type == EndCondition::Type::displacement ? mean_displacement(st.end.region, st.end.component) : 0.0;
+    sp.start_displacement = st.end.type == EndCondition::Type::displacement
+                                ? mean_displacement(st.end.region, st.end.component)
+                                : 0.0;
     sp.peak_force = 0;
     sp.max_reaction = 0;
     sp.stage_increments = 0;
@@ -497,7 +715,8 @@ std::size_t SimulationState::observable_index(const std::string& name) const {
     throw std::logic_error("no observable '" + name + "' (the case loader checks this)");
 }
 
-Progress SimulationState::progress_report(int stage_index, double fraction, double elapsed_s) const {
+Progress SimulationState::progress_report(int stage_index, double fraction,
+                                          double elapsed_s) const {
     Progress p;
     p.step = step;
     p.stage_index = stage_index;
@@ -516,6 +735,9 @@ Progress SimulationState::progress_report(int stage_index, double fraction, doub
 }
 
 Checkpoint SimulationState::checkpoint() const {
+    if (domain.distributed())
+        throw std::logic_error("checkpoints of a run on " + std::to_string(domain.comm.size()) +
+                               " ranks are not implemented");
     Checkpoint cp;
     cp.particles = body.size();
     cp.bonds = bonds.bond_count();
@@ -532,20 +754,26 @@ Checkpoint SimulationState::checkpoint() const {
 }
 
 void SimulationState::restore(const Checkpoint& cp) {
+    if (domain.distributed())
+        throw std::invalid_argument("resuming a run on " + std::to_string(domain.comm.size()) +
+                                    " ranks is not implemented: resume on one rank");
     if (cp.particles != body.size() || cp.bonds != bonds.bond_count() ||
         cp.displacement.size() != displacement.size() || cp.velocity.size() != velocity.size() ||
         cp.bond_intact.size() != bonds.intact_bits.size())
-        throw std::invalid_argument("checkpoint of " + std::to_string(cp.particles) + " particles and " +
-                                    std::to_string(cp.bonds) + " bonds does not fit this body (" +
+        throw std::invalid_argument("checkpoint of " + std::to_string(cp.particles) +
+                                    " particles and " + std::to_string(cp.bonds) +
+                                    " bonds does not fit this body (" +
                                     std::to_string(body.size()) + " particles, " +
                                     std::to_string(bonds.bond_count()) + " bonds)");
     if (cp.progress.stage < 0 || cp.progress.stage > int(cs.stages.size()))
-        throw std::invalid_argument("checkpoint stage " + std::to_string(cp.progress.stage) + " is beyond the case's " +
-                                    std::to_string(cs.stages.size()) + " stages");
+        throw std::invalid_argument("checkpoint stage " + std::to_string(cp.progress.stage) +
+                                    " is beyond the case's " + std::to_string(cs.stages.size()) +
+                                    " stages");
     for (const auto& p : cp.curve)
         if (p.force_N.size() != cs.outputs.observables.size())
             throw std::invalid_argument("checkpoint curve has " + std::to_string(p.force_N.size()) +
-                                        " observables, the case " + std::to_string(cs.outputs.observables.size()));
+                                        " observables, the case " +
+                                        std::to_string(cs.outputs.observables.size()));
     step = cp.step;
     time = cp.time_s;
     broken_bonds = cp.broken_bonds;
@@ -557,7 +785,8 @@ void SimulationState::restore(const Checkpoint& cp) {
         bonds.intact_bits[s] = static_cast<std::uint8_t>(bonds.intact_bits[s] & cp.bond_intact[s]);
     curve = cp.curve;
     iterations_per_increment = cp.iterations_per_increment;
-    for (std::size_t d = 0; d < position.size(); ++d) position[d] = body.reference[d] + displacement[d];
+    for (std::size_t d = 0; d < position.size(); ++d)
+        position[d] = body.reference[d] + displacement[d];
 }
 
 }  // namespace detail
@@ -566,11 +795,13 @@ struct Simulation::Impl {
     Clock::time_point created = Clock::now();
     detail::SimulationState state;
     Impl(const Case& c, const RunOptions& o) : state(c, o) {
-        state.setup_s = std::chrono::duration<double>(Clock::now() - created).count() - state.bonds.neighbor_search_s;
+        state.setup_s = std::chrono::duration<double>(Clock::now() - created).count() -
+                        state.bonds.neighbor_search_s;
     }
 };
 
-Simulation::Simulation(const Case& c, RunOptions options) : impl_(std::make_unique<Impl>(c, options)) {}
+Simulation::Simulation(const Case& c, RunOptions options)
+    : impl_(std::make_unique<Impl>(c, options)) {}
 Simulation::Simulation(const Case& c, RunOptions options, const Checkpoint& from)
     : impl_(std::make_unique<Impl>(c, options)) {
     impl_->state.restore(from);
@@ -581,8 +812,21 @@ Simulation::~Simulation() = default;
 RunSummary Simulation::run(RunObserver& observer) {
     auto& s = impl_->state;
     RunSummary summary;
-    summary.particles = s.body.size();
-    summary.bonds = s.bonds.bond_count();
+    summary.particles = s.domain.global_particles;
+    summary.bonds = s.global_bonds;
+    summary.ranks = s.domain.comm.size();
+    if (s.domain.distributed()) {
+        // Measured on this decomposition: ghosts over particles, bonds evaluated on two
+        // ranks over all bonds, and the bytes of one position exchange (3 doubles per ghost).
+        std::int64_t v[2] = {s.body.size() - s.domain.owned, s.bonds.bond_count()};
+        s.domain.comm.sum(v, 2);
+        std::int64_t most = 24 * (s.body.size() - s.domain.owned);
+        s.domain.comm.max(&most, 1);
+        summary.ghost_fraction = double(v[0]) / double(summary.particles);
+        summary.duplicated_bond_fraction = double(v[1] - s.global_bonds) / double(s.global_bonds);
+        summary.exchange_bytes_per_step = 24.0 * double(v[0]);
+        summary.max_rank_exchange_bytes_per_step = double(most);
+    }
     summary.dt = s.dt;
     summary.stable_dt = s.stable_dt;
     summary.neighbor_search_s = s.bonds.neighbor_search_s;
@@ -591,19 +835,20 @@ RunSummary Simulation::run(RunObserver& observer) {
     summary.threads = s.force.threads();
     summary.thickness_treatment = detail::thickness_text(s.cs);
     summary.solver = to_string(s.cs.solver.type);
-    summary.integrator = s.cs.solver.type == Solver::Type::adr ? "adaptive dynamic relaxation (Kilic & Madenci 2010)"
-                         : s.cs.solver.type == Solver::Type::implicit
-                             ? "implicit quasi-static (Newton, consistent tangent, preconditioned CG)"
-                         : s.cs.solver.integrator == Solver::Integrator::study
-                             ? "the study's scheme (v += a dt, u += (v_old + v_new) dt / 2)"
-                             : "velocity Verlet";
+    summary.integrator =
+        s.cs.solver.type == Solver::Type::adr ? "adaptive dynamic relaxation (Kilic & Madenci 2010)"
+        : s.cs.solver.type == Solver::Type::implicit
+            ? "implicit quasi-static (Newton, consistent tangent, preconditioned CG)"
+        : s.cs.solver.integrator == Solver::Integrator::study
+            ? "the study's scheme (v += a dt, u += (v_old + v_new) dt / 2)"
+            : "velocity Verlet";
     for (const auto& w : s.cs.warnings) {
         summary.warnings.push_back(w);
         observer.on_message(w.to_string());
     }
     if (s.dt > s.stable_dt) {
-        observer.on_message("time step " + std::to_string(s.dt) + " s exceeds the stability bound " +
-                            std::to_string(s.stable_dt) + " s");
+        observer.on_message("time step " + std::to_string(s.dt) +
+                            " s exceeds the stability bound " + std::to_string(s.stable_dt) + " s");
     }
     observer.on_body_ready(s.particle_state());
 
@@ -618,7 +863,9 @@ RunSummary Simulation::run(RunObserver& observer) {
     } else {
         detail::ExplicitDriver(s, observer, summary).run();
     }
-    const double kernel_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double kernel_s =
+        s.domain.comm.max(std::chrono::duration<double>(Clock::now() - t0).count());
+    s.sync_broken_bonds();
     summary.kernel_s = kernel_s;
     summary.iterations_per_increment = s.iterations_per_increment;
     summary.newton_iterations = s.newton_iterations;
@@ -629,8 +876,9 @@ RunSummary Simulation::run(RunObserver& observer) {
     summary.steps = s.step;
     summary.broken_bonds = s.broken_bonds;
     summary.bond_evaluations_per_s =
-        kernel_s > 0 ? double(s.force_evaluations - evaluations0) * double(summary.bonds) / kernel_s : 0;
-    summary.wall_s = kernel_s + s.bonds.neighbor_search_s + s.setup_s;
+        kernel_s > 0 ? double(s.force_evaluations - evaluations0) * double(summary.bonds) / kernel_s
+                     : 0;
+    summary.wall_s = kernel_s + s.domain.comm.max(s.bonds.neighbor_search_s + s.setup_s);
 
     for (std::size_t o = 0; o < s.cs.outputs.observables.size(); ++o) {
         ObservableSummary os;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "body.hpp"
+#include "decomposition.hpp"
 #include "lps_force.hpp"
 #include "peridyn/simulation.hpp"
 #include "pmb_force.hpp"
@@ -19,9 +20,10 @@ struct SimulationState {
 
     Case cs;
     RunOptions options;
+    Domain domain;  // this rank's part of the body (all of it on one rank)
     Body body;
     BondFamily bonds;
-    PmbForce force;  // pmb's kernel; with lps, its break test (ADR) only
+    PmbForce force;               // pmb's kernel; with lps, its break test (ADR) only
     std::optional<LpsForce> lps;  // set for model lps
     std::map<std::string, std::vector<std::int32_t>> regions;
 
@@ -36,13 +38,25 @@ struct SimulationState {
     std::int64_t force_evaluations = 0;
     std::vector<CurvePoint> curve;
     StageProgress progress;
-    std::vector<std::int64_t> iterations_per_increment;  // adr: relaxation iterations; implicit: Newton iterations
+    std::vector<std::int64_t>
+        iterations_per_increment;  // adr: relaxation iterations; implicit: Newton iterations
     // implicit
-    std::int64_t newton_iterations = 0, linear_iterations = 0, factorizations = 0, increment_cuts = 0;
+    std::int64_t newton_iterations = 0, linear_iterations = 0, factorizations = 0,
+                 increment_cuts = 0;
     ImplicitTiming timing;
+    // Several ranks: bonds counted once over all ranks, each region's particles over all
+    // ranks, and the bonds broken here, weighted by their owned ends (a bond broken on two
+    // ranks counts 1 + 1, one between two owned particles 2: the global count is half the sum).
+    std::int64_t global_bonds = 0;
+    std::map<std::string, std::int64_t> region_size;
+    std::int64_t broken_ends = 0;
+    std::vector<std::uint8_t> intact_seen;  // intact_bits at the last account_breaks
+    void account_breaks();
+    void sync_broken_bonds();  // broken_bonds from every rank's broken_ends (collective)
 
     void compute_forces(bool breaking = true);
-    // Per particle: the model's stiffness bound sum (PMB: sum_j (c/|xi|) w V_j; LPS: lps_stiffness_sum).
+    // Per particle: the model's stiffness bound sum (PMB: sum_j (c/|xi|) w V_j; LPS:
+    // lps_stiffness_sum).
     std::vector<double> stiffness_bound() const;
     void begin_stage(const Stage& stage);
     void velocity_verlet_step();
@@ -56,11 +70,14 @@ struct SimulationState {
     };
     Dofs dofs();
     // True when no chain of intact bonds joins any particle of region a to one of region b.
-    bool regions_separated(const std::string& a, const std::string& b) const;
+    bool regions_separated(const std::string& a,
+                           const std::string& b) const;  // collective on ranks
+    bool regions_separated_on_ranks(const std::string& a, const std::string& b) const;
+    Energies energies_on_ranks() const;
     void apply_surface_correction();
     double mean_displacement(const std::string& region, Component k) const;
     double reaction_force(const std::string& region, Component k) const;
-    CurvePoint curve_point(int stage_index) const;
+    CurvePoint curve_point(int stage_index);  // collective on several ranks
     std::vector<double> damage() const;
     DamageSnapshot snapshot(int stage_index) const;
     Energies energies() const;

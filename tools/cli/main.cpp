@@ -1,11 +1,15 @@
 // peridyn: run, validate and reproduce peridynamic fracture cases locally.
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <cstdlib>
 
 #include "commands.hpp"
+#include "peridyn/ranks.hpp"
 
 int main(int argc, char** argv) {
     using namespace peridyn::cli;
+    // Under mpirun or srun every rank runs this; a plain start is one rank without MPI.
+    peridyn::RankSession ranks(argc, argv);
     CLI::App app{"peridyn: 3D bond-based peridynamics (PMB) fracture simulator"};
     app.require_subcommand(1);
 
@@ -93,8 +97,14 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         return app.exit(e) == 0 ? 0 : 64;
     }
-    if (*validate) return validate_command(vo);
     if (*run) return run_command(ro);
+    if (peridyn::rank_count() > 1) {
+        if (peridyn::rank_index() == 0)
+            std::fprintf(stderr, "only 'peridyn run' runs on several ranks (this start has %d)\n",
+                         peridyn::rank_count());
+        return 64;
+    }
+    if (*validate) return validate_command(vo);
     if (*reproduce) return reproduce_command(po);
     return 64;
 }

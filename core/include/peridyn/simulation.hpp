@@ -92,6 +92,12 @@ struct RunSummary {
     ImplicitTiming timing;
     std::vector<CaseError> warnings;    // the case's (Case::warnings)
     std::vector<int> separated_stages;  // stages that ended on end_on_separation (explicit)
+    // MPI ranks of the run; with more than one, measured on its decomposition:
+    // ghosts over particles, bonds evaluated on two ranks over all bonds, and the
+    // bytes of one ghost position exchange, over all ranks and on the busiest one.
+    int ranks = 1;
+    double ghost_fraction = 0, duplicated_bond_fraction = 0;
+    double exchange_bytes_per_step = 0, max_rank_exchange_bytes_per_step = 0;
     nlohmann::json to_json() const;
 };
 

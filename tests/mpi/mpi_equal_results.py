@@ -1,0 +1,167 @@
+#!/usr/bin/env python3
+"""peridyn run on MPI ranks against the same run on one process.
+
+Starts `mpirun -np N peridyn run CASE` itself (N = 2, and 4 with --oversubscribe)
+and compares with a plain `peridyn run CASE`:
+  - before the first broken bond, every curve value (force and displacement of
+    each observable) and every final displacement equal to 1e-10 relative (to
+    the largest magnitude of that column: single values near zero are round-off);
+  - through fracture, each observable's peak force within 0.5 %, the broken bonds
+    within 2 % and the crack path the same: the particles with damage >= 0.5 are
+    the same set up to 2 % of it;
+  - adr: the peak within 1 % (adr stops each increment at its residual tolerance,
+    so round-off moves where it stops: on one process, 1 and 2 threads differ by
+    0.5 % on cylinder-x-energy-adr);
+  - summary.json carries "ranks": N and the same particle and bond counts;
+  - the implicit solver refuses several ranks naming /solver/type (exit code 2).
+"""
+import argparse
+import copy
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+FAILURES = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what, flush=True)
+    if not ok:
+        FAILURES.append(what)
+
+
+def run(cmd, timeout, env):
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout, env=env)
+    return p.returncode, p.stdout
+
+
+def read_curve(d):
+    with open(os.path.join(d, "curve.csv")) as f:
+        rows = list(csv.reader(f))
+    return rows[0], [[float(x) for x in r] for r in rows[1:]]
+
+
+def read_particles(d):
+    with open(os.path.join(d, "particles.csv")) as f:
+        rows = list(csv.reader(f))
+    return [[float(x) for x in r] for r in rows[1:]]
+
+
+def rel_columns(a, b, cols, nrows):
+    worst = 0.0
+    for c in cols:
+        scale = max(abs(r[c]) for r in a[:nrows]) if nrows else 0
+        if scale == 0:
+            continue
+        for ra, rb in zip(a[:nrows], b[:nrows]):
+            worst = max(worst, abs(ra[c] - rb[c]) / scale)
+    return worst
+
+
+def compare(name, kind, serial, parallel, nranks):
+    sa = json.load(open(os.path.join(serial, "summary.json")))
+    sb = json.load(open(os.path.join(parallel, "summary.json")))
+    label = f"{name} on {nranks} ranks"
+    check(sb.get("ranks") == nranks, f"{label}: summary ranks = {sb.get('ranks')}")
+    check(sb["status"] == sa["status"] == "succeeded", f"{label}: status {sa['status']} / {sb['status']}")
+    check(sa["particles"] == sb["particles"] and sa["bonds"] == sb["bonds"],
+          f"{label}: particles {sa['particles']}/{sb['particles']}, bonds {sa['bonds']}/{sb['bonds']}")
+    ha, ca = read_curve(serial)
+    hb, cb = read_curve(parallel)
+    prebreak = 0
+    while prebreak < min(len(ca), len(cb)) and ca[prebreak][3] == 0 and cb[prebreak][3] == 0:
+        prebreak += 1
+    if kind in ("elastic", "fracture"):
+        check(prebreak > 0 or ca[0][3] > 0, f"{label}: curve has points before the first break ({prebreak})")
+        worst = rel_columns(ca, cb, range(4, len(ha)), prebreak)
+        check(worst <= 1e-10, f"{label}: curve before the first broken bond, {prebreak} points, worst relative {worst:.2e}")
+    if kind == "elastic":
+        check(sa["broken_bonds"] == 0 and sb["broken_bonds"] == 0, f"{label}: no bond broke")
+        pa, pb = read_particles(serial), read_particles(parallel)
+        check(len(pa) == len(pb), f"{label}: {len(pa)} / {len(pb)} particles in particles.csv")
+        check(all(ra[1:4] == rb[1:4] for ra, rb in zip(pa, pb)), f"{label}: particles in the same order")
+        worst = rel_columns(pa, pb, (4, 5, 6), len(pa))
+        check(worst <= 1e-10, f"{label}: final displacements, worst relative {worst:.2e}")
+    tol = 0.01 if kind == "adr" else 0.005
+    for oa, ob in zip(sa["observables"], sb["observables"]):
+        r = abs(oa["max_force_N"] - ob["max_force_N"]) / abs(oa["max_force_N"])
+        check(r <= tol, f"{label}: {oa['name']} peak {oa['max_force_N']:.6g} / {ob['max_force_N']:.6g} N, {r:.2e} <= {tol}")
+    if kind == "fracture":
+        ba, bb = sa["broken_bonds"], sb["broken_bonds"]
+        check(ba > 0 and abs(ba - bb) <= 0.02 * ba, f"{label}: broken bonds {ba} / {bb}")
+        pa, pb = read_particles(serial), read_particles(parallel)
+        da = {int(r[0]) for r in pa if r[7] >= 0.5}
+        db = {int(r[0]) for r in pb if r[7] >= 0.5}
+        diff = len(da ^ db)
+        check(len(da) > 0 and diff <= 0.02 * len(da),
+              f"{label}: crack path, {len(da)} / {len(db)} particles with damage >= 0.5, {diff} differ")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--peridyn", required=True)
+    ap.add_argument("--mpirun", required=True)
+    ap.add_argument("--proto", required=True)
+    ap.add_argument("--ranks", default="2,4")
+    ap.add_argument("--only", default="")
+    a = ap.parse_args()
+    env = dict(os.environ)
+    env["OMP_NUM_THREADS"] = "1"
+    # Shared-memory transport without cross-memory attach (refused in many containers),
+    # and ranks that yield while they wait (the tests oversubscribe the cores).
+    env.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+    env.setdefault("OMPI_MCA_mpi_yield_when_idle", "1")
+    work = tempfile.mkdtemp(prefix="peridyn-mpi-")
+    valid = os.path.join(a.proto, "examples", "valid")
+
+    # A study case: scb-mode1 at twice the study's spacing (as reproduce --quick), loaded
+    # 4x faster and stopped at 2 mm, past its peak at 1.6 mm: a crack that has grown.
+    study = json.load(open(os.path.join(a.proto, "cases", "scb-mode1.json")))
+    study["discretization"]["spacing"] *= 2
+    study["discretization"]["thickness"]["layer_spacing"] *= 2
+    study["solver"]["rate_scale"] *= 4
+    study["stages"][0]["end"]["value"] = -0.002
+    study["name"] = "scb-mode1-coarse"
+    study_path = os.path.join(work, "scb-mode1-coarse.json")
+    json.dump(study, open(study_path, "w"))
+
+    cases = [
+        ("box-lattice-explicit", os.path.join(valid, "box-lattice-explicit.json"), "fracture"),
+        ("box-lps-explicit", os.path.join(valid, "box-lps-explicit.json"), "fracture"),
+        ("cylinder-y-direct-force-drop", os.path.join(valid, "cylinder-y-direct-force-drop.json"), "elastic"),
+        ("scb-precrack-layers", os.path.join(valid, "scb-precrack-layers.json"), "fracture"),
+        ("cylinder-x-energy-adr", os.path.join(valid, "cylinder-x-energy-adr.json"), "adr"),
+        ("smoke", os.path.join(a.proto, "cases", "smoke.json"), "fracture"),
+        ("scb-mode1-coarse", study_path, "fracture"),
+    ]
+    if a.only:
+        cases = [c for c in cases if c[0] in a.only.split(",")]
+    for name, path, kind in cases:
+        serial = os.path.join(work, name + "-1")
+        rc, out = run([a.peridyn, "run", path, "--out", serial, "--threads", "1", "--quiet"], 600, env)
+        check(rc == 0, f"{name}: one process, exit {rc}" + ("" if rc == 0 else "\n" + out))
+        if rc:
+            continue
+        for n in [int(x) for x in a.ranks.split(",")]:
+            par = os.path.join(work, f"{name}-{n}")
+            cmd = [a.mpirun, "--allow-run-as-root", "--bind-to", "none", "-np", str(n)]
+            if n > 2:
+                cmd.append("--oversubscribe")
+            rc, out = run(cmd + [a.peridyn, "run", path, "--out", par, "--threads", "1", "--quiet"], 600, env)
+            check(rc == 0, f"{name}: {n} ranks, exit {rc}" + ("" if rc == 0 else "\n" + out))
+            if rc == 0:
+                compare(name, kind, serial, par, n)
+
+    if not a.only or "implicit" in a.only:
+        rc, out = run([a.mpirun, "--allow-run-as-root", "--bind-to", "none", "-np", "2", a.peridyn, "run",
+                       os.path.join(valid, "box-implicit.json"), "--out", os.path.join(work, "implicit")], 120, env)
+        check(rc == 2 and "/solver/type" in out, f"implicit on 2 ranks refused naming /solver/type (exit {rc})")
+    print(f"{len(FAILURES)} failures; outputs in {work}")
+    return 1 if FAILURES else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -15,11 +15,11 @@ jobs="${PERIDYN_JOBS:-2}"
 debian_packages=(
   cmake make g++ pkg-config
   libboost-dev nlohmann-json3-dev libeigen3-dev libsuitesparse-dev libopenblas-dev libsqlite3-dev libssl-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libopenmpi-dev openmpi-bin
   gnuplot-nox sqlite3 curl
 )
 if [[ "$mode" == test ]]; then
-  debian_packages+=(chromium systemd nginx-light clang libclang-rt-14-dev libomp-14-dev python3-jsonschema lammps openmpi-bin)
+  debian_packages+=(chromium systemd nginx-light clang libclang-rt-14-dev libomp-14-dev python3-jsonschema lammps)
 fi
 
 missing=()

@@ -16,9 +16,9 @@
 // family is then complete on this rank, so its dilatation is computed locally,
 // and the unchanged two-pass kernel needs no exchange between its passes.
 // Every bond touching an owned particle is in the local family; a bond between
-// two ranks is evaluated on both (the measured alternative, one owner and the
-// reaction sent back, needs a second exchange per step: bench/RESULTS.md), and
-// the forces on ghosts are discarded.
+// two ranks is evaluated on both (one owner and the reaction sent back would
+// need a second exchange per step; docs/model.md), and the forces on ghosts
+// are discarded.
 #pragma once
 
 #include <cstdint>

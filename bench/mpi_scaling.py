@@ -42,7 +42,11 @@ def peridyn_on_ranks(exe, mpirun, problem, ranks, steps, workdir):
     r = {"code": "peridyn", "cores": ranks, "particles": s["particles"], "bonds": s["bonds"], "steps": s["steps"],
          "loop_s": s["kernel_s"], "wall_s": wall, "ranks": s.get("ranks"), "decomposition": s.get("decomposition"),
          "other_load_cores": cwl.last_other_load["cores"]}
-    return cwl.rates(r)
+    cwl.rates(r)
+    # kernel_s also holds the forces of the initial configuration (steps + 1 force
+    # evaluations): the summary's rate counts them all.
+    r["bond_evals_per_s"] = s["bond_evaluations_per_s"]
+    return r
 
 
 def main():

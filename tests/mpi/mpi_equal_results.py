@@ -7,8 +7,8 @@ and compares with a plain `peridyn run CASE`:
     each observable) and every final displacement equal to 1e-10 relative (to
     the largest magnitude of that column: single values near zero are round-off);
   - through fracture, each observable's peak force within 0.5 %, the broken bonds
-    within 2 % and the crack path the same: the particles with damage >= 0.5 are
-    the same set up to 2 % of it;
+    within 2 % and the crack path the same: the particles with damage at least
+    half the largest (at most 0.5) are the same set up to 2 % of it;
   - adr: the peak within 1 % (adr stops each increment at its residual tolerance,
     so round-off moves where it stops: on one process, 1 and 2 threads differ by
     0.5 % on cylinder-x-energy-adr);
@@ -93,11 +93,14 @@ def compare(name, kind, serial, parallel, nranks):
         ba, bb = sa["broken_bonds"], sb["broken_bonds"]
         check(ba > 0 and abs(ba - bb) <= 0.02 * ba, f"{label}: broken bonds {ba} / {bb}")
         pa, pb = read_particles(serial), read_particles(parallel)
-        da = {int(r[0]) for r in pa if r[7] >= 0.5}
-        db = {int(r[0]) for r in pb if r[7] >= 0.5}
+        # The crack: particles damaged at least half as much as the most damaged one
+        # (layered SCB bodies keep most bonds of a cracked particle: damage < 0.5).
+        level = min(0.5, 0.5 * max(r[7] for r in pa))
+        da = {int(r[0]) for r in pa if r[7] >= level}
+        db = {int(r[0]) for r in pb if r[7] >= level}
         diff = len(da ^ db)
-        check(len(da) > 0 and diff <= 0.02 * len(da),
-              f"{label}: crack path, {len(da)} / {len(db)} particles with damage >= 0.5, {diff} differ")
+        check(level > 0 and diff <= 0.02 * len(da),
+              f"{label}: crack path, {len(da)} / {len(db)} particles with damage >= {level:.3f}, {diff} differ")
 
 
 def main():

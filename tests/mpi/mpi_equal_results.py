@@ -157,6 +157,13 @@ def main():
             check(rc == 0, f"{name}: {n} ranks, exit {rc}" + ("" if rc == 0 else "\n" + out))
             if rc == 0:
                 compare(name, kind, serial, par, n)
+        if name == "smoke":  # OpenMP threads inside each rank
+            par = os.path.join(work, f"{name}-2x2")
+            rc, out = run([a.mpirun, "--allow-run-as-root", "--bind-to", "none", "-np", "2", "-x", "OMP_NUM_THREADS=2",
+                           a.peridyn, "run", path, "--out", par, "--threads", "2", "--quiet"], 600, env)
+            check(rc == 0, f"{name}: 2 ranks of 2 threads, exit {rc}" + ("" if rc == 0 else "\n" + out))
+            if rc == 0:
+                compare(name + " (2 threads per rank)", kind, serial, par, 2)
 
     if not a.only or "implicit" in a.only:
         rc, out = run([a.mpirun, "--allow-run-as-root", "--bind-to", "none", "-np", "2", a.peridyn, "run",

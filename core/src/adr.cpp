@@ -238,9 +238,12 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 return;
             }
             const auto now = Clock::now();
-            if (s.options.checkpoint_interval_s > 0 && !done && !comm.distributed() &&
+            std::int64_t checkpoint_due =
+                s.options.checkpoint_interval_s > 0 && !done &&
                 std::chrono::duration<double>(now - last_checkpoint).count() >=
-                    s.options.checkpoint_interval_s) {
+                    s.options.checkpoint_interval_s;
+            comm.broadcast(&checkpoint_due, 1);  // rank 0's clock decides for all
+            if (checkpoint_due) {
                 last_checkpoint = now;
                 observer.on_checkpoint(s.checkpoint());
             }

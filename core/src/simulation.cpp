@@ -615,9 +615,9 @@ public:
                         std::chrono::duration<double>(now - last_checkpoint).count() >=
                             s_.options.checkpoint_interval_s;
                     if (s_.domain.distributed()) {  // rank 0's clock decides for all
-                        std::int64_t due[2] = {report, 0};
+                        std::int64_t due[2] = {report, checkpoint_due};
                         s_.domain.comm.broadcast(due, 2);
-                        report = due[0] != 0, checkpoint_due = false;
+                        report = due[0] != 0, checkpoint_due = due[1] != 0;
                     }
                     if (report) {
                         last_report = now;
@@ -735,9 +735,8 @@ Progress SimulationState::progress_report(int stage_index, double fraction,
 }
 
 Checkpoint SimulationState::checkpoint() const {
-    if (domain.distributed())
-        throw std::logic_error("checkpoints of a run on " + std::to_string(domain.comm.size()) +
-                               " ranks are not implemented");
+    // On several ranks: this rank's part (its local body, ghosts included); a run
+    // resumes from the parts of all ranks on the same rank count.
     Checkpoint cp;
     cp.particles = body.size();
     cp.bonds = bonds.bond_count();
@@ -754,9 +753,6 @@ Checkpoint SimulationState::checkpoint() const {
 }
 
 void SimulationState::restore(const Checkpoint& cp) {
-    if (domain.distributed())
-        throw std::invalid_argument("resuming a run on " + std::to_string(domain.comm.size()) +
-                                    " ranks is not implemented: resume on one rank");
     if (cp.particles != body.size() || cp.bonds != bonds.bond_count() ||
         cp.displacement.size() != displacement.size() || cp.velocity.size() != velocity.size() ||
         cp.bond_intact.size() != bonds.intact_bits.size())
@@ -787,6 +783,19 @@ void SimulationState::restore(const Checkpoint& cp) {
     iterations_per_increment = cp.iterations_per_increment;
     for (std::size_t d = 0; d < position.size(); ++d)
         position[d] = body.reference[d] + displacement[d];
+    if (domain.distributed()) {
+        // Every bond not intact broke during the run: count the owned ends of each.
+        broken_ends = 0;
+        for (std::size_t k = 0; k < intact_seen.size(); ++k) intact_seen[k] = bonds.mask[k];
+        account_breaks();
+        const std::int64_t recorded = broken_bonds;
+        sync_broken_bonds();
+        if (domain.comm.any(broken_bonds != recorded))
+            throw std::invalid_argument("the checkpoint's parts hold " +
+                                        std::to_string(broken_bonds) +
+                                        " broken bonds, its record " + std::to_string(recorded) +
+                                        ": parts of different steps or runs");
+    }
 }
 
 }  // namespace detail

@@ -9,3 +9,7 @@ add_test(NAME mpi_rank_death
          COMMAND ${PERIDYN_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_rank_death.py
                  --peridyn $<TARGET_FILE:peridyn> --mpirun ${MPIEXEC_EXECUTABLE} --proto ${PERIDYN_PROTO_DIR})
 set_tests_properties(mpi_rank_death PROPERTIES TIMEOUT 300)
+add_test(NAME mpi_checkpoint_resume
+         COMMAND ${PERIDYN_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_checkpoint_resume.py
+                 --peridyn $<TARGET_FILE:peridyn> --mpirun ${MPIEXEC_EXECUTABLE} --proto ${PERIDYN_PROTO_DIR})
+set_tests_properties(mpi_checkpoint_resume PROPERTIES TIMEOUT 600)

@@ -22,6 +22,8 @@ struct RunCommandOptions {
     int threads = 0;
     bool quiet = false;
     std::int64_t max_particles = 5'000'000;
+    double checkpoint_every_s = 0;  // > 0: checkpoints in OUT/checkpoint about this often
+    bool resume = false;            // continue from OUT/checkpoint
     std::string solver;  // "explicit", "adr" or "implicit": that solver with its defaults; empty:
                          // the case's
 };

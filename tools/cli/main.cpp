@@ -28,6 +28,14 @@ int main(int argc, char** argv) {
     run->add_option("--threads", ro.threads, "OpenMP threads (0: all cores)")
         ->capture_default_str();
     run->add_flag("--quiet", ro.quiet, "No progress output");
+    run->add_option(
+           "--checkpoint-every", ro.checkpoint_every_s,
+           "Write a checkpoint to OUT/checkpoint about every this many seconds (one part per "
+           "rank and a manifest)")
+        ->check(CLI::PositiveNumber);
+    run->add_flag(
+        "--resume", ro.resume,
+        "Continue from the checkpoint in OUT/checkpoint (on the rank count that wrote it)");
     run->add_option("--solver", ro.solver,
                     "Run with this solver and its defaults instead of the case's solver block "
                     "(kept when the case already uses that solver)")

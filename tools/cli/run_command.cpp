@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <stdexcept>
 
 #include "commands.hpp"
 #include "peridyn/case.hpp"
@@ -45,6 +46,47 @@ public:
     }
     bool cancel_requested() override { return interrupted != 0; }
 
+    // OUT/checkpoint/: one part per rank (step-K.rank-R.bin), then manifest.json naming
+    // them, written by rank 0 once every rank has written its part.
+    void on_checkpoint(const Checkpoint& cp) override {
+        if (checkpoint_failed_) return;
+        const auto folder = dir_ / "checkpoint";
+        const std::string part =
+            "step-" + std::to_string(cp.step) + ".rank-" + std::to_string(rank_index()) + ".bin";
+        std::error_code ec;
+        std::filesystem::create_directories(folder, ec);
+        bool ok = !ec;
+        if (ok) {
+            std::ofstream out(folder / (part + ".tmp"), std::ios::binary);
+            cp.write(out);
+            out.close();
+            ok = bool(out);
+            if (ok) std::filesystem::rename(folder / (part + ".tmp"), folder / part, ec), ok = !ec;
+        }
+        if (any_rank(!ok)) {
+            if (writer_)
+                std::fprintf(stderr,
+                             "warning: cannot write a checkpoint in %s; no more are written\n",
+                             folder.c_str());
+            checkpoint_failed_ = true;
+            return;
+        }
+        if (writer_) {
+            nlohmann::json m = {
+                {"ranks", rank_count()}, {"step", cp.step}, {"parts", nlohmann::json::array()}};
+            for (int r = 0; r < rank_count(); ++r)
+                m["parts"].push_back("step-" + std::to_string(cp.step) + ".rank-" +
+                                     std::to_string(r) + ".bin");
+            std::ofstream out(folder / "manifest.json.tmp");
+            out << m.dump(1) << '\n';
+            out.close();
+            std::filesystem::rename(folder / "manifest.json.tmp", folder / "manifest.json", ec);
+        }
+        any_rank(false);  // the manifest names the new parts before the old ones go
+        if (!previous_part_.empty()) std::filesystem::remove(folder / previous_part_, ec);
+        previous_part_ = part;
+    }
+
     void write_collection() {
         if (!writer_) return;
         std::vector<std::pair<double, std::string>> entries;
@@ -63,6 +105,8 @@ private:
     std::filesystem::path dir_;
     ProgressBar bar_;
     bool writer_;
+    bool checkpoint_failed_ = false;
+    std::string previous_part_;
     std::vector<double> x_, y_, z_;
     std::vector<Entry> series_;
 };
@@ -116,12 +160,58 @@ int run_command(const RunCommandOptions& o) {
 
     std::signal(SIGINT, on_sigint);
     std::unique_ptr<Simulation> sim;
-    try {
-        sim = std::make_unique<Simulation>(c, RunOptions{o.threads, 0.2});
-    } catch (
-        const std::invalid_argument& e) {  // the same on every rank (e.g. /solver/type on ranks)
-        if (root) std::fprintf(stderr, "%s\n", e.what());
-        return invalid_case;
+    RunOptions options{o.threads, 0.2};
+    options.checkpoint_interval_s = o.checkpoint_every_s;
+    if (o.resume) {
+        // The parts of the last checkpoint in OUT/checkpoint, on the rank count that wrote them.
+        const auto folder = dir / "checkpoint";
+        std::string why;
+        Checkpoint cp;
+        try {
+            std::ifstream in(folder / "manifest.json");
+            if (!in)
+                throw std::runtime_error("no checkpoint manifest " +
+                                         (folder / "manifest.json").string());
+            const auto m = nlohmann::json::parse(in);
+            const int ranks = m.at("ranks").get<int>();
+            if (ranks != rank_count())
+                throw std::runtime_error("the checkpoint in " + folder.string() +
+                                         " was written on " + std::to_string(ranks) +
+                                         " ranks; resume it on " + std::to_string(ranks) +
+                                         " (this run has " + std::to_string(rank_count()) + ")");
+            const auto name = m.at("parts").at(rank_index()).get<std::string>();
+            std::ifstream part(folder / name, std::ios::binary);
+            if (!part)
+                throw std::runtime_error("missing checkpoint part " + (folder / name).string());
+            cp = Checkpoint::read(part);
+            if (cp.step != m.at("step").get<std::int64_t>())
+                throw std::runtime_error("checkpoint part of step " + std::to_string(cp.step) +
+                                         ", manifest step " +
+                                         std::to_string(m.at("step").get<std::int64_t>()));
+        } catch (const std::exception& e) {
+            why = e.what();
+        }
+        if (any_rank(!why.empty())) {
+            if (!why.empty()) std::fprintf(stderr, "--resume: %s\n", why.c_str());
+            return io_error;
+        }
+        try {
+            sim = std::make_unique<Simulation>(c, options, cp);
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "--resume: %s\n", e.what());
+            if (rank_count() > 1)
+                abort_all_ranks(invalid_case);  // a part that does not fit one rank's body
+            return invalid_case;
+        }
+        if (!quiet) std::fprintf(stderr, "resumed at step %lld\n", static_cast<long long>(cp.step));
+    } else {
+        try {
+            sim = std::make_unique<Simulation>(c, options);
+        } catch (const std::invalid_argument&
+                     e) {  // the same on every rank (e.g. /solver/type on ranks)
+            if (root) std::fprintf(stderr, "%s\n", e.what());
+            return invalid_case;
+        }
     }
     CliObserver observer(dir, o.quiet, root);
     RunSummary summary;

@@ -1,0 +1,82 @@
+#!/usr/bin/env python3
+"""Checkpoints on MPI ranks: a 2-rank run killed after a checkpoint resumes on 2 ranks
+and ends with the same curve.csv and particles.csv, byte for byte, as the run that
+was never stopped; resuming it on 4 ranks is refused with an error naming the count."""
+import argparse
+import filecmp
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--peridyn", required=True)
+    ap.add_argument("--mpirun", required=True)
+    ap.add_argument("--proto", required=True)
+    a = ap.parse_args()
+    work = tempfile.mkdtemp(prefix="peridyn-mpi-resume-")
+    case = json.load(open(os.path.join(a.proto, "cases", "smoke.json")))
+    case["solver"]["rate_scale"] = 0.25  # about 6,500 steps: several checkpoints on the way
+    case["outputs"]["snapshot_every"] = 0
+    path = os.path.join(work, "smoke-slow.json")
+    json.dump(case, open(path, "w"))
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    env.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+    env.setdefault("OMPI_MCA_mpi_yield_when_idle", "1")
+    mpi = [a.mpirun, "--allow-run-as-root", "--bind-to", "none", "--oversubscribe"]
+    failures = []
+
+    def check(ok, what):
+        print(("ok   " if ok else "FAIL ") + what, flush=True)
+        if not ok:
+            failures.append(what)
+
+    ref = os.path.join(work, "reference")
+    rc = subprocess.call(mpi + ["-np", "2", a.peridyn, "run", path, "--out", ref, "--quiet"], env=env)
+    check(rc == 0, f"uninterrupted 2-rank run, exit {rc}")
+
+    out = os.path.join(work, "stopped")
+    p = subprocess.Popen(mpi + ["-np", "2", a.peridyn, "run", path, "--out", out, "--quiet", "--checkpoint-every", "0.5"],
+                         env=env)
+    manifest = os.path.join(out, "checkpoint", "manifest.json")
+    deadline = time.time() + 300
+    while time.time() < deadline and p.poll() is None:
+        if os.path.exists(manifest) and json.load(open(manifest))["step"] > 0:
+            break
+        time.sleep(0.2)
+    if p.poll() is not None:
+        check(False, f"the run ended (exit {p.returncode}) before a checkpoint could be interrupted")
+        return 1
+    step = json.load(open(manifest))["step"]
+    ranks = [int(x) for x in subprocess.run(["ps", "-o", "pid=", "--ppid", str(p.pid)], stdout=subprocess.PIPE,
+                                            text=True).stdout.split()]
+    for r in ranks[:1]:
+        os.kill(r, signal.SIGKILL)
+    p.wait(timeout=60)
+    check(p.returncode != 0, f"run killed after the checkpoint of step {step} (exit {p.returncode})")
+    check(not os.path.exists(os.path.join(out, "summary.json")), "the killed run wrote no summary")
+
+    rc = subprocess.call(mpi + ["-np", "2", a.peridyn, "run", path, "--out", out, "--quiet", "--resume"], env=env)
+    check(rc == 0, f"resumed on 2 ranks, exit {rc}")
+    if rc == 0 and os.path.exists(os.path.join(ref, "curve.csv")):
+        for f in ("curve.csv", "particles.csv"):
+            check(filecmp.cmp(os.path.join(ref, f), os.path.join(out, f), shallow=False),
+                  f"{f} of the resumed run equals the uninterrupted run's")
+        s = json.load(open(os.path.join(out, "summary.json")))
+        check(s.get("ranks") == 2, f"summary ranks {s.get('ranks')}")
+
+    r4 = subprocess.run(mpi + ["-np", "4", a.peridyn, "run", path, "--out", out, "--quiet", "--resume"], env=env,
+                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    check(r4.returncode != 0 and "written on 2 ranks" in r4.stdout,
+          f"resume on 4 ranks refused (exit {r4.returncode}): {r4.stdout.strip().splitlines()[:1]}")
+    print(f"{len(failures)} failures; outputs in {work}")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

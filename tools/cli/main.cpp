@@ -1,11 +1,15 @@
 // peridyn: run, validate and reproduce peridynamic fracture cases locally.
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <cstdlib>
 
 #include "commands.hpp"
+#include "peridyn/ranks.hpp"
 
 int main(int argc, char** argv) {
     using namespace peridyn::cli;
+    // Under mpirun or srun every rank runs this; a plain start is one rank without MPI.
+    peridyn::RankSession ranks(argc, argv);
     CLI::App app{"peridyn: 3D bond-based peridynamics (PMB) fracture simulator"};
     app.require_subcommand(1);
 
@@ -24,6 +28,14 @@ int main(int argc, char** argv) {
     run->add_option("--threads", ro.threads, "OpenMP threads (0: all cores)")
         ->capture_default_str();
     run->add_flag("--quiet", ro.quiet, "No progress output");
+    run->add_option(
+           "--checkpoint-every", ro.checkpoint_every_s,
+           "Write a checkpoint to OUT/checkpoint about every this many seconds (one part per "
+           "rank and a manifest)")
+        ->check(CLI::PositiveNumber);
+    run->add_flag(
+        "--resume", ro.resume,
+        "Continue from the checkpoint in OUT/checkpoint (on the rank count that wrote it)");
     run->add_option("--solver", ro.solver,
                     "Run with this solver and its defaults instead of the case's solver block "
                     "(kept when the case already uses that solver)")
@@ -93,8 +105,14 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         return app.exit(e) == 0 ? 0 : 64;
     }
-    if (*validate) return validate_command(vo);
     if (*run) return run_command(ro);
+    if (peridyn::rank_count() > 1) {
+        if (peridyn::rank_index() == 0)
+            std::fprintf(stderr, "only 'peridyn run' runs on several ranks (this start has %d)\n",
+                         peridyn::rank_count());
+        return 64;
+    }
+    if (*validate) return validate_command(vo);
     if (*reproduce) return reproduce_command(po);
     return 64;
 }

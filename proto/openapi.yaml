@@ -657,6 +657,8 @@ components:
         queued: {type: integer}
         running: {type: integer}
         workers: {type: integer}
+        executor: {enum: [thread, process, slurm], description: "Where this server runs jobs (--executor)."}
+        max_ranks: {type: integer, minimum: 1, description: "The most MPI ranks a job may ask for (/parallel/ranks); more is a 422."}
     JobState: {enum: [queued, running, succeeded, failed, cancelled]}
     Progress:
       type: object
@@ -698,7 +700,20 @@ components:
         checkpoint_step: {type: [integer, "null"], description: Step of the job's stored checkpoint (taken every --checkpoint-interval seconds while it runs; dropped when it finishes).}
         checkpoint_at: {type: [string, "null"], format: date-time}
         resumed_from_step: {type: [integer, "null"], description: This attempt continued from the checkpoint at this step after a restart; null when it ran from the start.}
+        placement: {$ref: "#/components/schemas/Placement"}
+        queue_position: {type: [integer, "null"], minimum: 1, description: "Place in the queue while queued (1: the next job a worker takes); null otherwise."}
         links: {type: object, additionalProperties: {type: string}}
+    Placement:
+      type: object
+      description: Where the job runs (its latest attempt); also sent as a `placement` event on the job's stream and the job list when it changes.
+      required: [executor, ranks, external_id, external_state, node]
+      properties:
+        id: {type: integer, description: The job (in placement events).}
+        executor: {type: [string, "null"], enum: [thread, process, slurm, null], description: "The back end of the latest attempt; null before the first start."}
+        ranks: {type: integer, minimum: 1, description: "MPI ranks the case asks for (/parallel/ranks)."}
+        external_id: {type: [string, "null"], description: "process: the child's process id; slurm: the Slurm job id."}
+        external_state: {type: [string, "null"], description: "slurm: the scheduler's state (PENDING, RUNNING, ...)."}
+        node: {type: [string, "null"], description: "The host (process) or node (slurm) the job runs on."}
     JobStateEvent:
       type: object
       properties:

@@ -17,6 +17,11 @@ add_library(peridyn_server STATIC
   event_hub.cpp
   job_queue.cpp
   job_worker.cpp
+  job_reporter.cpp
+  job_folder.cpp
+  executor.cpp
+  thread_executor.cpp
+  process_executor.cpp
   snapshot_codec.cpp
   api_common.cpp
   api_cases.cpp

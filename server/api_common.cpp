@@ -125,6 +125,13 @@ json job_json(const JobRecord& j) {
             {"checkpoint_step", j.checkpoint_step ? json(*j.checkpoint_step) : json(nullptr)},
             {"checkpoint_at", j.checkpoint_at ? json(*j.checkpoint_at) : json(nullptr)},
             {"resumed_from_step", j.resumed_from_step ? json(*j.resumed_from_step) : json(nullptr)},
+            {"placement",
+             {{"executor", j.executor ? json(*j.executor) : json(nullptr)},
+              {"ranks", j.ranks},
+              {"external_id", j.external_id ? json(*j.external_id) : json(nullptr)},
+              {"external_state", j.external_state ? json(*j.external_state) : json(nullptr)},
+              {"node", j.node ? json(*j.node) : json(nullptr)}}},
+            {"queue_position", j.queue_position ? json(*j.queue_position) : json(nullptr)},
             {"links",
              {{"self", base},
               {"events", base + "/events"},
@@ -132,6 +139,25 @@ json job_json(const JobRecord& j) {
               {"summary", base + "/summary"},
               {"snapshots", base + "/snapshots"},
               {"vtu", base + "/vtu"}}}};
+}
+
+int case_ranks(const json& document) {
+    if (!document.is_object()) return 1;
+    auto parallel = document.find("parallel");
+    if (parallel == document.end() || !parallel->is_object()) return 1;
+    auto ranks = parallel->find("ranks");
+    return ranks != parallel->end() && ranks->is_number_integer() ? std::max(1, ranks->get<int>())
+                                                                  : 1;
+}
+
+void check_ranks(int ranks, int max_ranks, const std::string& executor) {
+    if (ranks <= max_ranks) return;
+    throw ProblemError{
+        http::status::unprocessable_entity,
+        "the case asks for more MPI ranks than this server runs",
+        {{"/parallel/ranks", "asks for " + std::to_string(ranks) +
+                                 " ranks; this server (--executor " + executor + ") runs at most " +
+                                 std::to_string(max_ranks) + " (--max-ranks)"}}};
 }
 
 json case_json(const CaseRecord& c, bool with_document) {

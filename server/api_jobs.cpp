@@ -116,6 +116,8 @@ void register_jobs_routes(Server& server) {
                                                      " particles; the limit per job is " +
                                                      std::to_string(server.config().max_particles)}}};
             }
+            job.ranks = case_ranks(json::parse(record->document, nullptr, false));
+            check_ranks(job.ranks, server.executor().max_ranks(), server.executor().name());
             job.request_sha256 = sha256_hex(body.dump());
             job.case_id = id;
             job.case_name = record->name;
@@ -123,6 +125,8 @@ void register_jobs_routes(Server& server) {
             job.particles = record->particles;
         } else {
             auto loaded = validate_case(body["case"], server.config().max_particles);
+            job.ranks = case_ranks(body["case"]);
+            check_ranks(job.ranks, server.executor().max_ranks(), server.executor().name());
             job.request_sha256 = sha256_hex(body.dump());
             job.case_name = loaded.value->name;
             job.document = body["case"].dump();
@@ -183,23 +187,27 @@ void register_jobs_routes(Server& server) {
         return json_response(stopping ? http::status::accepted : http::status::ok, job_json(*change.job));
     });
 
-    router.add(http::verb::post, "/api/v1/jobs/{id}/rerun", Access::user, [&](RequestContext& ctx) -> Reply {
-        auto key = idempotency_key(ctx);
-        auto job = existing_job(server.store(), ctx);
-        auto document = store.get_job_document(job.id);
-        // Limits may have changed since the first run; the core checks again.
-        auto loaded = validate_case(json::parse(*document), server.config().max_particles);
-        NewJob rerun;
-        rerun.owner_id = ctx.caller().id;
-        rerun.case_id = job.case_id;
-        rerun.rerun_of = job.id;
-        rerun.case_name = job.case_name;
-        rerun.document = *document;
-        rerun.particles = loaded.size.particles;
-        rerun.idempotency_key = key;
-        rerun.request_sha256 = sha256_hex("rerun " + std::to_string(job.id));
-        return submitted(server, std::move(rerun));
-    });
+    router.add(
+        http::verb::post, "/api/v1/jobs/{id}/rerun", Access::user,
+        [&](RequestContext& ctx) -> Reply {
+            auto key = idempotency_key(ctx);
+            auto job = existing_job(server.store(), ctx);
+            auto document = store.get_job_document(job.id);
+            // Limits may have changed since the first run; the core checks again.
+            auto loaded = validate_case(json::parse(*document), server.config().max_particles);
+            NewJob rerun;
+            rerun.owner_id = ctx.caller().id;
+            rerun.case_id = job.case_id;
+            rerun.rerun_of = job.id;
+            rerun.case_name = job.case_name;
+            rerun.document = *document;
+            rerun.particles = loaded.size.particles;
+            rerun.ranks = case_ranks(json::parse(*document));
+            check_ranks(rerun.ranks, server.executor().max_ranks(), server.executor().name());
+            rerun.idempotency_key = key;
+            rerun.request_sha256 = sha256_hex("rerun " + std::to_string(job.id));
+            return submitted(server, std::move(rerun));
+        });
 
     router.add(http::verb::delete_, "/api/v1/jobs/{id}", Access::user, [&](RequestContext& ctx) -> Reply {
         auto job = existing_job(server.store(), ctx);

@@ -36,6 +36,16 @@ struct ServerConfig {
     bool log_requests = false;
 
     std::string study_cases_dir;  // the reproduction's case files (<name>.json)
+
+    // Where jobs run (docs/executors.md).
+    std::string executor = "thread";  // thread | process | slurm
+    std::string peridyn_path;         // the CLI a child runs; empty: next to peridynd, then PATH
+    std::string mpirun = "mpirun";    // for jobs on more than one rank
+    std::string mpirun_args;          // extra mpirun arguments, space-separated
+    int max_ranks = 1;                // the most MPI ranks a job may ask for
+    double kill_grace_s = 10;         // after SIGTERM (cancel) or SIGUSR1 (shutdown), then SIGKILL
+    int solver_nice = 10;  // solver threads and children run this much nicer than the server
+    std::int64_t child_memory_mb = 0;  // RLIMIT_AS of each child (per rank), 0: none
 };
 
 // Flags give seconds as decimals; timers want the clock's duration.

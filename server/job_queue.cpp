@@ -19,7 +19,7 @@ std::optional<std::pair<JobRecord, std::shared_ptr<RunningJob>>> JobQueue::next(
             pending_ = false;
             lock.unlock();
             std::vector<StoredEvent> events;
-            auto job = store_.claim_next_job(events, threads_per_new_job_);
+            auto job = store_.claim_next_job(events, threads_per_new_job_, executor_);
             hub_.publish(events);
             lock.lock();
             if (job) {

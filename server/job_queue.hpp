@@ -10,6 +10,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string>
 
 #include "event_hub.hpp"
 #include "store.hpp"
@@ -28,8 +29,12 @@ class JobQueue {
 public:
     // threads_per_new_job: the solver thread count a job keeps for all its
     // attempts, so that a resumed run computes what the first one would have.
-    JobQueue(Store& store, EventHub& hub, int threads_per_new_job = 0)
-        : store_(store), hub_(hub), threads_per_new_job_(threads_per_new_job) {}
+    JobQueue(Store& store, EventHub& hub, int threads_per_new_job = 0,
+             std::string executor = "thread")
+        : store_(store),
+          hub_(hub),
+          threads_per_new_job_(threads_per_new_job),
+          executor_(std::move(executor)) {}
 
     void notify();
     // Blocks until a job is claimed (it is then 'running' in the store) or stop().
@@ -49,6 +54,7 @@ private:
     Store& store_;
     EventHub& hub_;
     const int threads_per_new_job_;
+    const std::string executor_;
     mutable std::mutex mutex_;
     std::condition_variable wake_;
     bool pending_ = true;  // something may be queued (true at start: leftovers)

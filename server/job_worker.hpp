@@ -1,7 +1,7 @@
-// Worker threads: each takes a claimed job, builds the core's Simulation and
-// runs it, with an observer that stores progress, curve points and snapshots
-// and publishes them. Solver threads are these and their OpenMP team, never
-// the I/O threads.
+// Worker threads: each takes a claimed job and hands it to the server's
+// Executor (thread, process or slurm), which runs it and reports through a
+// JobReporter; the worker stores how the attempt ended. Solver work never
+// runs on the I/O threads.
 #pragma once
 
 #include <thread>
@@ -9,6 +9,7 @@
 
 #include "config.hpp"
 #include "event_hub.hpp"
+#include "executor.hpp"
 #include "job_queue.hpp"
 #include "metrics.hpp"
 #include "store.hpp"
@@ -21,7 +22,7 @@ int solver_threads(const ServerConfig& config);
 class JobWorkers {
 public:
     JobWorkers(const ServerConfig& config, Store& store, EventHub& hub, JobQueue& queue,
-               Metrics& metrics);
+               Metrics& metrics, Executor& executor);
     ~JobWorkers();
     void start();
     // Call queue.stop() first; joins every worker.
@@ -36,6 +37,7 @@ private:
     EventHub& hub_;
     JobQueue& queue_;
     Metrics& metrics_;
+    Executor& executor_;
     std::vector<std::thread> threads_;
 };
 

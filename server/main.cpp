@@ -89,6 +89,38 @@ int main(int argc, char** argv) {
     app.add_option("--study-cases", config.study_cases_dir,
                    "folder of the reproduction's case files (default: the source tree's proto/cases)");
 
+    app.add_option("--executor", config.executor,
+                   "where jobs run: thread (inside peridynd), process (a child peridyn run each, "
+                   "under mpirun "
+                   "for more than one rank)")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"thread", "process"}));
+    app.add_option("--peridyn", config.peridyn_path,
+                   "the peridyn a child runs (default: next to peridynd, then PATH)");
+    app.add_option("--max-ranks", config.max_ranks,
+                   "MPI ranks a job may ask for (/parallel/ranks; 422 above)")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 4096));
+    app.add_option("--mpirun", config.mpirun, "the mpirun that starts a job on more than one rank")
+        ->capture_default_str();
+    app.add_option(
+        "--mpirun-args", config.mpirun_args,
+        "extra mpirun arguments, space-separated (e.g. \"--oversubscribe --allow-run-as-root\")");
+    app.add_option("--kill-grace", config.kill_grace_s,
+                   "seconds a child has to stop after SIGTERM (cancel) or SIGUSR1 (shutdown) "
+                   "before SIGKILL")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
+    app.add_option("--solver-nice", config.solver_nice,
+                   "how much lower the CPU priority of solver threads and children is than the "
+                   "server's (0-19)")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 19));
+    app.add_option("--child-memory-mb", config.child_memory_mb,
+                   "address-space limit of each child process (each rank), MiB; 0: none")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
+
     auto* token = app.add_subcommand("token", "manage users' bearer tokens");
     token->require_subcommand(1);
     std::string name;

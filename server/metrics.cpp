@@ -51,6 +51,14 @@ std::string Metrics::render(const Gauges& g) const {
         << "\n"
         << "# HELP peridyn_event_streams Server-Sent Event streams open now.\n"
         << "# TYPE peridyn_event_streams gauge\nperidyn_event_streams " << g.event_streams << "\n";
+    out << "# HELP peridyn_jobs Jobs in the store, by executor (of the latest attempt; a job never "
+           "started: the one that "
+           "will run it) and state.\n"
+        << "# TYPE peridyn_jobs gauge\n";
+    for (const auto& [key, n] : g.jobs_by_executor) {
+        out << "peridyn_jobs{executor=\"" << escape_label(key.first) << "\",state=\""
+            << escape_label(key.second) << "\"} " << n << "\n";
+    }
     std::lock_guard lock(mutex_);
     out << "# HELP peridyn_jobs_finished_total Jobs finished since start, by final state.\n"
         << "# TYPE peridyn_jobs_finished_total counter\n";

@@ -9,6 +9,7 @@
 #include <mutex>
 #include <string>
 #include <tuple>
+#include <utility>
 
 namespace peridyn::server {
 
@@ -25,6 +26,8 @@ public:
         double steps_per_s = 0;
         std::int64_t open_connections = 0;
         std::int64_t event_streams = 0;
+        // Jobs in the store per (executor, state).
+        std::map<std::pair<std::string, std::string>, std::int64_t> jobs_by_executor;
     };
     std::string render(const Gauges& gauges) const;
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <array>
+#include <span>
+#include <string_view>
 #include <vector>
 #include <string_view>
 
@@ -134,6 +136,14 @@ CREATE TABLE study_members(
   PRIMARY KEY(study_id, idx)) WITHOUT ROWID;
 CREATE UNIQUE INDEX study_members_job ON study_members(job_id);
 )sql"},
+    Migration{6, "where a job runs: its executor, MPI ranks, the scheduler's id, state and node",
+              R"sql(
+ALTER TABLE jobs ADD COLUMN ranks INTEGER NOT NULL DEFAULT 1 CHECK(ranks >= 1);
+ALTER TABLE jobs ADD COLUMN executor TEXT;
+ALTER TABLE jobs ADD COLUMN external_id TEXT;
+ALTER TABLE jobs ADD COLUMN external_state TEXT;
+ALTER TABLE jobs ADD COLUMN node TEXT;
+)sql"},
 };
 
 // The columns the store reads from each table of the studies (migration 5): a
@@ -143,14 +153,18 @@ struct ExpectedTable {
     std::string_view name;
     std::array<std::string_view, 7> columns;  // empty entries unused
 };
-constexpr std::array kStudyTables{
-    ExpectedTable{"studies",
-                  {"id", "owner_id", "kind", "request", "members", "cancel_requested", "created_at"}},
+constexpr std::array kCheckedTables{
+    ExpectedTable{
+        "studies",
+        {"id", "owner_id", "kind", "request", "members", "cancel_requested", "created_at"}},
     ExpectedTable{"study_members", {"study_id", "idx", "key", "job_id", "observables", "", ""}},
 };
+// Migration 6's columns of jobs.
+constexpr ExpectedTable kPlacementColumns{
+    "jobs", {"ranks", "executor", "external_id", "external_state", "node", "", ""}};
 
-void check_study_tables(Database& db, const std::string& path) {
-    for (const auto& t : kStudyTables) {
+void check_tables(Database& db, const std::string& path, std::span<const ExpectedTable> tables) {
+    for (const auto& t : tables) {
         auto st = db.prepare("SELECT name FROM pragma_table_info(?)");
         st.bind(1, t.name);
         std::vector<std::string> have;
@@ -200,7 +214,8 @@ int migrate(Database& db, const std::string& path) {
     }
 
     // Checked before anything is written, so a refused store is left as it was.
-    if (current >= 5) check_study_tables(db, path);
+    if (current >= 5) check_tables(db, path, kCheckedTables);
+    if (current >= 6) check_tables(db, path, std::span(&kPlacementColumns, 1));
 
     db.exec("PRAGMA journal_mode=WAL");
     db.exec("PRAGMA synchronous=NORMAL");

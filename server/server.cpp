@@ -30,7 +30,8 @@ void register_api_routes(Server& server) {
 Server::Server(ServerConfig config)
     : config_(std::move(config)),
       store_(config_.db_path, config_.io_threads + config_.handler_threads + config_.workers + 2),
-      queue_(store_, hub_, solver_threads(config_)),
+      executor_(make_executor(ExecutorServices{config_, store_, hub_, metrics_})),
+      queue_(store_, hub_, solver_threads(config_), executor_->name()),
       studies_(config_, store_, hub_, queue_),
       auth_(store_),
       static_files_(config_.web_dir),
@@ -155,15 +156,18 @@ int Server::run() {
     auto local = listener->local_endpoint();
     std::string host = local.address().is_v6() ? "[" + local.address().to_string() + "]" : local.address().to_string();
     std::cout << "peridynd listening on http://" << host << ":" << local.port() << std::endl;
-    std::cerr << "peridynd: store " << config_.db_path << " (schema " << store_.schema_version() << "), "
-              << config_.workers << " worker(s) x "
-              << (config_.threads_per_job > 0 ? std::to_string(config_.threads_per_job) : std::string("default"))
-              << " solver thread(s), checkpoints every " << config_.checkpoint_interval_s << " s (0: off)"
+    std::cerr << "peridynd: store " << config_.db_path << " (schema " << store_.schema_version()
+              << "), " << config_.workers << " worker(s) x "
+              << (config_.threads_per_job > 0 ? std::to_string(config_.threads_per_job)
+                                              : std::string("default"))
+              << " solver thread(s) on the " << executor_->name() << " executor (at most "
+              << executor_->max_ranks() << " rank(s) a job), checkpoints every "
+              << config_.checkpoint_interval_s << " s (0: off)"
               << (config_.web_dir.empty() ? "" : ", web " + config_.web_dir) << std::endl;
     listener->run();
     studies_.start();
 
-    JobWorkers workers(config_, store_, hub_, queue_, metrics_);
+    JobWorkers workers(config_, store_, hub_, queue_, metrics_, *executor_);
     workers.start();
 
     std::promise<int> stop_signal;

@@ -14,6 +14,7 @@
 #include "auth.hpp"
 #include "config.hpp"
 #include "event_hub.hpp"
+#include "executor.hpp"
 #include "job_queue.hpp"
 #include "metrics.hpp"
 #include "router.hpp"
@@ -46,6 +47,7 @@ public:
     JobQueue& queue() { return queue_; }
     StudyService& studies() { return studies_; }
     Metrics& metrics() { return metrics_; }
+    Executor& executor() { return *executor_; }
     Router& router() { return router_; }
     boost::asio::io_context& io() { return io_; }
     bool shutting_down() const { return shutting_down_; }
@@ -60,6 +62,7 @@ private:
     Store store_;
     EventHub hub_;
     Metrics metrics_;
+    std::unique_ptr<Executor> executor_;
     JobQueue queue_;
     StudyService studies_;
     Authenticator auth_;

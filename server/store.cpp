@@ -75,7 +75,10 @@ namespace {
 constexpr const char* kJobColumns =
     "SELECT j.id, j.owner_id, u.name, j.case_id, j.rerun_of, j.case_name, j.particles, j.state, "
     "j.attempt, j.cancel_requested, j.created_at, j.started_at, j.finished_at, j.progress, "
-    "j.summary, j.error, j.last_seq, j.threads, c.step, c.created_at, j.resumed_from_step "
+    "j.summary, j.error, j.last_seq, j.threads, c.step, c.created_at, j.resumed_from_step, "
+    "j.ranks, j.executor, j.external_id, j.external_state, j.node, "
+    "CASE WHEN j.state = 'queued' THEN (SELECT count(*) FROM jobs q WHERE q.state = 'queued' AND "
+    "q.id <= j.id) END "
     "FROM jobs j JOIN users u ON u.id = j.owner_id LEFT JOIN job_checkpoints c ON c.job_id = j.id ";
 
 JobRecord read_job(const Statement& st) {
@@ -101,6 +104,12 @@ JobRecord read_job(const Statement& st) {
     j.checkpoint_step = st.optional_int64(18);
     j.checkpoint_at = st.optional_text(19);
     j.resumed_from_step = st.optional_int64(20);
+    j.ranks = static_cast<int>(st.int64(21));
+    j.executor = st.optional_text(22);
+    j.external_id = st.optional_text(23);
+    j.external_state = st.optional_text(24);
+    j.node = st.optional_text(25);
+    j.queue_position = st.optional_int64(26);
     return j;
 }
 
@@ -158,7 +167,7 @@ void emit_state(Database& db, std::int64_t job_id, const std::string& reason,
 std::int64_t insert_job(Database& db, const NewJob& job, const std::string& now) {
     db.prepare(
           "INSERT INTO jobs(owner_id, case_id, rerun_of, case_name, document, particles, state, "
-          "created_at) VALUES(?,?,?,?,?,?, 'queued', ?)")
+          "created_at, ranks) VALUES(?,?,?,?,?,?, 'queued', ?, ?)")
         .bind(1, job.owner_id)
         .bind(2, job.case_id)
         .bind(3, job.rerun_of)
@@ -166,6 +175,7 @@ std::int64_t insert_job(Database& db, const NewJob& job, const std::string& now)
         .bind(5, job.document)
         .bind(6, job.particles)
         .bind(7, now)
+        .bind(8, static_cast<std::int64_t>(std::max(1, job.ranks)))
         .run();
     return db.last_insert_rowid();
 }
@@ -445,17 +455,19 @@ void delete_results(Database& db, std::int64_t job_id) {
 
 }  // namespace
 
-std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events,
-                                               int threads_if_new) {
+std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events, int threads_if_new,
+                                               const std::string& executor) {
     auto db = lease();
     Transaction tx(*db);
     auto st = db->prepare(
         "UPDATE jobs SET state = 'running', attempt = attempt + 1, started_at = ?, "
-        "progress = NULL, error = NULL, resumed_from_step = NULL, threads = coalesce(threads, ?) "
+        "progress = NULL, error = NULL, resumed_from_step = NULL, threads = coalesce(threads, ?), "
+        "executor = ?, external_id = NULL, external_state = NULL, node = NULL "
         "WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY id LIMIT 1) "
         "RETURNING id, document");
     st.bind(1, now_iso8601());
     st.bind(2, threads_if_new > 0 ? std::optional<std::int64_t>(threads_if_new) : std::nullopt);
+    st.bind(3, executor);
     if (!st.step()) return std::nullopt;
     std::int64_t id = st.int64(0);
     std::string document = st.text(1);
@@ -470,6 +482,41 @@ std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events,
     tx.commit();
     job->document = std::move(document);
     return job;
+}
+
+std::vector<StoredEvent> Store::set_placement(std::int64_t job_id, const Placement& placement) {
+    auto db = lease();
+    Transaction tx(*db);
+    std::vector<StoredEvent> events;
+    db->prepare(
+          "UPDATE jobs SET external_id = coalesce(?, external_id), external_state = coalesce(?, "
+          "external_state), "
+          "node = coalesce(?, node) WHERE id = ? AND state = 'running' AND (external_id IS NOT "
+          "coalesce(?, "
+          "external_id) OR external_state IS NOT coalesce(?, external_state) OR node IS NOT "
+          "coalesce(?, node))")
+        .bind(1, placement.external_id)
+        .bind(2, placement.external_state)
+        .bind(3, placement.node)
+        .bind(4, job_id)
+        .bind(5, placement.external_id)
+        .bind(6, placement.external_state)
+        .bind(7, placement.node)
+        .run();
+    if (db->changes() > 0) {
+        auto job = load_job(*db, job_id);
+        json data = {
+            {"id", job_id},
+            {"executor", job->executor ? json(*job->executor) : json(nullptr)},
+            {"ranks", job->ranks},
+            {"external_id", job->external_id ? json(*job->external_id) : json(nullptr)},
+            {"external_state", job->external_state ? json(*job->external_state) : json(nullptr)},
+            {"node", job->node ? json(*job->node) : json(nullptr)}};
+        events.push_back(append_job_event(*db, job_id, "placement", data.dump()));
+        events.push_back(append_list_event(*db, job_id, "placement", data.dump()));
+    }
+    tx.commit();
+    return events;
 }
 
 void Store::save_checkpoint(std::int64_t job_id, std::int64_t step,
@@ -781,6 +828,16 @@ std::optional<std::vector<std::byte>> Store::body_positions(std::int64_t job_id)
     st.bind(1, job_id);
     if (!st.step()) return std::nullopt;
     return st.blob(0);
+}
+
+std::map<std::pair<std::string, std::string>, std::int64_t> Store::job_counts_by_executor(
+    const std::string& unclaimed_executor) {
+    auto db = lease();
+    auto st = db->prepare("SELECT coalesce(executor, ?), state, count(*) FROM jobs GROUP BY 1, 2");
+    st.bind(1, unclaimed_executor);
+    std::map<std::pair<std::string, std::string>, std::int64_t> counts;
+    while (st.step()) counts[{st.text(0), st.text(1)}] += st.int64(2);
+    return counts;
 }
 
 Store::Counts Store::job_counts() {

@@ -7,6 +7,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -62,8 +63,16 @@ struct JobRecord {
     std::optional<int> threads;                      // solver threads, fixed at its first start
     std::optional<std::int64_t> checkpoint_step;     // of the stored checkpoint, if any
     std::optional<std::string> checkpoint_at;
-    std::optional<std::int64_t> resumed_from_step;   // this attempt continued a checkpoint
-    bool terminal() const { return state == "succeeded" || state == "failed" || state == "cancelled"; }
+    std::optional<std::int64_t> resumed_from_step;  // this attempt continued a checkpoint
+    // Where it runs (migration 6): the MPI ranks its case asks for, the
+    // executor of its latest attempt, and what that executor reported: the
+    // scheduler's id and state (Slurm), the host or node it runs on.
+    int ranks = 1;
+    std::optional<std::string> executor, external_id, external_state, node;
+    std::optional<std::int64_t> queue_position;  // 1: claimed next; queued jobs only
+    bool terminal() const {
+        return state == "succeeded" || state == "failed" || state == "cancelled";
+    }
 };
 
 // One entry of an event log. topic is the job id, or 0 for the job-list log.
@@ -84,6 +93,7 @@ struct NewJob {
     std::int64_t particles = 0;
     std::optional<std::string> idempotency_key;
     std::string request_sha256;  // of the submission, to tell a retry from a different request
+    int ranks = 1;               // the case's /parallel/ranks
 };
 
 struct SubmitResult {
@@ -197,7 +207,17 @@ public:
     // and fixing its thread count at its first start (threads_if_new). Without
     // a checkpoint it clears what an earlier attempt left of its results; with
     // one it keeps them for resume_from_checkpoint or discard_checkpoint.
-    std::optional<JobRecord> claim_next_job(std::vector<StoredEvent>& events, int threads_if_new = 0);
+    // executor names the back end that runs this attempt (the placement of an
+    // earlier attempt is cleared).
+    std::optional<JobRecord> claim_next_job(std::vector<StoredEvent>& events,
+                                            int threads_if_new = 0,
+                                            const std::string& executor = "thread");
+    // What an executor learnt of where a running job runs; empty fields are
+    // left as they are. Emits a "placement" event when something changed.
+    struct Placement {
+        std::optional<std::string> external_id, external_state, node;
+    };
+    std::vector<StoredEvent> set_placement(std::int64_t job_id, const Placement& placement);
     // Checkpoints: at most one per job, each save replacing the last in one transaction.
     void save_checkpoint(std::int64_t job_id, std::int64_t step, std::span<const std::byte> blob);
     std::optional<StoredCheckpoint> checkpoint(std::int64_t job_id);
@@ -261,6 +281,10 @@ public:
         std::int64_t queued = 0, running = 0, succeeded = 0, failed = 0, cancelled = 0;
     };
     Counts job_counts();
+    // Jobs per (executor, state); a job not yet claimed counts under
+    // unclaimed_executor, the back end that will run it.
+    std::map<std::pair<std::string, std::string>, std::int64_t> job_counts_by_executor(
+        const std::string& unclaimed_executor);
 
 private:
     class Lease;

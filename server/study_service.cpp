@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <iostream>
 
+#include "api_common.hpp"
 #include "snapshot_codec.hpp"
 
 namespace peridyn::server {
@@ -286,6 +287,7 @@ NewJob StudyService::job_for(const StudyRecord& study, const study::Member& m,
     job.case_name = m.label;
     job.document = document.dump();
     job.particles = m.particles;
+    job.ranks = case_ranks(document);
     return job;
 }
 

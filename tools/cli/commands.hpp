@@ -24,6 +24,11 @@ struct RunCommandOptions {
     std::int64_t max_particles = 5'000'000;
     std::string solver;  // "explicit", "adr" or "implicit": that solver with its defaults; empty:
                          // the case's
+    // For a job service (docs/executors.md): the line protocol's file, the
+    // checkpoint interval, and a checkpoint to continue from.
+    std::string events_path;
+    double checkpoint_interval_s = 0;
+    std::string resume_path;
 };
 int run_command(const RunCommandOptions& o);
 

@@ -30,6 +30,15 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"explicit", "adr", "implicit"}));
     run->add_option("--max-particles", ro.max_particles, "Reject cases with more particles")
         ->capture_default_str();
+    run->add_option(
+        "--events", ro.events_path,
+        "Append the run's events (progress, curve points, snapshots, checkpoints, the end) "
+        "to this file, one JSON line each, for a job service to follow (docs/executors.md)");
+    run->add_option("--checkpoint-interval", ro.checkpoint_interval_s,
+                    "With --events: write a checkpoint into --out about this often, s (0: none)")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    run->add_option("--resume", ro.resume_path, "Continue from this checkpoint file (same case)");
 
     ReproduceOptions po;
     po.study.cases_dir = PERIDYN_DEFAULT_CASES_DIR;

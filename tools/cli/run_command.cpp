@@ -3,8 +3,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
 #include "commands.hpp"
+#include "events_file.hpp"
 #include "peridyn/case.hpp"
 #include "peridyn/output.hpp"
 #include "peridyn/simulation.hpp"
@@ -14,24 +16,46 @@ namespace peridyn::cli {
 
 namespace {
 
+// SIGINT, SIGTERM: stop at the next step boundary (cancelled). SIGUSR1: the
+// same, after a final checkpoint when one is cheap (a job service stopping for
+// a restart; with --events only).
 volatile std::sig_atomic_t interrupted = 0;
-extern "C" void on_sigint(int) { interrupted = 1; }
+volatile std::sig_atomic_t stop_for_restart = 0;
+extern "C" void on_stop_signal(int) { interrupted = 1; }
+extern "C" void on_restart_signal(int) {
+    stop_for_restart = 1;
+    interrupted = 1;
+}
 
 // Writes damage snapshots as numbered VTU files plus a .pvd collection.
 class CliObserver : public RunObserver {
 public:
-    CliObserver(const std::filesystem::path& dir, bool quiet) : dir_(dir), bar_(stderr, quiet) {}
+    CliObserver(const std::filesystem::path& dir, bool quiet, EventsFile* events)
+        : dir_(dir), bar_(stderr, quiet), events_(events) {}
 
     void on_body_ready(const ParticleState& s) override {
         x_ = s.x, y_ = s.y, z_ = s.z;
+        if (events_) events_->body(s);
     }
-    void on_progress(const Progress& p) override { bar_.update(p); }
+    void on_progress(const Progress& p) override {
+        bar_.update(p);
+        if (events_) events_->progress(p);
+    }
+    void on_curve_point(const CurvePoint& p) override {
+        if (events_) events_->curve_point(p);
+    }
+    void on_checkpoint(const Checkpoint& c) override {
+        if (events_) events_->checkpoint(c);
+    }
     void on_message(const std::string& m) override {
         bar_.finish();
         std::fprintf(stderr, "warning: %s\n", m.c_str());
+        if (events_) events_->message(m);
     }
     void on_snapshot(const DamageSnapshot& s) override {
-        if (!series_.empty() && series_.back().step == s.step) return;  // final state already written
+        if (events_ && events_->last_snapshot_step() != s.step) events_->snapshot(s);
+        if (!series_.empty() && series_.back().step == s.step)
+            return;  // final state already written
         char name[64];
         std::snprintf(name, sizeof name, "damage_%09lld.vtu", static_cast<long long>(s.step));
         std::ofstream out(dir_ / name, std::ios::binary);
@@ -56,6 +80,7 @@ private:
     };
     std::filesystem::path dir_;
     ProgressBar bar_;
+    EventsFile* events_;
     std::vector<double> x_, y_, z_;
     std::vector<Entry> series_;
 };
@@ -98,12 +123,77 @@ int run_command(const RunCommandOptions& o) {
             std::fprintf(stderr, "solver %s, increment %.4g m\n", to_string(c.solver.type), c.solver.increment);
     }
 
-    std::signal(SIGINT, on_sigint);
-    Simulation sim(c, RunOptions{o.threads, 0.2});
-    CliObserver observer(dir, o.quiet);
+    std::signal(SIGINT, on_stop_signal);
+    std::signal(SIGTERM, on_stop_signal);
+    std::signal(SIGUSR1, on_restart_signal);
+    std::unique_ptr<EventsFile> events;
+    if (!o.events_path.empty()) {
+        try {
+            events = std::make_unique<EventsFile>(o.events_path, dir);
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "--events: %s\n", e.what());
+            return io_error;
+        }
+    }
+    RunOptions run_options{o.threads, 0.2};
+    if (events) run_options.checkpoint_interval_s = o.checkpoint_interval_s;
+    std::unique_ptr<Simulation> sim_ptr;
+    std::int64_t resumed_from = -1;
+    try {
+        if (!o.resume_path.empty()) {
+            std::ifstream in(o.resume_path, std::ios::binary);
+            if (!in) {
+                std::fprintf(stderr, "--resume: cannot open %s\n", o.resume_path.c_str());
+                return io_error;
+            }
+            const Checkpoint from = Checkpoint::read(in);
+            sim_ptr = std::make_unique<Simulation>(c, run_options, from);
+            resumed_from = from.step;
+        } else {
+            sim_ptr = std::make_unique<Simulation>(c, run_options);
+        }
+    } catch (const std::exception& e) {
+        // A checkpoint that cannot be read or belongs to another body.
+        std::fprintf(stderr, "--resume %s: %s\n", o.resume_path.c_str(), e.what());
+        if (events)
+            events->message("the checkpoint could not be used (" + std::string(e.what()) + ")");
+        return invalid_case;
+    }
+    Simulation& sim = *sim_ptr;
+    if (events) events->start(sim.particle_count(), sim.bond_count(), resumed_from);
+    CliObserver observer(dir, o.quiet, events.get());
     const RunSummary summary = sim.run(observer);
     observer.finish();
     observer.write_collection();
+    if (events) {
+        if (summary.status == RunSummary::Status::cancelled && stop_for_restart) {
+            // The cost of the last checkpoint tells whether a final one is cheap.
+            const std::int64_t bytes = 48 * sim.particle_count() + 4 * sim.bond_count();
+            if (o.checkpoint_interval_s > 0 && bytes < 256LL * 1024 * 1024)
+                events->checkpoint(sim.checkpoint());
+        } else if (events->last_snapshot_step() != summary.steps) {
+            // The final state as a snapshot, unless the solver just sent it.
+            const auto s = sim.state();
+            DamageSnapshot final_state;
+            final_state.step = summary.steps;
+            final_state.stage_index = std::max(0, static_cast<int>(c.stages.size()) - 1);
+            if (!sim.curve().empty()) final_state.time_s = sim.curve().back().time_s;
+            const std::size_t n = s.x.size();
+            final_state.damage.resize(n);
+            final_state.displacement.resize(3 * n);
+            for (std::size_t i = 0; i < n; ++i) {
+                final_state.damage[i] =
+                    i < s.damage.size() ? static_cast<float>(s.damage[i]) : 0.0f;
+                final_state.displacement[3 * i] =
+                    i < s.ux.size() ? static_cast<float>(s.ux[i]) : 0.0f;
+                final_state.displacement[3 * i + 1] =
+                    i < s.uy.size() ? static_cast<float>(s.uy[i]) : 0.0f;
+                final_state.displacement[3 * i + 2] =
+                    i < s.uz.size() ? static_cast<float>(s.uz[i]) : 0.0f;
+            }
+            if (n > 0) events->snapshot(final_state);
+        }
+    }
 
     {
         std::ofstream out(dir / "curve.csv");
@@ -123,6 +213,7 @@ int run_command(const RunCommandOptions& o) {
             return io_error;
         }
     }
+    if (events) events->end(j);
     if (!o.quiet) {
         if (summary.solver == "implicit")
             std::fprintf(stderr, "%lld increments, %lld Newton iterations, %lld linear iterations, %lld factorizations\n",

@@ -1,0 +1,125 @@
+#include "job_reporter.hpp"
+
+#include <nlohmann/json.hpp>
+
+namespace peridyn::server {
+
+using nlohmann::json;
+
+namespace {
+
+json progress_json(const Progress& p, double steps_per_s) {
+    json j = {{"step", p.step},
+              {"stage_index", p.stage_index},
+              {"stage", p.stage_name},
+              {"stage_count", p.stage_count},
+              {"fraction", p.fraction},
+              {"elapsed_s", p.elapsed_s},
+              {"eta_s", p.eta_s >= 0 ? json(p.eta_s) : json(nullptr)},
+              {"force_N", p.force_N},
+              {"displacement_m", p.displacement_m},
+              {"broken_bonds", p.broken_bonds},
+              {"steps_per_s", steps_per_s}};
+    if (p.load_increment > 0) {
+        j["load_increment"] = p.load_increment;
+        j["iterations_in_increment"] = p.iterations_in_increment;
+    }
+    return j;
+}
+
+}  // namespace
+
+JobReporter::JobReporter(std::int64_t job_id, Store& store, EventHub& hub, Metrics& metrics,
+                         RunningJob& running, double progress_interval_s)
+    : job_id_(job_id),
+      store_(store),
+      hub_(hub),
+      metrics_(metrics),
+      running_(running),
+      interval_(progress_interval_s) {}
+
+void JobReporter::body(std::int64_t particles, std::span<const std::byte> encoded) {
+    store_.store_body(job_id_, particles, encoded);
+    body_stored_ = true;
+}
+
+void JobReporter::progress(const Progress& p) {
+    auto now = std::chrono::steady_clock::now();
+    if (p.step > last_step_) {
+        metrics_.add_steps(p.step - last_step_);
+        if (p.elapsed_s > 0) running_.steps_per_s = static_cast<double>(p.step) / p.elapsed_s;
+        last_step_ = p.step;
+    }
+    latest_ = p;
+    have_latest_ = true;
+    if (now - last_flush_ >= interval_) flush();
+}
+
+void JobReporter::curve_point(const CurvePoint& point) {
+    pending_curve_.push_back(point);
+    if (pending_curve_.size() >= 1000) flush();
+}
+
+void JobReporter::snapshot(const DamageSnapshot& meta, std::span<const std::byte> blob) {
+    flush();
+    hub_.publish(store_.store_snapshot(job_id_, snapshots_, meta, blob));
+    ++snapshots_;
+    last_snapshot_step_ = meta.step;
+}
+
+void JobReporter::message(const std::string& text) {
+    hub_.publish(store_.append_message(job_id_, text));
+}
+
+void JobReporter::checkpoint(std::int64_t step, std::span<const std::byte> bytes) {
+    flush();
+    auto started = std::chrono::steady_clock::now();
+    store_.save_checkpoint(job_id_, step, bytes);
+    last_checkpoint_s_ =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    last_checkpoint_bytes_ = static_cast<std::int64_t>(bytes.size());
+    last_checkpoint_step_ = step;
+}
+
+void JobReporter::continue_after(std::int64_t step, std::int64_t curve_points,
+                                 const ResumePoint& kept) {
+    last_step_ = step;
+    curve_index_ = curve_points;
+    snapshots_ = kept.snapshots_kept;
+    last_snapshot_step_ = kept.last_snapshot_step;
+}
+
+void JobReporter::restart_numbering() {
+    pending_curve_.clear();
+    have_latest_ = false;
+    last_step_ = 0;
+    curve_index_ = 0;
+    snapshots_ = 0;
+    last_snapshot_step_ = -1;
+    body_stored_ = false;
+}
+
+void JobReporter::flush() {
+    std::string progress;
+    if (have_latest_) {
+        progress = progress_json(latest_, running_.steps_per_s).dump();
+        have_latest_ = false;
+    }
+    if (progress.empty() && pending_curve_.empty()) return;
+    auto events = store_.record_progress(job_id_, progress, pending_curve_, curve_index_);
+    curve_index_ += static_cast<std::int64_t>(pending_curve_.size());
+    pending_curve_.clear();
+    last_flush_ = std::chrono::steady_clock::now();
+    hub_.publish(events);
+    if (!progress.empty()) {
+        // The job list carries progress too, live only (not replayed).
+        json brief = {{"id", job_id_},
+                      {"state", "running"},
+                      {"fraction", latest_.fraction},
+                      {"step", latest_.step},
+                      {"broken_bonds", latest_.broken_bonds}};
+        hub_.publish(StoredEvent{0, 0, "progress", brief.dump()});
+    }
+}
+
+}  // namespace peridyn::server

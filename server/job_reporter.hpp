@@ -1,0 +1,78 @@
+// Stores what a running job reports (progress, curve points, the reference
+// body, damage snapshots, checkpoints, messages) and publishes each committed
+// batch. Every executor feeds one: the thread back end from the solver's
+// observer callbacks, the out-of-process back ends from the job folder's
+// events file. Not thread-safe: one caller at a time.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "event_hub.hpp"
+#include "job_queue.hpp"
+#include "metrics.hpp"
+#include "peridyn/run_observer.hpp"
+#include "store.hpp"
+
+namespace peridyn::server {
+
+class JobReporter {
+public:
+    JobReporter(std::int64_t job_id, Store& store, EventHub& hub, Metrics& metrics,
+                RunningJob& running, double progress_interval_s);
+
+    std::int64_t job_id() const { return job_id_; }
+
+    // body: the encoded reference body (snapshot_codec's PDBODY01).
+    void body(std::int64_t particles, std::span<const std::byte> encoded);
+    // Stored at most every progress interval (the latest one wins).
+    void progress(const Progress& p);
+    // Stored in batches, with the next progress or at 1000 points.
+    void curve_point(const CurvePoint& point);
+    // meta: step, time and stage; blob: the encoded snapshot (PDSNAP01).
+    void snapshot(const DamageSnapshot& meta, std::span<const std::byte> blob);
+    void message(const std::string& text);
+    // Curve points and progress first, so the store never holds a checkpoint
+    // ahead of the curve it continues.
+    void checkpoint(std::int64_t step, std::span<const std::byte> bytes);
+    // Whatever is still buffered, stored now.
+    void flush();
+
+    // A resumed attempt continues the numbering of what it kept.
+    void continue_after(std::int64_t step, std::int64_t curve_points, const ResumePoint& kept);
+    // The results were dropped (an unusable checkpoint): numbering from zero.
+    void restart_numbering();
+
+    bool body_stored() const { return body_stored_; }
+    double last_checkpoint_s() const { return last_checkpoint_s_; }
+    std::int64_t last_checkpoint_bytes() const { return last_checkpoint_bytes_; }
+    std::int64_t last_checkpoint_step() const { return last_checkpoint_step_; }
+    std::int64_t snapshots() const { return snapshots_; }
+    std::int64_t last_snapshot_step() const { return last_snapshot_step_; }
+    std::int64_t last_step() const { return last_step_; }
+
+private:
+    std::int64_t job_id_;
+    Store& store_;
+    EventHub& hub_;
+    Metrics& metrics_;
+    RunningJob& running_;
+    std::chrono::duration<double> interval_;
+    std::chrono::steady_clock::time_point last_flush_{};
+    Progress latest_;
+    bool have_latest_ = false;
+    std::vector<CurvePoint> pending_curve_;
+    std::int64_t curve_index_ = 0;
+    std::int64_t last_step_ = 0;
+    std::int64_t snapshots_ = 0;
+    std::int64_t last_snapshot_step_ = -1;
+    bool body_stored_ = false;
+    double last_checkpoint_s_ = -1;  // < 0: none taken by this attempt
+    std::int64_t last_checkpoint_bytes_ = 0;
+    std::int64_t last_checkpoint_step_ = -1;
+};
+
+}  // namespace peridyn::server

@@ -1,0 +1,25 @@
+// --executor thread: the core's Simulation on the job worker's own thread and
+// its OpenMP team, niced below the server's threads (Linux nice is per
+// thread and inherited by the threads a thread creates).
+#pragma once
+
+#include "executor.hpp"
+
+namespace peridyn::server {
+
+class ThreadExecutor final : public Executor {
+public:
+    explicit ThreadExecutor(const ExecutorServices& services) : services_(services) {}
+    std::string name() const override { return "thread"; }
+    int max_ranks() const override { return 1; }
+    JobOutcome run(const JobRecord& job, RunningJob& running, JobReporter& reporter) override;
+
+private:
+    ExecutorServices services_;
+};
+
+// Lowers the calling thread's CPU priority by nice steps (Linux: per thread;
+// elsewhere a no-op). Returns false when the system refused.
+bool lower_thread_priority(int nice);
+
+}  // namespace peridyn::server

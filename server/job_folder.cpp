@@ -146,7 +146,8 @@ void EventsFollower::on_start(const json& j) {
     if (!fields.has("resumed_from_step")) {
         // From the beginning: whatever an earlier attempt (or an earlier start
         // in this file, after a scheduler's requeue) stored is dropped.
-        if (started_ || job_.checkpoint_step || reporter_.last_step() > 0) {
+        if (started_ || reporter_.last_step() > 0 ||
+            (job_.checkpoint_step && store_.checkpoint(job_.id))) {
             hub_.publish(
                 store_.discard_checkpoint(job_.id, "the run started again from the beginning"));
             reporter_.restart_numbering();

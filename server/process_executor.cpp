@@ -308,6 +308,12 @@ JobOutcome ProcessExecutor::attempt(const JobRecord& job, RunningJob& running,
             signal_group(child, stop == Stop::cancel ? SIGTERM : SIGUSR1);
             kill_at = clock::now() + grace;
         }
+        if (follower.end() && !kill_at) {
+            // Its last line is in: it should be gone soon. A child stuck in exit (OpenBLAS
+            // retrying a refused allocation under --child-memory-mb does) is killed after the
+            // grace.
+            kill_at = clock::now() + grace;
+        }
         if (kill_at && clock::now() >= *kill_at && !killed_by_us) {
             signal_group(child, SIGKILL);
             killed_by_us = true;
@@ -387,13 +393,17 @@ JobOutcome ProcessExecutor::attempt(const JobRecord& job, RunningJob& running,
                                       " of " + std::to_string(config.max_attempts) +
                                       " (--max-attempts)" + last_words);
         }
-        return JobOutcome::failed(what + " (a crash)" + last_words);
+        std::string hint;
+        if (config.child_memory_mb > 0 && tail.find("bad_alloc") != std::string::npos)
+            hint = " (out of memory: each child may use " + std::to_string(config.child_memory_mb) +
+                   " MiB, --child-memory-mb)";
+        return JobOutcome::failed(what + " (a crash)" + hint + last_words);
     }
     if (code == 127 && !follower.started())
         return JobOutcome::failed("the solver process could not be started (" + argv[0] + ")" +
                                   last_words);
     return JobOutcome::failed("the solver process exited with code " + std::to_string(code) +
-                              where + " without its end line" + last_words);
+                              " without its end line (" + where.substr(1) + ")" + last_words);
 }
 
 }  // namespace peridyn::server

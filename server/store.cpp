@@ -771,12 +771,14 @@ std::vector<StoredEvent> Store::list_events_after(std::int64_t seq, int limit) {
 
 // ---- results ----
 
-std::vector<CurveRow> Store::curve(std::int64_t job_id) {
+std::vector<CurveRow> Store::curve(std::int64_t job_id, std::int64_t after, std::int64_t limit) {
     auto db = lease();
     auto st = db->prepare(
         "SELECT idx, step, time_s, stage_index, broken_bonds, displacement_m, force_N "
-        "FROM curve_points WHERE job_id = ? ORDER BY idx");
+        "FROM curve_points WHERE job_id = ? AND idx > ? ORDER BY idx LIMIT ?");
     st.bind(1, job_id);
+    st.bind(2, after);
+    st.bind(3, limit);
     std::vector<CurveRow> out;
     while (st.step()) {
         CurveRow row;

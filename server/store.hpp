@@ -249,7 +249,8 @@ public:
     std::vector<StoredEvent> list_events_after(std::int64_t seq, int limit);
 
     // Results.
-    std::vector<CurveRow> curve(std::int64_t job_id);
+    // after: only points with a larger index (-1: from the first); limit: at most this many (< 0: all).
+    std::vector<CurveRow> curve(std::int64_t job_id, std::int64_t after = -1, std::int64_t limit = -1);
     std::vector<SnapshotInfo> snapshots(std::int64_t job_id);
     std::optional<std::vector<std::byte>> snapshot_blob(std::int64_t job_id, std::int64_t index,
                                                         SnapshotInfo* info = nullptr);

@@ -153,6 +153,11 @@ JobOutcome ThreadExecutor::run(const JobRecord& job, RunningJob& running, JobRep
             std::cerr << "peridynd: could not lower the solver thread's priority" << std::endl;
         niced = true;
     }
+    if (job.ranks > 1)  // submitted under another --executor, or a study member
+        return JobOutcome::failed(
+            "/parallel/ranks: the case asks for " + std::to_string(job.ranks) +
+            " ranks; the thread executor runs one (start peridynd with --executor process "
+            "and --max-ranks)");
     ReportingObserver observer(reporter, running);
     JobOutcome outcome;
     try {

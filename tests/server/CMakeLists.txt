@@ -14,10 +14,15 @@ add_executable(peridynd_tests
   test_checkpoint_resume.cpp
   test_load.cpp
   test_security.cpp
-  test_studies.cpp)
+  test_studies.cpp
+  test_process_executor.cpp
+  test_process_protocol.cpp
+  test_solver_priority.cpp
+  test_mpi_ranks.cpp
+  test_events_follower.cpp)
 target_link_libraries(peridynd_tests PRIVATE peridyn_server GTest::gtest_main SQLite::SQLite3)
 target_compile_definitions(peridynd_tests PRIVATE ${PERIDYN_TEST_DEFINES}
   PERIDYND="$<TARGET_FILE:peridynd>"
   PERIDYN_SERVER_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
-add_dependencies(peridynd_tests peridynd)
+add_dependencies(peridynd_tests peridynd peridyn)
 gtest_discover_tests(peridynd_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)

@@ -44,6 +44,7 @@ public:
     void kill9();
     bool running() const { return pid_ > 0; }
     unsigned short port() const { return port_; }
+    pid_t pid() const { return pid_; }
     std::string log() const;  // its stderr so far
 
 private:

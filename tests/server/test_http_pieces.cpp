@@ -7,6 +7,7 @@
 #include <regex>
 #include <set>
 
+#include "api_common.hpp"
 #include "openapi_routes.hpp"
 #include "router.hpp"
 #include "server.hpp"
@@ -107,4 +108,29 @@ TEST(OpenApi, DescribesExactlyTheRoutesTheServerServes) {
     for (const auto& r : served) EXPECT_TRUE(described.count(r)) << r << " is served but not in openapi.yaml";
     for (const auto& r : described) EXPECT_TRUE(served.count(r)) << r << " is in openapi.yaml but not served";
     EXPECT_GT(served.size(), 15u);
+}
+
+// The job JSON the server sends and openapi.yaml's Job schema name the same
+// fields, where it runs (Placement) included.
+TEST(OpenApi, DescribesEveryFieldOfAJobAndItsPlacement) {
+    JobRecord job;
+    job.id = 1;
+    job.state = "queued";
+    job.queue_position = 1;
+    auto sent = job_json(job);
+    auto check = [](const std::string& schema, const nlohmann::json& object) {
+        auto properties = peridyn::test::openapi_schema_properties(schema);
+        ASSERT_FALSE(properties.empty()) << "no " << schema << " schema in openapi.yaml";
+        std::set<std::string> described(properties.begin(), properties.end());
+        for (const auto& [key, value] : object.items())
+            EXPECT_TRUE(described.count(key)) << schema << "." << key << " is sent but not in openapi.yaml";
+        for (const auto& key : described) {
+            if (schema == "Placement" && key == "id") continue;  // in placement events only
+            EXPECT_TRUE(object.contains(key)) << schema << "." << key << " is in openapi.yaml but not sent";
+        }
+    };
+    check("Job", sent);
+    check("Placement", sent["placement"]);
+    EXPECT_EQ(sent["queue_position"], 1);
+    EXPECT_EQ(sent["placement"]["ranks"], 1);
 }

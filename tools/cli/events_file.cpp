@@ -123,8 +123,10 @@ void EventsFile::snapshot(const DamageSnapshot& s) {
     bytes.append(reinterpret_cast<const char*>(s.damage.data()), n * sizeof(float));
     bytes.append(reinterpret_cast<const char*>(s.displacement.data()),
                  s.displacement.size() * sizeof(float));
+    // Numbered: the solver may send two at one step (the last regular one and the final state).
     char name[64];
-    std::snprintf(name, sizeof name, "snapshots/%012lld.pdsnap", static_cast<long long>(s.step));
+    std::snprintf(name, sizeof name, "snapshots/%06lld_%012lld.pdsnap",
+                  static_cast<long long>(snapshots_++), static_cast<long long>(s.step));
     write_file(out_dir_ / name, bytes);
     line({{"event", "snapshot"},
           {"file", name},

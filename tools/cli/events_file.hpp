@@ -40,6 +40,7 @@ private:
     std::FILE* file_ = nullptr;
     std::string previous_checkpoint_, older_checkpoint_;
     std::int64_t last_snapshot_step_ = -1;
+    std::int64_t snapshots_ = 0;
 };
 
 }  // namespace peridyn::cli

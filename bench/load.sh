@@ -2,7 +2,8 @@
 # Load on a real peridynd: wrk against the read endpoints while two jobs run
 # and ~100 Server-Sent Events clients hold streams open, all on loopback.
 #
-#   bench/load.sh [--duration S] [--connections N] [--sse N] [--threads N]
+#   bench/load.sh [--duration S] [--connections N] [--sse N] [--threads N] [--idle S]
+#                 [--executor thread|process] [--server-args "..."]
 #
 # Starts peridynd on a free loopback port with a temporary store, creates a
 # token, submits two long jobs, then runs wrk for S seconds (default 20) with
@@ -11,6 +12,11 @@
 # each bounded by a timeout) follow the jobs' and the job list's streams.
 # Prints requests/s, latency percentiles, non-2xx responses and socket errors,
 # and how many event streams stayed open to the end; stops everything it started.
+# The jobs' throughput (solver steps/s from /metrics) is measured twice: for
+# --idle S seconds (default 10) before any client connects, and over the wrk
+# run; jobs_throughput_ratio is the second over the first.
+# --executor and --server-args go to peridynd as they are (omitted when not
+# given, so an older peridynd can be measured with the same harness).
 #
 # peridynd: $PERIDYND, else build-server/ or build/ of this checkout.
 # Installs wrk and curl (Debian packages) when missing.
@@ -20,13 +26,18 @@ duration=20
 connections=128
 sse_clients=100
 wrk_threads=2
+idle=10
+server_args=()
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --duration) duration="$2"; shift 2 ;;
         --connections) connections="$2"; shift 2 ;;
         --sse) sse_clients="$2"; shift 2 ;;
         --threads) wrk_threads="$2"; shift 2 ;;
-        -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+        --idle) idle="$2"; shift 2 ;;
+        --executor) server_args+=(--executor "$2"); shift 2 ;;
+        --server-args) read -r -a extra <<<"$2"; server_args+=("${extra[@]}"); shift 2 ;;
+        -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
         *) echo "load.sh: unknown argument $1" >&2; exit 2 ;;
     esac
 done
@@ -73,7 +84,7 @@ token="$("$peridynd" token add loadtest --db "$db" | tail -n 1)"
 
 # Two workers, one solver thread each: the jobs use the machine as a lab's would.
 "$peridynd" --listen 127.0.0.1:0 --db "$db" --workers 2 --threads 1 --max-connections 4096 \
-    --heartbeat 5 --progress-interval 0.25 --checkpoint-interval 5 \
+    --heartbeat 5 --progress-interval 0.25 --checkpoint-interval 5 ${server_args[@]+"${server_args[@]}"} \
     >"$work/stdout" 2>"$work/stderr" &
 server_pid=$!
 port=""
@@ -110,6 +121,33 @@ for _ in $(seq 1 300); do
 done
 sleep 2
 echo "peridynd on $base, jobs ${job_ids[*]} running ($running of 2)"
+
+# CPU seconds used so far by peridynd's threads that are not niced (I/O,
+# handlers, store; the thread executor's solver threads run niced).
+server_cpu() {
+    python3 - "$server_pid" <<'PY'
+import os, sys
+pid, total = sys.argv[1], 0
+for tid in os.listdir(f"/proc/{pid}/task"):
+    try:
+        fields = open(f"/proc/{pid}/task/{tid}/stat").read().rsplit(")", 1)[1].split()
+    except OSError:
+        continue
+    if int(fields[16]) == 0:  # field 19, nice
+        total += int(fields[11]) + int(fields[12])  # utime + stime
+print(f"{total / os.sysconf('SC_CLK_TCK'):.2f}")
+PY
+}
+
+# Solver steps completed so far, summed over the jobs (a counter of /metrics).
+steps_total() {
+    curl -sf "$base/metrics" | awk '$1 == "peridyn_steps_total" {print $2}'
+}
+t0=$(date +%s.%N); s0=$(steps_total)
+sleep "$idle"
+t1=$(date +%s.%N); s1=$(steps_total)
+idle_rate=$(python3 -c "print(f'{($s1 - $s0) / ($t1 - $t0):.1f}')")
+echo "idle: ${idle_rate} solver steps/s over ${idle}s, load average $(cut -d' ' -f1-3 /proc/loadavg)"
 
 # Event streams: half follow a job, half the job list; each ends on its own after the run.
 sse_timeout=$((duration + 8))
@@ -156,8 +194,14 @@ EOF
 sse_pids+=($!)
 
 echo "wrk: $connections connections, $wrk_threads threads, ${duration}s; $sse_clients SSE clients open"
-wrk -t "$wrk_threads" -c "$connections" -d "${duration}s" --timeout 5s --latency -s "$work/load.lua" "$base" \
+t2=$(date +%s.%N); s2=$(steps_total); c2=$(server_cpu)
+/usr/bin/time -f "wrk_cpu_s=%U+%S" -o "$work/wrk.time" \
+    wrk -t "$wrk_threads" -c "$connections" -d "${duration}s" --timeout 5s --latency -s "$work/load.lua" "$base" \
     | tee "$work/wrk.txt"
+
+t3=$(date +%s.%N); s3=$(steps_total); c3=$(server_cpu)
+loaded_rate=$(python3 -c "print(f'{($s3 - $s2) / ($t3 - $t2):.1f}')")
+ratio=$(python3 -c "print(f'{$loaded_rate / $idle_rate:.3f}' if $idle_rate > 0 else 'nan')")
 
 # Streams still open at the end, and streams that received events.
 open_streams=0
@@ -174,4 +218,7 @@ grep '^RESULT' "$work/wrk.txt" | sed 's/^RESULT //' | tr ' ' '\n' | sed 's/^/  /
 echo "  sse_open_at_end=$open_streams/$sse_clients sse_with_events=$fed/$sse_clients"
 echo "$health_probe" | tr ' ' '\n' | sed 's/^/  /'
 echo "  health_after=$health jobs=[$states]"
+wrk_cpu=$(sed -n 's/^wrk_cpu_s=\(.*\)+\(.*\)$/\1 \2/p' "$work/wrk.time" | awk '{printf "%.2f", $1 + $2}')
+echo "  cores_used_by_wrk=$(python3 -c "print(f'{$wrk_cpu / ($t3 - $t2):.2f}')") cores_used_by_server_threads=$(python3 -c "print(f'{($c3 - $c2) / ($t3 - $t2):.2f}')")"
+echo "  jobs_steps_per_s_idle=$idle_rate jobs_steps_per_s_loaded=$loaded_rate jobs_throughput_ratio=$ratio"
 echo "  machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -259,6 +259,14 @@ paths:
         in: query
         schema: {enum: [json, csv]}
         description: 'Default json; `Accept: text/csv` also selects CSV.'
+      - name: after
+        in: query
+        schema: {type: integer, minimum: -1}
+        description: Only the points with a larger index (a client following a run asks for what it has not seen).
+      - name: limit
+        in: query
+        schema: {type: integer, minimum: 1, maximum: 1000000}
+        description: At most this many points; `next_after` then says where the next page starts.
     get:
       summary: Force-displacement series of every observable, so far or final.
       responses:
@@ -763,6 +771,7 @@ components:
         state: {$ref: "#/components/schemas/JobState"}
         observables: {type: array, items: {type: string}}
         points: {type: array, items: {$ref: "#/components/schemas/CurvePoint"}}
+        next_after: {type: [integer, "null"], description: "With limit: the index to pass as after for the next page; null when this page holds the rest."}
     SnapshotInfo:
       type: object
       properties:

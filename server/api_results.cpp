@@ -83,7 +83,23 @@ void register_results_routes(Server& server) {
     router.add(http::verb::get, "/api/v1/jobs/{id}/curve", Access::user, [&](RequestContext& ctx) -> Reply {
         auto job = existing_job(server.store(), ctx);
         auto format = wanted_format(ctx, {{"json", "application/json"}, {"csv", "text/csv"}}, "json");
-        auto rows = store.curve(job.id);
+        // A client following a long run asks only for what it has not seen: ?after=INDEX&limit=N.
+        std::int64_t after = -1, limit = -1;
+        if (auto text = ctx.query_value("after")) {
+            auto value = parse_int64(*text);
+            if (!value || *value < -1)
+                throw ProblemError{http::status::bad_request, "bad after",
+                                   {{"after", "must be a point index (>= -1), got `" + *text + "`"}}};
+            after = *value;
+        }
+        if (auto text = ctx.query_value("limit")) {
+            auto value = parse_int64(*text);
+            if (!value || *value < 1 || *value > 1'000'000)
+                throw ProblemError{http::status::bad_request, "bad limit",
+                                   {{"limit", "must be an integer from 1 to 1000000, got `" + *text + "`"}}};
+            limit = *value;
+        }
+        auto rows = store.curve(job.id, after, limit);
         auto observables = observables_of(store.get_job_document(job.id).value_or("{}"));
         if (format == "csv") {
             std::vector<CurvePoint> points;
@@ -105,8 +121,12 @@ void register_results_routes(Server& server) {
                               {"displacement_m", r.point.displacement_m},
                               {"force_N", r.point.force_N}});
         }
-        return json_response(http::status::ok, {{"job_id", job.id}, {"state", job.state},
-                                                {"observables", names}, {"points", points}});
+        const bool more = limit > 0 && static_cast<std::int64_t>(rows.size()) == limit;
+        return json_response(http::status::ok, {{"job_id", job.id},
+                                                {"state", job.state},
+                                                {"observables", names},
+                                                {"points", points},
+                                                {"next_after", more ? json(rows.back().index) : json(nullptr)}});
     });
 
     router.add(http::verb::get, "/api/v1/jobs/{id}/summary", Access::user, [&](RequestContext& ctx) -> Reply {

@@ -184,6 +184,12 @@ async function startJobList() {
         state.jobs.delete(e.id);
         scheduleJobsRender();
       },
+      placement: (e) => {
+        const job = state.jobs.get(e.id);
+        if (!job) return;
+        job.placement = { ...(job.placement ?? {}), ...e };
+        scheduleJobsRender();
+      },
       progress: (e) => {
         const job = state.jobs.get(e.id);
         if (!job) return;
@@ -230,11 +236,28 @@ function mayCancel(job) {
   return !TERMINAL.has(job.state) && !job.cancel_requested && (job.owner === state.me?.name || state.me?.admin);
 }
 
+// Place in the queue (1: next to start), from the jobs this page knows: the API's
+// queue_position is exact when fetched, and goes stale as jobs ahead start.
+function queuePosition(job) {
+  return 1 + [...state.jobs.values()].filter((o) => o.state === 'queued' && o.id < job.id).length;
+}
+
+// Where a job runs: executor, ranks, the scheduler's id and state, the node.
+function placementText(p) {
+  if (!p || !p.executor) return '';
+  const parts = [`runs on ${p.executor}`];
+  if (p.ranks > 1) parts.push(`${p.ranks} MPI ranks`);
+  if (p.external_id) parts.push(p.executor === 'slurm' ? `Slurm job ${p.external_id}` : `pid ${p.external_id}`);
+  if (p.external_state) parts.push(p.external_state);
+  if (p.node) parts.push(`on ${p.node}`);
+  return parts.join(' · ');
+}
+
 function progressCell(job) {
   const f = job.state === 'succeeded' ? 1 : job.progress?.fraction ?? 0;
   let text;
   if (job.state === 'running') text = `${fmtPct(f)} · ETA ${fmtDuration(etaOf(job))}`;
-  else if (job.state === 'queued') text = job.attempt > 0 ? 'waiting to resume' : 'waiting for a worker';
+  else if (job.state === 'queued') text = `${job.attempt > 0 ? 'waiting to resume' : 'waiting for a worker'} · #${queuePosition(job)}`;
   else if (job.state === 'succeeded') text = 'done';
   else text = job.state;
   return `<div class="bar"><div class="bar-fill state-${job.state}" style="width:${(100 * f).toFixed(1)}%"></div><span class="bar-text">${escapeHtml(text)}</span></div>`;
@@ -676,6 +699,10 @@ class JobView {
           this.updateSnapshots();
         },
         message: (m) => this.addLog(m.message),
+        placement: (p) => {
+          this.job.placement = { ...(this.job.placement ?? {}), ...p };
+          this.renderHeader();
+        },
         deleted: () => {
           this.addLog('the job was deleted');
           $('job-meta').textContent = 'This job was deleted.';
@@ -767,6 +794,9 @@ class JobView {
     const parts = [`owner ${escapeHtml(j.owner)}`, `${fmtInt(j.particles)} particles`, `submitted ${fmtTime(j.created_at)}`];
     if (j.attempt > 1) parts.push(`attempt ${j.attempt}`);
     if (j.rerun_of) parts.push(`re-run of <a href="#job=${j.rerun_of}">job ${j.rerun_of}</a>`);
+    const where = placementText(j.placement);
+    if (where) parts.push(escapeHtml(where));
+    else if (j.placement?.ranks > 1) parts.push(`${j.placement.ranks} MPI ranks`);
     $('job-meta').innerHTML = parts.join(' · ');
     $('job-error').hidden = !j.error;
     $('job-error').textContent = j.error ? `Error: ${j.error}` : '';
@@ -783,8 +813,8 @@ class JobView {
     $('job-bar').className = `bar-fill state-${j.state}`;
     let text;
     if (j.state === 'queued') {
-      const ahead = [...state.jobs.values()].filter((o) => o.state === 'queued' && o.id < j.id).length;
-      text = `queued — waiting for a free worker${ahead ? ` (${ahead} queued ahead)` : ''}`;
+      const position = state.jobs.has(j.id) ? queuePosition(j) : j.queue_position ?? 1;
+      text = `queued — position ${position} in the queue, waiting for a free worker`;
     } else if (j.state === 'running') text = `${fmtPct(f)} done · ETA ${fmtDuration(p.eta_s)}`;
     else if (j.state === 'succeeded') text = `finished in ${fmtDuration(j.summary?.wall_s ?? p.elapsed_s)}`;
     else text = `${j.state} at ${fmtPct(f)}`;

@@ -150,7 +150,7 @@ idle_rate=$(python3 -c "print(f'{($s1 - $s0) / ($t1 - $t0):.1f}')")
 echo "idle: ${idle_rate} solver steps/s over ${idle}s, load average $(cut -d' ' -f1-3 /proc/loadavg)"
 
 # Event streams: half follow a job, half the job list; each ends on its own after the run.
-sse_timeout=$((duration + 8))
+sse_timeout=$((duration + 20))  # outlasts wrk and the samples around it on a loaded box
 for i in $(seq 1 "$sse_clients"); do
     if (( i % 2 )); then target="/api/v1/jobs/${job_ids[$(( (i / 2) % 2 ))]}/events"; else target="/api/v1/events"; fi
     timeout "$sse_timeout" curl -sN -H "$auth" -o "$work/sse-$i.txt" "$base$target" 2>/dev/null &

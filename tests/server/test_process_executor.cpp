@@ -131,6 +131,19 @@ TEST_F(ProcessExecutor, AJobRunsAsAChildAndStoresWhatTheThreadExecutorStores) {
     auto ref_snapshots = reference.get(job_path(ref_id) + "/snapshots").json();
     ASSERT_FALSE(curve["points"].empty()) << curve.dump();
     EXPECT_EQ(curve, ref_curve);
+    // The same curve in pages: ?after=INDEX&limit=N, next_after saying where the next starts.
+    json paged = json::array();
+    std::int64_t after = -1;
+    for (int pages = 0; pages < 1000; ++pages) {
+        auto page = alice().get(job_path(id) + "/curve?after=" + std::to_string(after) + "&limit=3").json();
+        for (const auto& p : page["points"]) paged.push_back(p);
+        if (page["next_after"].is_null()) break;
+        EXPECT_EQ(page["points"].size(), 3u);
+        after = page["next_after"].get<std::int64_t>();
+    }
+    EXPECT_EQ(paged, curve["points"]);
+    EXPECT_EQ(alice().get(job_path(id) + "/curve?limit=0").status, 400);
+    EXPECT_EQ(alice().get(job_path(id) + "/curve?after=x").status, 400);
     EXPECT_EQ(snapshots["items"].size(), ref_snapshots["items"].size())
         << snapshots.dump() << ref_snapshots.dump();
     for (std::size_t k = 0; k < snapshots["items"].size() && k < ref_snapshots["items"].size();

@@ -259,6 +259,14 @@ paths:
         in: query
         schema: {enum: [json, csv]}
         description: 'Default json; `Accept: text/csv` also selects CSV.'
+      - name: after
+        in: query
+        schema: {type: integer, minimum: -1}
+        description: Only the points with a larger index (a client following a run asks for what it has not seen).
+      - name: limit
+        in: query
+        schema: {type: integer, minimum: 1, maximum: 1000000}
+        description: At most this many points; `next_after` then says where the next page starts.
     get:
       summary: Force-displacement series of every observable, so far or final.
       responses:
@@ -657,6 +665,8 @@ components:
         queued: {type: integer}
         running: {type: integer}
         workers: {type: integer}
+        executor: {enum: [thread, process, slurm], description: "Where this server runs jobs (--executor)."}
+        max_ranks: {type: integer, minimum: 1, description: "The most MPI ranks a job may ask for (/parallel/ranks); more is a 422."}
     JobState: {enum: [queued, running, succeeded, failed, cancelled]}
     Progress:
       type: object
@@ -698,7 +708,20 @@ components:
         checkpoint_step: {type: [integer, "null"], description: Step of the job's stored checkpoint (taken every --checkpoint-interval seconds while it runs; dropped when it finishes).}
         checkpoint_at: {type: [string, "null"], format: date-time}
         resumed_from_step: {type: [integer, "null"], description: This attempt continued from the checkpoint at this step after a restart; null when it ran from the start.}
+        placement: {$ref: "#/components/schemas/Placement"}
+        queue_position: {type: [integer, "null"], minimum: 1, description: "Place in the queue while queued (1: the next job a worker takes); null otherwise."}
         links: {type: object, additionalProperties: {type: string}}
+    Placement:
+      type: object
+      description: Where the job runs (its latest attempt); also sent as a `placement` event on the job's stream and the job list when it changes.
+      required: [executor, ranks, external_id, external_state, node]
+      properties:
+        id: {type: integer, description: The job (in placement events).}
+        executor: {type: [string, "null"], enum: [thread, process, slurm, null], description: "The back end of the latest attempt; null before the first start."}
+        ranks: {type: integer, minimum: 1, description: "MPI ranks the case asks for (/parallel/ranks)."}
+        external_id: {type: [string, "null"], description: "process: the child's process id; slurm: the Slurm job id."}
+        external_state: {type: [string, "null"], description: "slurm: the scheduler's state (PENDING, RUNNING, ...)."}
+        node: {type: [string, "null"], description: "The host (process) or node (slurm) the job runs on."}
     JobStateEvent:
       type: object
       properties:
@@ -748,6 +771,7 @@ components:
         state: {$ref: "#/components/schemas/JobState"}
         observables: {type: array, items: {type: string}}
         points: {type: array, items: {$ref: "#/components/schemas/CurvePoint"}}
+        next_after: {type: [integer, "null"], description: "With limit: the index to pass as after for the next page; null when this page holds the rest."}
     SnapshotInfo:
       type: object
       properties:

@@ -905,8 +905,8 @@ RunSummary Simulation::run(RunObserver& observer) {
     return summary;
 }
 
-std::int64_t Simulation::particle_count() const { return impl_->state.body.size(); }
-std::int64_t Simulation::bond_count() const { return impl_->state.bonds.bond_count(); }
+std::int64_t Simulation::particle_count() const { return impl_->state.domain.global_particles; }
+std::int64_t Simulation::bond_count() const { return impl_->state.global_bonds; }
 ParticleState Simulation::state() const { return impl_->state.particle_state(); }
 const std::vector<CurvePoint>& Simulation::curve() const { return impl_->state.curve; }
 Energies Simulation::energies() const { return impl_->state.energies(); }

@@ -41,7 +41,7 @@ def main():
     check(rc == 0, f"uninterrupted 2-rank run, exit {rc}")
 
     out = os.path.join(work, "stopped")
-    p = subprocess.Popen(mpi + ["-np", "2", a.peridyn, "run", path, "--out", out, "--quiet", "--checkpoint-every", "0.5"],
+    p = subprocess.Popen(mpi + ["-np", "2", a.peridyn, "run", path, "--out", out, "--quiet", "--checkpoint-interval", "0.5"],
                          env=env)
     manifest = os.path.join(out, "checkpoint", "manifest.json")
     deadline = time.time() + 300
@@ -61,7 +61,7 @@ def main():
     check(p.returncode != 0, f"run killed after the checkpoint of step {step} (exit {p.returncode})")
     check(not os.path.exists(os.path.join(out, "summary.json")), "the killed run wrote no summary")
 
-    rc = subprocess.call(mpi + ["-np", "2", a.peridyn, "run", path, "--out", out, "--quiet", "--resume"], env=env)
+    rc = subprocess.call(mpi + ["-np", "2", a.peridyn, "run", path, "--out", out, "--quiet", "--resume", os.path.join(out, "checkpoint")], env=env)
     check(rc == 0, f"resumed on 2 ranks, exit {rc}")
     if rc == 0 and os.path.exists(os.path.join(ref, "curve.csv")):
         for f in ("curve.csv", "particles.csv"):
@@ -70,7 +70,7 @@ def main():
         s = json.load(open(os.path.join(out, "summary.json")))
         check(s.get("ranks") == 2, f"summary ranks {s.get('ranks')}")
 
-    r4 = subprocess.run(mpi + ["-np", "4", a.peridyn, "run", path, "--out", out, "--quiet", "--resume"], env=env,
+    r4 = subprocess.run(mpi + ["-np", "4", a.peridyn, "run", path, "--out", out, "--quiet", "--resume", os.path.join(out, "checkpoint")], env=env,
                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     check(r4.returncode != 0 and "written on 2 ranks" in r4.stdout,
           f"resume on 4 ranks refused (exit {r4.returncode}): {r4.stdout.strip().splitlines()[:1]}")

@@ -131,9 +131,18 @@ def main():
     study_path = os.path.join(work, "scb-mode1-coarse.json")
     json.dump(study, open(study_path, "w"))
 
+    # lps with the energy surface correction: its per-particle factors come from whole
+    # families, so a ghost's must equal its owner's.
+    lps_sc = json.load(open(os.path.join(valid, "box-lps-explicit.json")))
+    lps_sc["discretization"]["surface_correction"] = "energy"
+    lps_sc["name"] = "box-lps-surface-corrected"
+    lps_sc_path = os.path.join(work, "box-lps-surface-corrected.json")
+    json.dump(lps_sc, open(lps_sc_path, "w"))
+
     cases = [
         ("box-lattice-explicit", os.path.join(valid, "box-lattice-explicit.json"), "fracture"),
         ("box-lps-explicit", os.path.join(valid, "box-lps-explicit.json"), "fracture"),
+        ("box-lps-surface-corrected", lps_sc_path, "fracture"),
         ("cylinder-y-direct-force-drop", os.path.join(valid, "cylinder-y-direct-force-drop.json"), "elastic"),
         ("scb-precrack-layers", os.path.join(valid, "scb-precrack-layers.json"), "fracture"),
         ("cylinder-x-energy-adr", os.path.join(valid, "cylinder-x-energy-adr.json"), "adr"),

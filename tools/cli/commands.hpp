@@ -22,10 +22,15 @@ struct RunCommandOptions {
     int threads = 0;
     bool quiet = false;
     std::int64_t max_particles = 5'000'000;
-    double checkpoint_every_s = 0;  // > 0: checkpoints in OUT/checkpoint about this often
-    bool resume = false;            // continue from OUT/checkpoint
     std::string solver;  // "explicit", "adr" or "implicit": that solver with its defaults; empty:
                          // the case's
+    // For a job service (docs/executors.md): the line protocol's file.
+    std::string events_path;
+    // > 0: a checkpoint about this often, s. One rank with --events: OUT/checkpoint_<step>.pdckpt,
+    // named by an events line; otherwise OUT/checkpoint/, one part per rank and manifest.json.
+    double checkpoint_interval_s = 0;
+    // A checkpoint file (.pdckpt) or a checkpoint folder (manifest.json and its parts) to continue from.
+    std::string resume_path;
 };
 int run_command(const RunCommandOptions& o);
 

@@ -28,20 +28,25 @@ int main(int argc, char** argv) {
     run->add_option("--threads", ro.threads, "OpenMP threads (0: all cores)")
         ->capture_default_str();
     run->add_flag("--quiet", ro.quiet, "No progress output");
-    run->add_option(
-           "--checkpoint-every", ro.checkpoint_every_s,
-           "Write a checkpoint to OUT/checkpoint about every this many seconds (one part per "
-           "rank and a manifest)")
-        ->check(CLI::PositiveNumber);
-    run->add_flag(
-        "--resume", ro.resume,
-        "Continue from the checkpoint in OUT/checkpoint (on the rank count that wrote it)");
     run->add_option("--solver", ro.solver,
                     "Run with this solver and its defaults instead of the case's solver block "
                     "(kept when the case already uses that solver)")
         ->check(CLI::IsMember({"explicit", "adr", "implicit"}));
     run->add_option("--max-particles", ro.max_particles, "Reject cases with more particles")
         ->capture_default_str();
+    run->add_option(
+        "--events", ro.events_path,
+        "Append the run's events (progress, curve points, snapshots, checkpoints, the end) "
+        "to this file, one JSON line each, for a job service to follow (docs/executors.md)");
+    run->add_option("--checkpoint-interval", ro.checkpoint_interval_s,
+                    "Write a checkpoint about this often, s (0: none): with --events on one rank "
+                    "OUT/checkpoint_<step>.pdckpt, else OUT/checkpoint/ (one part per rank and "
+                    "manifest.json)")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    run->add_option("--resume", ro.resume_path,
+                    "Continue from this checkpoint: a .pdckpt file, or a checkpoint folder "
+                    "(OUT/checkpoint) on the rank count that wrote it (same case)");
 
     ReproduceOptions po;
     po.study.cases_dir = PERIDYN_DEFAULT_CASES_DIR;

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "commands.hpp"
+#include "events_file.hpp"
 #include "peridyn/case.hpp"
 #include "peridyn/output.hpp"
 #include "peridyn/ranks.hpp"
@@ -17,25 +18,46 @@ namespace peridyn::cli {
 
 namespace {
 
+// SIGINT, SIGTERM: stop at the next step boundary (cancelled). SIGUSR1: the
+// same, after a final checkpoint when one is cheap (a job service stopping for
+// a restart; with --events only). On several ranks the stop is agreed at rank 0's
+// next check (Simulation::run asks every rank).
 volatile std::sig_atomic_t interrupted = 0;
-extern "C" void on_sigint(int) { interrupted = 1; }
+volatile std::sig_atomic_t stop_for_restart = 0;
+extern "C" void on_stop_signal(int) { interrupted = 1; }
+extern "C" void on_restart_signal(int) {
+    stop_for_restart = 1;
+    interrupted = 1;
+}
 
-// Writes damage snapshots as numbered VTU files plus a .pvd collection (on
-// several ranks, rank 0 does, from the gathered state; the others write nothing).
+// Writes damage snapshots as numbered VTU files plus a .pvd collection, and
+// checkpoints (on several ranks, rank 0 writes the files from the gathered
+// state and the events; the others write their checkpoint parts only).
 class CliObserver : public RunObserver {
 public:
-    CliObserver(const std::filesystem::path& dir, bool quiet, bool writer)
-        : dir_(dir), bar_(stderr, quiet || !writer), writer_(writer) {}
+    CliObserver(const std::filesystem::path& dir, bool quiet, bool writer, EventsFile* events)
+        : dir_(dir), bar_(stderr, quiet || !writer), writer_(writer), events_(events) {}
 
-    void on_body_ready(const ParticleState& s) override { x_ = s.x, y_ = s.y, z_ = s.z; }
-    void on_progress(const Progress& p) override { bar_.update(p); }
+    void on_body_ready(const ParticleState& s) override {
+        x_ = s.x, y_ = s.y, z_ = s.z;
+        if (events_) events_->body(s);
+    }
+    void on_progress(const Progress& p) override {
+        bar_.update(p);
+        if (events_) events_->progress(p);
+    }
+    void on_curve_point(const CurvePoint& p) override {
+        if (events_) events_->curve_point(p);
+    }
     void on_message(const std::string& m) override {
         if (!writer_) return;
         bar_.finish();
         std::fprintf(stderr, "warning: %s\n", m.c_str());
+        if (events_) events_->message(m);
     }
     void on_snapshot(const DamageSnapshot& s) override {
         if (!writer_) return;
+        if (events_ && events_->last_snapshot_step() != s.step) events_->snapshot(s);
         if (!series_.empty() && series_.back().step == s.step)
             return;  // final state already written
         char name[64];
@@ -46,9 +68,15 @@ public:
     }
     bool cancel_requested() override { return interrupted != 0; }
 
-    // OUT/checkpoint/: one part per rank (step-K.rank-R.bin), then manifest.json naming
-    // them, written by rank 0 once every rank has written its part.
+    // One rank with --events: the events file writes it and names it in a line, for
+    // the job service to keep. Otherwise OUT/checkpoint/: one part per rank
+    // (step-K.rank-R.bin), then manifest.json naming them, written by rank 0 once
+    // every rank has written its part.
     void on_checkpoint(const Checkpoint& cp) override {
+        if (events_ && rank_count() == 1) {
+            events_->checkpoint(cp);
+            return;
+        }
         if (checkpoint_failed_) return;
         const auto folder = dir_ / "checkpoint";
         const std::string part =
@@ -105,11 +133,44 @@ private:
     std::filesystem::path dir_;
     ProgressBar bar_;
     bool writer_;
+    EventsFile* events_;
     bool checkpoint_failed_ = false;
     std::string previous_part_;
     std::vector<double> x_, y_, z_;
     std::vector<Entry> series_;
 };
+
+// The checkpoint --resume names: a .pdckpt file (one rank), or a checkpoint folder's
+// part for this rank, on the rank count that wrote it. Throws std::runtime_error.
+Checkpoint read_resume_checkpoint(const std::filesystem::path& path) {
+    if (!std::filesystem::is_directory(path)) {
+        std::ifstream in(path, std::ios::binary);
+        if (!in) throw std::runtime_error("cannot open " + path.string());
+        if (rank_count() > 1)
+            throw std::runtime_error(path.string() +
+                                     " is a one-rank checkpoint; on several ranks pass the "
+                                     "checkpoint folder (OUT/checkpoint)");
+        return Checkpoint::read(in);
+    }
+    std::ifstream in(path / "manifest.json");
+    if (!in) throw std::runtime_error("no checkpoint manifest " + (path / "manifest.json").string());
+    const auto m = nlohmann::json::parse(in);
+    const int ranks = m.at("ranks").get<int>();
+    if (ranks != rank_count())
+        throw std::runtime_error("the checkpoint in " + path.string() + " was written on " +
+                                 std::to_string(ranks) + " ranks; resume it on " +
+                                 std::to_string(ranks) + " (this run has " +
+                                 std::to_string(rank_count()) + ")");
+    const auto name = m.at("parts").at(rank_index()).get<std::string>();
+    std::ifstream part(path / name, std::ios::binary);
+    if (!part) throw std::runtime_error("missing checkpoint part " + (path / name).string());
+    Checkpoint cp = Checkpoint::read(part);
+    if (cp.step != m.at("step").get<std::int64_t>())
+        throw std::runtime_error("checkpoint part of step " + std::to_string(cp.step) +
+                                 ", manifest step " +
+                                 std::to_string(m.at("step").get<std::int64_t>()));
+    return cp;
+}
 
 }  // namespace
 
@@ -158,51 +219,51 @@ int run_command(const RunCommandOptions& o) {
                          c.solver.increment);
     }
 
-    std::signal(SIGINT, on_sigint);
-    std::unique_ptr<Simulation> sim;
+    std::signal(SIGINT, on_stop_signal);
+    std::signal(SIGTERM, on_stop_signal);
+    std::signal(SIGUSR1, on_restart_signal);
+    std::unique_ptr<EventsFile> events;
+    std::string events_error;
+    if (root && !o.events_path.empty()) {
+        try {
+            events = std::make_unique<EventsFile>(o.events_path, dir);
+        } catch (const std::exception& e) {
+            events_error = e.what();
+        }
+    }
+    if (any_rank(!events_error.empty())) {
+        if (root) std::fprintf(stderr, "--events: %s\n", events_error.c_str());
+        return io_error;
+    }
     RunOptions options{o.threads, 0.2};
-    options.checkpoint_interval_s = o.checkpoint_every_s;
-    if (o.resume) {
-        // The parts of the last checkpoint in OUT/checkpoint, on the rank count that wrote them.
-        const auto folder = dir / "checkpoint";
+    options.checkpoint_interval_s = o.checkpoint_interval_s;
+    std::unique_ptr<Simulation> sim;
+    std::int64_t resumed_from = -1;
+    if (!o.resume_path.empty()) {
         std::string why;
         Checkpoint cp;
         try {
-            std::ifstream in(folder / "manifest.json");
-            if (!in)
-                throw std::runtime_error("no checkpoint manifest " +
-                                         (folder / "manifest.json").string());
-            const auto m = nlohmann::json::parse(in);
-            const int ranks = m.at("ranks").get<int>();
-            if (ranks != rank_count())
-                throw std::runtime_error("the checkpoint in " + folder.string() +
-                                         " was written on " + std::to_string(ranks) +
-                                         " ranks; resume it on " + std::to_string(ranks) +
-                                         " (this run has " + std::to_string(rank_count()) + ")");
-            const auto name = m.at("parts").at(rank_index()).get<std::string>();
-            std::ifstream part(folder / name, std::ios::binary);
-            if (!part)
-                throw std::runtime_error("missing checkpoint part " + (folder / name).string());
-            cp = Checkpoint::read(part);
-            if (cp.step != m.at("step").get<std::int64_t>())
-                throw std::runtime_error("checkpoint part of step " + std::to_string(cp.step) +
-                                         ", manifest step " +
-                                         std::to_string(m.at("step").get<std::int64_t>()));
+            cp = read_resume_checkpoint(o.resume_path);
         } catch (const std::exception& e) {
             why = e.what();
         }
         if (any_rank(!why.empty())) {
             if (!why.empty()) std::fprintf(stderr, "--resume: %s\n", why.c_str());
+            if (events) events->message("the checkpoint could not be used (" + why + ")");
             return io_error;
         }
         try {
             sim = std::make_unique<Simulation>(c, options, cp);
         } catch (const std::exception& e) {
-            std::fprintf(stderr, "--resume: %s\n", e.what());
+            // A checkpoint that belongs to another body.
+            std::fprintf(stderr, "--resume %s: %s\n", o.resume_path.c_str(), e.what());
+            if (events)
+                events->message("the checkpoint could not be used (" + std::string(e.what()) + ")");
             if (rank_count() > 1)
                 abort_all_ranks(invalid_case);  // a part that does not fit one rank's body
             return invalid_case;
         }
+        resumed_from = cp.step;
         if (!quiet) std::fprintf(stderr, "resumed at step %lld\n", static_cast<long long>(cp.step));
     } else {
         try {
@@ -213,7 +274,8 @@ int run_command(const RunCommandOptions& o) {
             return invalid_case;
         }
     }
-    CliObserver observer(dir, o.quiet, root);
+    if (events) events->start(sim->particle_count(), sim->bond_count(), resumed_from);
+    CliObserver observer(dir, o.quiet, root, events.get());
     RunSummary summary;
     ParticleState final_state;
     try {
@@ -222,11 +284,43 @@ int run_command(const RunCommandOptions& o) {
     } catch (const std::exception& e) {
         // One rank failing alone would leave the others waiting in a collective.
         std::fprintf(stderr, "rank %d: %s\n", rank_index(), e.what());
-        abort_all_ranks(run_failed);
+        if (rank_count() > 1) abort_all_ranks(run_failed);
+        if (events) {
+            nlohmann::json j = {{"status", "failed"}, {"error", e.what()}, {"case", c.name}};
+            events->end(j);
+        }
+        return run_failed;
     }
     observer.finish();
     observer.write_collection();
     if (!root) return summary.status == RunSummary::Status::succeeded ? ok : run_failed;
+
+    if (events) {
+        if (summary.status == RunSummary::Status::cancelled && stop_for_restart) {
+            // The cost of the last checkpoint tells whether a final one is cheap; on
+            // several ranks the parts are each rank's, so none is written here.
+            const std::int64_t bytes = 48 * sim->particle_count() + 4 * sim->bond_count();
+            if (rank_count() == 1 && o.checkpoint_interval_s > 0 && bytes < 256LL * 1024 * 1024)
+                events->checkpoint(sim->checkpoint());
+        } else if (events->last_snapshot_step() != summary.steps) {
+            // The final state as a snapshot, unless the solver just sent it.
+            const auto& s = final_state;
+            DamageSnapshot last;
+            last.step = summary.steps;
+            last.stage_index = std::max(0, static_cast<int>(c.stages.size()) - 1);
+            if (!sim->curve().empty()) last.time_s = sim->curve().back().time_s;
+            const std::size_t n = s.x.size();
+            last.damage.resize(n);
+            last.displacement.resize(3 * n);
+            for (std::size_t i = 0; i < n; ++i) {
+                last.damage[i] = i < s.damage.size() ? static_cast<float>(s.damage[i]) : 0.0f;
+                last.displacement[3 * i] = i < s.ux.size() ? static_cast<float>(s.ux[i]) : 0.0f;
+                last.displacement[3 * i + 1] = i < s.uy.size() ? static_cast<float>(s.uy[i]) : 0.0f;
+                last.displacement[3 * i + 2] = i < s.uz.size() ? static_cast<float>(s.uz[i]) : 0.0f;
+            }
+            if (n > 0) events->snapshot(last);
+        }
+    }
 
     {
         std::ofstream out(dir / "curve.csv");
@@ -246,6 +340,7 @@ int run_command(const RunCommandOptions& o) {
             return io_error;
         }
     }
+    if (events) events->end(j);
     if (!quiet) {
         if (summary.solver == "implicit")
             std::fprintf(stderr,

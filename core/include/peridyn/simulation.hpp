@@ -128,6 +128,7 @@ public:
     RunSummary run(RunObserver& observer);
     Checkpoint checkpoint() const;
 
+    // The whole body's, over every rank.
     std::int64_t particle_count() const;
     std::int64_t bond_count() const;
     ParticleState state() const;

@@ -27,6 +27,10 @@ add_library(peridyn_server STATIC
   study_service.cpp
   metrics.cpp
   static_files.cpp
+  slurm_answers.cpp
+  slurm_commands.cpp
+  slurm_config.cpp
+  slurm_script.cpp
   server.cpp)
 target_include_directories(peridyn_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(peridyn_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW

@@ -21,3 +21,11 @@ target_compile_definitions(peridynd_tests PRIVATE ${PERIDYN_TEST_DEFINES}
   PERIDYN_SERVER_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(peridynd_tests peridynd)
 gtest_discover_tests(peridynd_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+
+# The slurm executor: the Slurm commands' answers and the sbatch submission
+# (unit tests), and jobs run through a real one-node cluster (tests/slurm/cluster.sh).
+add_executable(peridynd_slurm_tests test_slurm_answers.cpp)
+target_link_libraries(peridynd_slurm_tests PRIVATE peridyn_server GTest::gtest_main)
+target_compile_definitions(peridynd_slurm_tests PRIVATE ${PERIDYN_TEST_DEFINES}
+  PERIDYN_SLURM_ANSWERS="${CMAKE_SOURCE_DIR}/tests/slurm/answers")
+gtest_discover_tests(peridynd_slurm_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

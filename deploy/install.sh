@@ -4,9 +4,11 @@
 #   PREFIX/share/peridyn/web                      web/ with node_modules/uplot/dist only
 #   /etc/systemd/system/peridynd.service          deploy/peridynd.service (paths set to PREFIX)
 #   /etc/nginx/sites-available/peridyn.conf       with --nginx (enabled, nginx -t, reload)
+#   /etc/systemd/system/peridynd.service.d/slurm.conf   with --slurm: deploy/slurm/slurm.conf, jobs
+#                                                 handed to a Slurm cluster (docs/slurm.md; edit it first)
 # then enables and starts (or restarts) peridynd.
 #
-#   deploy/install.sh [--prefix /usr/local] [--build-dir build] [--nginx] [--no-start] [--dry-run]
+#   deploy/install.sh [--prefix /usr/local] [--build-dir build] [--nginx] [--slurm] [--no-start] [--dry-run]
 #
 # Build first: tools/bootstrap.sh build, and (cd web && npm ci) for uPlot and web/presets/.
 set -euo pipefail
@@ -15,11 +17,12 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 prefix=/usr/local
 build_dir="$here/build"
 with_nginx=0
+with_slurm=0
 start=1
 dry_run=0
 unit_dir=/etc/systemd/system
 
-usage() { sed -n '2,11p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
 while (($#)); do
   case "$1" in
@@ -28,6 +31,7 @@ while (($#)); do
     --build-dir) build_dir="${2:?--build-dir needs a folder}"; shift 2 ;;
     --build-dir=*) build_dir="${1#*=}"; shift ;;
     --nginx) with_nginx=1; shift ;;
+    --slurm) with_slurm=1; shift ;;
     --no-start) start=0; shift ;;
     --dry-run|-n) dry_run=1; shift ;;
     -h|--help) usage; exit 0 ;;
@@ -46,6 +50,7 @@ peridynd_src="$build_dir/server/peridynd"
 cli_src="$build_dir/tools/cli/peridyn"
 unit_src="$here/deploy/peridynd.service"
 site_src="$here/deploy/nginx/peridyn.conf"
+slurm_src="$here/deploy/slurm/slurm.conf"
 
 # Everything the real run needs is checked in a dry run too.
 missing=0
@@ -57,6 +62,7 @@ for f in "$here/web/index.html" "$here/web/node_modules/uplot/dist/uPlot.esm.js"
 done
 [[ -f "$unit_src" ]] || { echo "install.sh: missing $unit_src" >&2; missing=1; }
 ((with_nginx == 0)) || [[ -f "$site_src" ]] || { echo "install.sh: missing $site_src" >&2; missing=1; }
+((with_slurm == 0)) || [[ -f "$slurm_src" ]] || { echo "install.sh: missing $slurm_src" >&2; missing=1; }
 ((missing == 0)) || exit 66
 
 if ((dry_run == 0)) && [[ $(id -u) -ne 0 ]]; then
@@ -100,6 +106,14 @@ run mv "$web_dir.new" "$web_dir"
 unit_text="$(sed -e "s|/usr/local/bin/|$bin_dir/|g" -e "s|/usr/local/share/peridyn/|$prefix/share/peridyn/|g" "$unit_src")"
 echo "+ write $unit_dir/peridynd.service (from deploy/peridynd.service, prefix $prefix)"
 ((dry_run)) || { install -d -m 0755 "$unit_dir"; printf '%s\n' "$unit_text" > "$unit_dir/peridynd.service"; chmod 0644 "$unit_dir/peridynd.service"; }
+
+if ((with_slurm)); then
+  # The Slurm drop-in: a real user, the shared job folder (docs/slurm.md).
+  dropin_text="$(sed -e "s|/usr/local/bin/|$bin_dir/|g" -e "s|/usr/local/share/peridyn/|$prefix/share/peridyn/|g" "$slurm_src")"
+  echo "+ write $unit_dir/peridynd.service.d/slurm.conf (from deploy/slurm/slurm.conf, prefix $prefix)"
+  ((dry_run)) || { install -d -m 0755 "$unit_dir/peridynd.service.d"; printf '%s\n' "$dropin_text" > "$unit_dir/peridynd.service.d/slurm.conf"; chmod 0644 "$unit_dir/peridynd.service.d/slurm.conf"; }
+  echo "note: edit the lines marked EDIT in $unit_dir/peridynd.service.d/slurm.conf (partition, shared folder, peridyn on the nodes)"
+fi
 
 if ((with_nginx)); then
   if [[ -d /etc/nginx/sites-available ]] || ((dry_run)); then

@@ -35,6 +35,7 @@ add_library(peridyn_server STATIC
   slurm_answers.cpp
   slurm_commands.cpp
   slurm_config.cpp
+  slurm_executor.cpp
   slurm_script.cpp
   server.cpp)
 target_include_directories(peridyn_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

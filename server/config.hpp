@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <string>
 
+#include "slurm_config.hpp"
+
 namespace peridyn::server {
 
 struct ServerConfig {
@@ -46,6 +48,7 @@ struct ServerConfig {
     double kill_grace_s = 10;         // after SIGTERM (cancel) or SIGUSR1 (shutdown), then SIGKILL
     int solver_nice = 10;  // solver threads and children run this much nicer than the server
     std::int64_t child_memory_mb = 0;  // RLIMIT_AS of each child (per rank), 0: none
+    SlurmConfig slurm;                 // --executor slurm (docs/slurm.md)
 };
 
 // Flags give seconds as decimals; timers want the clock's duration.

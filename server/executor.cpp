@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "process_executor.hpp"
+#include "slurm_executor.hpp"
 #include "thread_executor.hpp"
 
 namespace peridyn::server {
@@ -17,7 +18,8 @@ std::unique_ptr<Executor> make_executor(const ExecutorServices& services) {
         return std::make_unique<ThreadExecutor>(services);
     }
     if (name == "process") return std::make_unique<ProcessExecutor>(services);
-    throw std::invalid_argument("--executor " + name + ": this peridynd knows thread and process");
+    if (name == "slurm") return std::make_unique<SlurmExecutor>(services);
+    throw std::invalid_argument("--executor " + name + ": this peridynd knows thread, process and slurm");
 }
 
 std::filesystem::path job_folder(const ServerConfig& config, std::int64_t job_id) {

@@ -92,9 +92,9 @@ int main(int argc, char** argv) {
     app.add_option("--executor", config.executor,
                    "where jobs run: thread (inside peridynd), process (a child peridyn run each, "
                    "under mpirun "
-                   "for more than one rank)")
+                   "for more than one rank), slurm (an sbatch job each, docs/slurm.md)")
         ->capture_default_str()
-        ->check(CLI::IsMember({"thread", "process"}));
+        ->check(CLI::IsMember({"thread", "process", "slurm"}));
     app.add_option("--peridyn", config.peridyn_path,
                    "the peridyn a child runs (default: next to peridynd, then PATH)");
     app.add_option("--max-ranks", config.max_ranks,
@@ -120,6 +120,8 @@ int main(int argc, char** argv) {
                    "address-space limit of each child process (each rank), MiB; 0: none")
         ->capture_default_str()
         ->check(CLI::NonNegativeNumber);
+
+    add_slurm_options(app, config.slurm);
 
     auto* token = app.add_subcommand("token", "manage users' bearer tokens");
     token->require_subcommand(1);

@@ -24,8 +24,18 @@ gtest_discover_tests(peridynd_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
 
 # The slurm executor: the Slurm commands' answers and the sbatch submission
 # (unit tests), and jobs run through a real one-node cluster (tests/slurm/cluster.sh).
-add_executable(peridynd_slurm_tests test_slurm_answers.cpp)
+add_executable(peridynd_slurm_tests
+  server_process.cpp
+  http_client.cpp
+  test_slurm_answers.cpp
+  test_slurm_jobs.cpp)
 target_link_libraries(peridynd_slurm_tests PRIVATE peridyn_server GTest::gtest_main)
 target_compile_definitions(peridynd_slurm_tests PRIVATE ${PERIDYN_TEST_DEFINES}
-  PERIDYN_SLURM_ANSWERS="${CMAKE_SOURCE_DIR}/tests/slurm/answers")
-gtest_discover_tests(peridynd_slurm_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  PERIDYND="$<TARGET_FILE:peridynd>"
+  PERIDYN_SERVER_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  PERIDYN_SLURM_ANSWERS="${CMAKE_SOURCE_DIR}/tests/slurm/answers"
+  PERIDYN_SLURM_CLUSTER="${CMAKE_SOURCE_DIR}/tests/slurm/cluster.sh")
+add_dependencies(peridynd_slurm_tests peridynd peridyn)
+# The live tests share the machine's one test cluster lock with tests/slurm's check.
+gtest_discover_tests(peridynd_slurm_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT 600 RESOURCE_LOCK slurm_cluster)

@@ -1,0 +1,270 @@
+// Jobs through a real Slurm: the suite starts a one-node cluster on loopback
+// (tests/slurm/cluster.sh: munged, slurmctld, slurmd as root, proctrack/linuxproc,
+// task/none, select/cons_tres), a peridynd with --executor slurm in front of it,
+// and submits, follows, cancels and requeues jobs; at the end it stops the
+// daemons it started, by pid. It skips, saying why, only where Slurm cannot
+// start (not root, slurm-wlm or munge missing).
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "live_server.hpp"
+
+using namespace peridyn::test;
+using nlohmann::json;
+
+namespace {
+
+// Runs a shell command; its exit code and what it printed (stdout and stderr).
+int shell(const std::string& command, std::string* output = nullptr) {
+    std::string text;
+    FILE* p = popen((command + " 2>&1").c_str(), "r");
+    if (!p) return -1;
+    char buffer[512];
+    while (std::fgets(buffer, sizeof buffer, p)) text += buffer;
+    int status = pclose(p);
+    if (output) *output = text;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string job_path(std::int64_t id) { return "/api/v1/jobs/" + std::to_string(id); }
+
+// The long block pull cut to a length that runs in seconds, a dense curve.
+json resumable_case(int steps) {
+    auto document = test_case("long");
+    document["stages"][0]["end"]["steps"] = steps;
+    document["outputs"]["curve_every"] = 1000;
+    document["outputs"]["snapshot_every"] = 20000;
+    return document;
+}
+
+// Polls the job until pred(job) holds.
+template <class Pred>
+json wait_for(const Client& client, std::int64_t id, Pred pred, const std::string& what,
+              double timeout_s = 120) {
+    auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    json job;
+    while (std::chrono::steady_clock::now() < deadline) {
+        auto r = client.get(job_path(id));
+        if (r.status == 200) {
+            job = r.json();
+            if (pred(job)) return job;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ADD_FAILURE() << "job " << id << ": " << what << " not seen in " << timeout_s
+                  << " s; last: " << job.dump();
+    return job;
+}
+
+std::string slurm_id_of(const json& job) {
+    const auto& p = job["placement"];
+    return p.is_object() && p["external_id"].is_string() ? p["external_id"].get<std::string>() : "";
+}
+
+}  // namespace
+
+class SlurmJobs : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        cluster_dir = make_temp_dir("peridyn-slurm");
+        std::string out;
+        const int rc = shell("bash " PERIDYN_SLURM_CLUSTER " start " + cluster_dir.string(), &out);
+        if (rc == 2) {
+            skip_reason = "Slurm cannot start on this machine: " + out;
+            return;
+        }
+        if (rc != 0) {
+            start_error = "tests/slurm/cluster.sh start exited " + std::to_string(rc) + ": " + out;
+            return;
+        }
+        std::cerr << out;
+        setenv("SLURM_CONF", (cluster_dir / "slurm.conf").c_str(), 1);
+        cluster_up = true;
+    }
+    static void TearDownTestSuite() {
+        if (cluster_up) {
+            std::string out;
+            EXPECT_EQ(shell("bash " PERIDYN_SLURM_CLUSTER " stop " + cluster_dir.string(), &out), 0)
+                << out;
+            for (const char* pid_file : {"run/slurmd.pid", "run/slurmctld.pid", "munge/munged.pid"})
+                EXPECT_FALSE(std::filesystem::exists(cluster_dir / pid_file))
+                    << pid_file << " left behind";
+        }
+        std::filesystem::remove_all(cluster_dir);
+    }
+    void SetUp() override {
+        if (!skip_reason.empty()) GTEST_SKIP() << skip_reason;
+        ASSERT_TRUE(cluster_up) << start_error;
+    }
+    static std::vector<std::string> server_args() {
+        return {"--executor",
+                "slurm",
+                "--workers",
+                "2",
+                "--threads",
+                "1",
+                "--progress-interval",
+                "0.1",
+                "--checkpoint-interval",
+                "0.5",
+                "--slurm-poll",
+                "0.3",
+                "--slurm-time-limit",
+                "10"};
+    }
+    static inline std::filesystem::path cluster_dir;
+    static inline bool cluster_up = false;
+    static inline std::string skip_reason, start_error;
+};
+
+TEST_F(SlurmJobs, AJobRunsAsASlurmBatchJobToItsResult) {
+    const ScratchStore store("peridynd-slurm-run");
+    ServerProcess server(store.db, server_args());
+    server.start();
+    Client alice(server.port(), store.alice_token);
+    auto r = alice.post("/api/v1/jobs", {{"case", smoke_case()}});
+    ASSERT_EQ(r.status, 202) << r.body;
+    const std::int64_t id = r.json()["id"];
+    auto job = wait_for_state(alice, id, {"succeeded", "failed", "cancelled"}, 120);
+    ASSERT_EQ(job["state"], "succeeded") << job.dump() << server.log();
+    EXPECT_EQ(job["placement"]["executor"], "slurm") << job.dump();
+    const std::string slurm_id = slurm_id_of(job);
+    ASSERT_FALSE(slurm_id.empty()) << job.dump();
+    EXPECT_EQ(job["placement"]["external_state"], "COMPLETED") << job.dump();
+    EXPECT_EQ(job["placement"]["node"], "localhost") << job.dump();
+    EXPECT_GT(job["summary"]["steps"].get<std::int64_t>(), 0) << job.dump();
+    auto curve = alice.get(job_path(id) + "/curve").json()["points"];
+    EXPECT_FALSE(curve.empty());
+
+    // Slurm agrees, and ran the script the server wrote in the job folder.
+    std::string out;
+    ASSERT_EQ(shell("squeue --noheader --states=all --jobs=" + slurm_id + " --format=%T", &out), 0)
+        << out;
+    EXPECT_EQ(out, "COMPLETED\n");
+    const auto folder = store.dir / "jobs" / std::to_string(id);
+    EXPECT_TRUE(std::filesystem::exists(folder / "job.sbatch"));
+    EXPECT_TRUE(std::filesystem::exists(folder / "run-0" / "events.jsonl"));
+    EXPECT_EQ(server.terminate(), 0) << server.log();
+}
+
+TEST_F(SlurmJobs, CancelIsScancelAndTheJobEndsCancelled) {
+    const ScratchStore store("peridynd-slurm-cancel");
+    ServerProcess server(store.db, server_args());
+    server.start();
+    Client alice(server.port(), store.alice_token);
+    auto r = alice.post("/api/v1/jobs", {{"case", resumable_case(2'000'000)}});
+    ASSERT_EQ(r.status, 202) << r.body;
+    const std::int64_t id = r.json()["id"];
+    auto job = wait_for(
+        alice, id,
+        [](const json& j) {
+            return j["state"] != "running" && j["state"] != "queued"
+                       ? true
+                       : j["progress"].is_object() && j["progress"]["step"].get<std::int64_t>() > 0;
+        },
+        "progress from the Slurm job");
+    ASSERT_EQ(job["state"], "running") << job.dump() << server.log();
+    EXPECT_EQ(job["placement"]["external_state"], "RUNNING") << job.dump();
+    const std::string slurm_id = slurm_id_of(job);
+    ASSERT_FALSE(slurm_id.empty());
+
+    auto cancel = alice.request("POST", job_path(id) + "/cancel");
+    EXPECT_EQ(cancel.status, 202) << cancel.body;
+    job = wait_for_state(alice, id, {"succeeded", "failed", "cancelled"}, 60);
+    EXPECT_EQ(job["state"], "cancelled") << job.dump() << server.log();
+    std::string out;
+    ASSERT_EQ(shell("squeue --noheader --states=all --jobs=" + slurm_id + " --format=%T", &out), 0)
+        << out;
+    // The run stopped on scancel's SIGTERM and wrote its end line; Slurm saw the batch
+    // script end non-zero or the job cancelled, never completed.
+    EXPECT_TRUE(out == "CANCELLED\n" || out == "FAILED\n") << out;
+    EXPECT_EQ(server.terminate(), 0) << server.log();
+}
+
+TEST_F(SlurmJobs, AJobRequeuedBySlurmMidRunResumesAndEndsWithTheUninterruptedCurve) {
+    constexpr int kSteps = 60000;
+    const ScratchStore store("peridynd-slurm-requeue");
+    ServerProcess server(store.db, server_args());
+    server.start();
+    Client alice(server.port(), store.alice_token);
+    const auto document = resumable_case(kSteps);
+    auto r = alice.post("/api/v1/jobs", {{"case", document}});
+    ASSERT_EQ(r.status, 202) << r.body;
+    const std::int64_t id = r.json()["id"];
+    auto job = wait_for(
+        alice, id,
+        [](const json& j) {
+            return j["state"] != "running" || (j["checkpoint_step"].is_number_integer() &&
+                                               j["checkpoint_step"].get<std::int64_t>() >= 21000);
+        },
+        "a checkpoint past step 21000");
+    ASSERT_EQ(job["state"], "running") << job.dump() << server.log();
+    const std::int64_t checkpoint_step = job["checkpoint_step"];
+    ASSERT_LT(checkpoint_step, kSteps) << "requeued too late to show a resume";
+    const std::string slurm_id = slurm_id_of(job);
+    ASSERT_FALSE(slurm_id.empty());
+
+    // What a lost node does: Slurm puts the running job back in its queue.
+    std::string out;
+    ASSERT_EQ(shell("scontrol requeue " + slurm_id, &out), 0) << out;
+    job = wait_for(
+        alice, id, [](const json& j) { return j["placement"]["external_state"] == "PENDING"; },
+        "the Slurm job pending again", 60);
+    // A requeued job waits two minutes before it is eligible; let it start now.
+    ASSERT_EQ(shell("scontrol update jobid=" + slurm_id + " StartTime=now", &out), 0) << out;
+
+    // The reference: the same case, uninterrupted, through the same Slurm.
+    r = alice.post("/api/v1/jobs", {{"case", document}});
+    ASSERT_EQ(r.status, 202) << r.body;
+    const std::int64_t reference_id = r.json()["id"];
+
+    auto resumed = wait_for_state(alice, id, {"succeeded", "failed", "cancelled"}, 180);
+    auto reference = wait_for_state(alice, reference_id, {"succeeded", "failed", "cancelled"}, 180);
+    ASSERT_EQ(resumed["state"], "succeeded") << resumed.dump() << server.log();
+    ASSERT_EQ(reference["state"], "succeeded") << reference.dump() << server.log();
+    EXPECT_EQ(resumed["placement"]["external_id"], slurm_id) << "the same Slurm job ran again";
+    ASSERT_TRUE(resumed["resumed_from_step"].is_number_integer()) << resumed.dump() << server.log();
+    EXPECT_GE(resumed["resumed_from_step"].get<std::int64_t>(), checkpoint_step);
+    EXPECT_TRUE(reference["resumed_from_step"].is_null());
+    EXPECT_EQ(resumed["summary"]["steps"], kSteps);
+    ASSERT_EQ(shell("scontrol show job " + slurm_id + " | grep -o 'Restarts=[0-9]*'", &out), 0)
+        << out;
+    EXPECT_EQ(out, "Restarts=1\n");
+    EXPECT_TRUE(std::filesystem::exists(store.dir / "jobs" / std::to_string(id) / "run-1" /
+                                        "events.jsonl"));
+
+    auto curve = alice.get(job_path(id) + "/curve").json()["points"];
+    auto expected = alice.get(job_path(reference_id) + "/curve").json()["points"];
+    ASSERT_EQ(curve.size(), expected.size());
+    ASSERT_GE(expected.size(), static_cast<std::size_t>(kSteps / 1000));
+    double worst = 0;
+    for (std::size_t k = 0; k < curve.size(); ++k) {
+        ASSERT_EQ(curve[k]["step"], expected[k]["step"]) << "point " << k;
+        EXPECT_EQ(curve[k]["broken_bonds"], expected[k]["broken_bonds"]) << "point " << k;
+        for (std::size_t o = 0; o < expected[k]["force_N"].size(); ++o) {
+            double f0 = expected[k]["force_N"][o], f1 = curve[k]["force_N"][o];
+            worst = std::max(worst, std::fabs(f1 - f0) / std::max(std::fabs(f0), 1e-30));
+        }
+    }
+    EXPECT_LT(worst, 1e-9);
+    EXPECT_EQ(resumed["summary"]["observables"], reference["summary"]["observables"]);
+    EXPECT_EQ(server.terminate(), 0) << server.log();
+}
+
+TEST_F(SlurmJobs, SlurmRefusingTheJobFailsItWithSlurmsReason) {
+    const ScratchStore store("peridynd-slurm-refused");
+    auto args = server_args();
+    args.insert(args.end(), {"--slurm-partition", "nosuchpartition"});
+    ServerProcess server(store.db, args);
+    server.start();
+    Client alice(server.port(), store.alice_token);
+    auto r = alice.post("/api/v1/jobs", {{"case", smoke_case()}});
+    ASSERT_EQ(r.status, 202) << r.body;
+    auto job = wait_for_state(alice, r.json()["id"], {"succeeded", "failed", "cancelled"}, 60);
+    EXPECT_EQ(job["state"], "failed");
+    const std::string error = job["error"].is_string() ? job["error"].get<std::string>() : "";
+    EXPECT_NE(error.find("Slurm refused the job"), std::string::npos) << job.dump();
+    EXPECT_NE(error.find("Invalid partition name specified"), std::string::npos) << job.dump();
+    EXPECT_EQ(server.terminate(), 0) << server.log();
+}

@@ -268,3 +268,48 @@ TEST_F(SlurmJobs, SlurmRefusingTheJobFailsItWithSlurmsReason) {
     EXPECT_NE(error.find("Invalid partition name specified"), std::string::npos) << job.dump();
     EXPECT_EQ(server.terminate(), 0) << server.log();
 }
+
+TEST_F(SlurmJobs, AServerShutdownStopsTheSlurmJobAndTheNextStartResumesIt) {
+    constexpr int kSteps = 60000;
+    const ScratchStore store("peridynd-slurm-shutdown");
+    std::int64_t id = 0;
+    std::string first_slurm_id;
+    {
+        ServerProcess first(store.db, server_args());
+        first.start();
+        Client alice(first.port(), store.alice_token);
+        auto r = alice.post("/api/v1/jobs", {{"case", resumable_case(kSteps)}});
+        ASSERT_EQ(r.status, 202) << r.body;
+        id = r.json()["id"];
+        auto job = wait_for(
+            alice, id,
+            [](const json& j) {
+                return j["state"] != "running" ||
+                       (j["checkpoint_step"].is_number_integer() &&
+                        j["checkpoint_step"].get<std::int64_t>() >= 10000);
+            },
+            "a checkpoint past step 10000");
+        ASSERT_EQ(job["state"], "running") << job.dump() << first.log();
+        first_slurm_id = slurm_id_of(job);
+        EXPECT_EQ(first.terminate(60), 0) << first.log();
+        // scancel --signal=USR1: the run wrote a final checkpoint and stopped; the job is queued.
+    }
+    std::string out;
+    ASSERT_EQ(
+        shell("squeue --noheader --states=all --jobs=" + first_slurm_id + " --format=%T", &out), 0)
+        << out;
+    EXPECT_NE(out, "RUNNING\n") << "the Slurm job outlived the server";
+    EXPECT_NE(out, "PENDING\n") << "the Slurm job outlived the server";
+
+    ServerProcess second(store.db, server_args());
+    second.start();
+    Client alice(second.port(), store.alice_token);
+    auto job = wait_for_state(alice, id, {"succeeded", "failed", "cancelled"}, 180);
+    ASSERT_EQ(job["state"], "succeeded") << job.dump() << second.log();
+    EXPECT_EQ(job["attempt"], 2);
+    EXPECT_NE(slurm_id_of(job), first_slurm_id) << "a new Slurm job for the new attempt";
+    ASSERT_TRUE(job["resumed_from_step"].is_number_integer()) << job.dump() << second.log();
+    EXPECT_GE(job["resumed_from_step"].get<std::int64_t>(), 10000);
+    EXPECT_EQ(job["summary"]["steps"], kSteps);
+    EXPECT_EQ(second.terminate(), 0) << second.log();
+}

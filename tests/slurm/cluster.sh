@@ -52,7 +52,11 @@ ports() {
 }
 
 write_conf() {
-  local cpus=2 mem_mb
+  # Two CPUs (two jobs at once), fewer on a one-core machine: slurmd drains a
+  # node that has fewer than slurm.conf says.
+  local cpus mem_mb
+  cpus=$(nproc 2>/dev/null || echo 1)
+  ((cpus > 2)) && cpus=2
   mem_mb=$(awk '/^MemTotal:/ {print int($2 / 1024)}' /proc/meminfo)
   # Leave the system a little: slurmd refuses a node whose RealMemory exceeds what it finds.
   mem_mb=$((mem_mb * 9 / 10))

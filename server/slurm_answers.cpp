@@ -98,6 +98,10 @@ std::optional<int> int_of(std::string_view text) {
     return v;
 }
 
+std::string fields_text(std::size_t n) {
+    return std::to_string(n) + (n == 1 ? " field" : " fields");
+}
+
 [[noreturn]] void bad(const std::string& where, const std::string& what) {
     throw SlurmAnswerError(where + ": " + what);
 }
@@ -223,8 +227,8 @@ std::optional<SlurmJobStatus> parse_squeue(std::string_view answer, std::int64_t
     const std::string where = "squeue line 1";
     auto fields = split(lines[0], '|');
     if (fields.size() < 4)
-        bad(where, quoted(lines[0]) + " has " + std::to_string(fields.size()) +
-                       " fields; expected 4 (" + kSqueueFormat + ")");
+        bad(where, quoted(lines[0]) + " has " + fields_text(fields.size()) + "; expected 4 (" +
+                       kSqueueFormat + ")");
     SlurmJobStatus status;
     auto id = job_id_of(fields[0]);
     if (!id) bad(where, "field 1 (job id) " + quoted(fields[0]) + " is not a positive integer");

@@ -215,6 +215,7 @@ JobOutcome SlurmExecutor::run(const JobRecord& job, RunningJob& running, JobRepo
     };
 
     bool final_state = false;
+    std::optional<std::string> gave_up;  // the server stops following the Slurm job, and why
     while (!final_state) {
         if (!protocol_error) {
             try {
@@ -257,7 +258,13 @@ JobOutcome SlurmExecutor::run(const JobRecord& job, RunningJob& running, JobRepo
                     std::cerr << "peridynd: job " << job.id << ": " << e.what() << std::endl;
                 answer_problem = e.what();
                 if (!problem_since) problem_since = now;
-                if (now - *problem_since >= forget_after) break;
+                if (now - *problem_since >= forget_after) {
+                    gave_up = "Slurm did not answer as asked about Slurm job " +
+                              std::to_string(slurm_id) + " for " +
+                              std::to_string(static_cast<int>(slurm.forget_after_s)) +
+                              " s: " + *answer_problem;
+                    break;
+                }
             }
         }
         if (final_state) break;
@@ -283,6 +290,12 @@ JobOutcome SlurmExecutor::run(const JobRecord& job, RunningJob& running, JobRepo
         std::this_thread::sleep_for(std::chrono::milliseconds(200));
     }
 
+    if (gave_up) {
+        // Not left running where nobody follows it.
+        scancel("");
+        return JobOutcome::failed(*gave_up);
+    }
+
     // The batch job is over. On a shared file system its last lines may reach
     // this machine a moment later: wait a little for the end line.
     if (!protocol_error) {
@@ -290,7 +303,8 @@ JobOutcome SlurmExecutor::run(const JobRecord& job, RunningJob& running, JobRepo
         try {
             for (;;) {
                 follower.poll();
-                if (follower.end() || clock_type::now() >= settle_until) break;
+                if (follower.end() || shown_node.empty() || clock_type::now() >= settle_until)
+                    break;
                 std::this_thread::sleep_for(std::chrono::milliseconds(200));
             }
             follower.finish();

@@ -99,7 +99,7 @@ TEST(SlurmAnswers, SqueueWithNoLineIsNotListed) {
     // squeue says this on stderr with exit code 1; SlurmCommands reads it as
     // "not listed". As a standard output it would be garbage.
     EXPECT_TRUE(contains(answer_error([] { parse_squeue(captured("squeue-unknown-id.txt"), 4); }),
-                         "fields"));
+                         "has 1 field;"));
 }
 
 TEST(SlurmAnswers, SqueueGarbageIsRefusedNamingTheField) {

@@ -313,3 +313,51 @@ TEST_F(SlurmJobs, AServerShutdownStopsTheSlurmJobAndTheNextStartResumesIt) {
     EXPECT_EQ(job["summary"]["steps"], kSteps);
     EXPECT_EQ(second.terminate(), 0) << second.log();
 }
+
+TEST_F(SlurmJobs, AGarbledSqueueAnswerChangesNothingThenFailsTheJobNamingTheField) {
+    const ScratchStore store("peridynd-slurm-garbage");
+    // Slurm's own commands, but a squeue that answers in the wrong format.
+    const auto bin = store.dir / "bin";
+    std::filesystem::create_directories(bin);
+    std::string out;
+    for (const char* name : {"sbatch", "sacct", "scancel"}) {
+        ASSERT_EQ(
+            shell("ln -s \"$(command -v " + std::string(name) + ")\" " + (bin / name).string(),
+                  &out),
+            0)
+            << out;
+    }
+    {
+        std::ofstream squeue(bin / "squeue");
+        squeue << "#!/bin/sh\necho 'JOBID PARTITION NAME USER ST TIME NODES'\n";
+    }
+    std::filesystem::permissions(bin / "squeue", std::filesystem::perms::owner_all);
+    auto args = server_args();
+    args.insert(args.end(), {"--slurm-bin", bin.string(), "--slurm-forget-after", "4"});
+    ServerProcess server(store.db, args);
+    server.start();
+    Client alice(server.port(), store.alice_token);
+    auto r = alice.post("/api/v1/jobs", {{"case", resumable_case(2'000'000)}});
+    ASSERT_EQ(r.status, 202) << r.body;
+    const std::int64_t id = r.json()["id"];
+    auto job = wait_for(
+        alice, id, [](const json& j) { return j["state"] != "queued" && !slurm_id_of(j).empty(); },
+        "submitted");
+    const std::string slurm_id = slurm_id_of(job);
+    // While squeue talks nonsense the job stays as it was submitted.
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    job = alice.get(job_path(id)).json();
+    EXPECT_EQ(job["state"], "running") << job.dump();
+    EXPECT_EQ(job["placement"]["external_state"], "PENDING") << job.dump();
+    job = wait_for_state(alice, id, {"succeeded", "failed", "cancelled"}, 60);
+    EXPECT_EQ(job["state"], "failed") << job.dump();
+    const std::string error = job["error"].is_string() ? job["error"].get<std::string>() : "";
+    EXPECT_NE(
+        error.find(
+            "squeue line 1: 'JOBID PARTITION NAME USER ST TIME NODES' has 1 field; expected 4"),
+        std::string::npos)
+        << error;
+    EXPECT_EQ(server.terminate(), 0) << server.log();
+    // The Slurm job the server gave up on is not left running.
+    shell("scancel " + slurm_id);
+}

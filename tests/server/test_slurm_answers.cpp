@@ -3,12 +3,15 @@
 // sbatch submission a job becomes (slurm_script.hpp).
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "slurm_answers.hpp"
+#include "slurm_commands.hpp"
 #include "slurm_script.hpp"
 
 using namespace peridyn::server;
@@ -288,4 +291,127 @@ TEST(SlurmScript, TheScriptIsValidBash) {
     }
     EXPECT_EQ(std::system(("bash -n '" + path + "'").c_str()), 0);
     std::remove(path.c_str());
+}
+
+namespace {
+
+// A folder of stand-ins for the Slurm commands, each a shell script.
+struct FakeSlurm {
+    explicit FakeSlurm(const std::string& name)
+        : dir(std::filesystem::path(::testing::TempDir()) / name) {
+        std::filesystem::remove_all(dir);
+        std::filesystem::create_directories(dir);
+        for (const char* c : {"sbatch", "squeue", "sacct", "scancel"}) write(c, "exit 0");
+    }
+    ~FakeSlurm() { std::filesystem::remove_all(dir); }
+    void write(const std::string& command, const std::string& body) const {
+        std::ofstream(dir / command) << "#!/bin/sh\n" << body << "\n";
+        std::filesystem::permissions(dir / command, std::filesystem::perms::owner_all);
+    }
+    SlurmConfig config() const {
+        SlurmConfig c;
+        c.bin_dir = dir.string();
+        c.command_timeout_s = 1;
+        return c;
+    }
+    std::filesystem::path dir;
+};
+
+}  // namespace
+
+TEST(SlurmCommands, MissingCommandsAreNamed) {
+    FakeSlurm fake("peridyn-fake-slurm-missing");
+    std::filesystem::remove(fake.dir / "sacct");
+    std::filesystem::remove(fake.dir / "scancel");
+    const auto config = fake.config();
+    try {
+        SlurmCommands commands(config);
+        ADD_FAILURE() << "no error for missing commands";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_TRUE(contains(e.what(), "sacct, scancel not found in --slurm-bin")) << e.what();
+    }
+}
+
+TEST(SlurmCommands, SbatchRefusalsAndGarbageAreErrorsWithSlurmsWords) {
+    FakeSlurm fake("peridyn-fake-slurm-sbatch");
+    const auto config = fake.config();
+    SlurmCommands commands(config);
+    fake.write("sbatch", "echo 'Submitted batch job 5'");
+    try {
+        commands.submit({"job.sbatch"});
+        ADD_FAILURE() << "accepted a non --parsable answer";
+    } catch (const SlurmAnswerError& e) {
+        EXPECT_TRUE(contains(e.what(), "'Submitted batch job 5' is not a positive integer"))
+            << e.what();
+    }
+    fake.write(
+        "sbatch",
+        "echo 'sbatch: error: Batch job submission failed: Invalid account or account/partition "
+        "combination specified' >&2; exit 1");
+    try {
+        commands.submit({"job.sbatch"});
+        ADD_FAILURE() << "a refusal went unnoticed";
+    } catch (const SlurmCommandError& e) {
+        EXPECT_TRUE(
+            contains(e.what(),
+                     "sbatch exited with code 1: sbatch: error: Batch job submission failed: "
+                     "Invalid account"))
+            << e.what();
+    }
+    fake.write("sbatch", "echo \"$@\" | grep -q -- '--parsable' && echo 77");
+    EXPECT_EQ(commands.submit({"--parsable", "job.sbatch"}), 77);
+}
+
+TEST(SlurmCommands, AJobNeitherSqueueNorSacctKnowsIsNotListed) {
+    FakeSlurm fake("peridyn-fake-slurm-forgotten");
+    const auto config = fake.config();
+    SlurmCommands commands(config);
+    // What squeue and sacct (without slurmdbd) answer for a job slurmctld has forgotten.
+    fake.write("squeue", "echo 'slurm_load_jobs error: Invalid job id specified' >&2; exit 1");
+    fake.write("sacct", "echo 'Slurm accounting storage is disabled' >&2; exit 1");
+    EXPECT_FALSE(commands.status(12));
+    fake.write("sacct", "echo '12|COMPLETED|0:0|node3'; echo '12.batch|COMPLETED|0:0|node3'");
+    auto s = commands.status(12);
+    ASSERT_TRUE(s);
+    EXPECT_EQ(s->state, SlurmState::completed);
+    EXPECT_EQ(s->nodes, "node3");
+}
+
+TEST(SlurmCommands, ASqueueThatDoesNotAnswerInTimeIsAnError) {
+    FakeSlurm fake("peridyn-fake-slurm-slow");
+    const auto config = fake.config();
+    SlurmCommands commands(config);
+    fake.write("squeue", "exec sleep 5");
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+        commands.status(3);
+        ADD_FAILURE() << "a silent squeue went unnoticed";
+    } catch (const SlurmCommandError& e) {
+        EXPECT_TRUE(contains(e.what(), "squeue did not answer within 1 s")) << e.what();
+    }
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(4))
+        << "it waited for the sleep";
+    fake.write("squeue",
+               "echo 'slurm_load_jobs error: Unable to contact slurm controller' >&2; exit 1");
+    try {
+        commands.status(3);
+        ADD_FAILURE() << "an unreachable controller went unnoticed";
+    } catch (const SlurmCommandError& e) {
+        EXPECT_TRUE(contains(e.what(), "Unable to contact slurm controller")) << e.what();
+    }
+}
+
+TEST(SlurmConfigCheck, NamesSlurmCannotTakeAreRefusedNamingTheFlag) {
+    SlurmConfig c;
+    EXPECT_NO_THROW(check_slurm_config(c));
+    c.partition = "compute;rm";
+    try {
+        check_slurm_config(c);
+        ADD_FAILURE();
+    } catch (const std::invalid_argument& e) {
+        EXPECT_TRUE(contains(e.what(), "--slurm-partition 'compute;rm'")) << e.what();
+    }
+    c = SlurmConfig{};
+    c.memory_max_mb = 100;
+    EXPECT_THROW(check_slurm_config(c), std::invalid_argument);
 }

@@ -106,7 +106,7 @@ std::string sbatch_script(const SbatchRequest& r) {
          "if ((${#resume[@]} == 0)) && [[ -f \"$job_folder/resume.pdckpt\" ]]; then\n"
          "  resume=(--resume \"$job_folder/resume.pdckpt\")\n"
          "fi\n"
-         "echo \"peridyn: Slurm job ${SLURM_JOB_ID:-?} run $run on $(hostname) ${resume[*]}\" >&2\n"
+         "echo \"peridyn: Slurm job ${SLURM_JOB_ID:-?} run $run on $(hostname)${resume[*]:+, ${resume[*]}}\" >&2\n"
       << run.str() << "\n";
     return s.str();
 }

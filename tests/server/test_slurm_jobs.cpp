@@ -195,8 +195,9 @@ TEST_F(SlurmJobs, AJobRequeuedBySlurmMidRunResumesAndEndsWithTheUninterruptedCur
     auto job = wait_for(
         alice, id,
         [](const json& j) {
-            return j["state"] != "running" || (j["checkpoint_step"].is_number_integer() &&
-                                               j["checkpoint_step"].get<std::int64_t>() >= 21000);
+            return (j["state"] != "running" && j["state"] != "queued") ||
+                   (j["checkpoint_step"].is_number_integer() &&
+                    j["checkpoint_step"].get<std::int64_t>() >= 21000);
         },
         "a checkpoint past step 21000");
     ASSERT_EQ(job["state"], "running") << job.dump() << server.log();
@@ -284,7 +285,7 @@ TEST_F(SlurmJobs, AServerShutdownStopsTheSlurmJobAndTheNextStartResumesIt) {
         auto job = wait_for(
             alice, id,
             [](const json& j) {
-                return j["state"] != "running" ||
+                return (j["state"] != "running" && j["state"] != "queued") ||
                        (j["checkpoint_step"].is_number_integer() &&
                         j["checkpoint_step"].get<std::int64_t>() >= 10000);
             },
@@ -360,4 +361,78 @@ TEST_F(SlurmJobs, AGarbledSqueueAnswerChangesNothingThenFailsTheJobNamingTheFiel
     EXPECT_EQ(server.terminate(), 0) << server.log();
     // The Slurm job the server gave up on is not left running.
     shell("scancel " + slurm_id);
+}
+
+TEST_F(SlurmJobs, ANodeThatFailsMidRunHasSlurmRequeueTheJobAndItResumes) {
+    constexpr int kSteps = 600000;
+    const ScratchStore store("peridynd-slurm-nodefail");
+    ServerProcess server(store.db, server_args());
+    server.start();
+    Client alice(server.port(), store.alice_token);
+    const auto document = resumable_case(kSteps);
+    auto r = alice.post("/api/v1/jobs", {{"case", document}});
+    ASSERT_EQ(r.status, 202) << r.body;
+    const std::int64_t id = r.json()["id"];
+    auto job = wait_for(
+        alice, id,
+        [](const json& j) {
+            return (j["state"] != "running" && j["state"] != "queued") ||
+                   (j["checkpoint_step"].is_number_integer() &&
+                    j["checkpoint_step"].get<std::int64_t>() >= 21000);
+        },
+        "a checkpoint past step 21000");
+    ASSERT_EQ(job["state"], "running") << job.dump() << server.log();
+    const std::int64_t checkpoint_step = job["checkpoint_step"];
+    const std::string slurm_id = slurm_id_of(job);
+    ASSERT_FALSE(slurm_id.empty());
+
+    // The node dies: its slurmd, the job's step daemons and the run, all at once (all
+    // started by this test's cluster; the run is named by this test's job folder).
+    // "run-[0]": a pattern that does not match the shell that runs pgrep.
+    const std::string run = (store.dir / "jobs" / std::to_string(id) / "run-[0]").string();
+    std::string out;
+    ASSERT_EQ(
+        shell("kill -9 $(cat " + (cluster_dir / "run/slurmd.pid").string() +
+                  ") $(pgrep -f 'slurmstepd: \\[" + slurm_id + "\\.') $(pgrep -f '" + run + "')",
+              &out),
+        0)
+        << out;
+    // slurmctld notices after SlurmdTimeout (30 s): NODE_FAIL, and --requeue puts the job back.
+    job = wait_for(
+        alice, id, [](const json& j) { return j["placement"]["external_state"] == "PENDING"; },
+        "the Slurm job requeued after the node failure", 120);
+    ASSERT_EQ(shell("scontrol show job " + slurm_id + " | grep -o 'Restarts=[0-9]*'", &out), 0)
+        << out;
+    EXPECT_EQ(out, "Restarts=1\n");
+    // The node comes back (cluster.sh start restarts only the daemon that is gone).
+    ASSERT_EQ(shell("bash " PERIDYN_SLURM_CLUSTER " start " + cluster_dir.string(), &out), 0)
+        << out;
+    // slurmctld 22.05.8 was seen to crash (a segfault in its RPC thread) when the job was
+    // allocated within a second of the node's return; give the registration time.
+    std::this_thread::sleep_for(std::chrono::seconds(5));
+    ASSERT_EQ(shell("scontrol update jobid=" + slurm_id + " StartTime=now", &out), 0) << out;
+    job = wait_for(
+        alice, id, [](const json& j) { return j["placement"]["external_state"] != "PENDING"; },
+        "the Slurm job running again", 120);
+
+    r = alice.post("/api/v1/jobs", {{"case", document}});
+    ASSERT_EQ(r.status, 202) << r.body;
+    const std::int64_t reference_id = r.json()["id"];
+    auto resumed = wait_for_state(alice, id, {"succeeded", "failed", "cancelled"}, 240);
+    auto reference = wait_for_state(alice, reference_id, {"succeeded", "failed", "cancelled"}, 240);
+    ASSERT_EQ(resumed["state"], "succeeded") << resumed.dump() << server.log();
+    ASSERT_EQ(reference["state"], "succeeded") << reference.dump() << server.log();
+    EXPECT_EQ(resumed["attempt"], 1) << "Slurm requeued it, not the server";
+    ASSERT_TRUE(resumed["resumed_from_step"].is_number_integer()) << resumed.dump() << server.log();
+    EXPECT_GE(resumed["resumed_from_step"].get<std::int64_t>(), checkpoint_step);
+    auto curve = alice.get(job_path(id) + "/curve").json()["points"];
+    auto expected = alice.get(job_path(reference_id) + "/curve").json()["points"];
+    ASSERT_EQ(curve.size(), expected.size());
+    for (std::size_t k = 0; k < curve.size(); ++k) {
+        ASSERT_EQ(curve[k]["step"], expected[k]["step"]) << "point " << k;
+        ASSERT_EQ(curve[k]["force_N"], expected[k]["force_N"]) << "point " << k;
+        ASSERT_EQ(curve[k]["broken_bonds"], expected[k]["broken_bonds"]) << "point " << k;
+    }
+    EXPECT_EQ(resumed["summary"]["observables"], reference["summary"]["observables"]);
+    EXPECT_EQ(server.terminate(), 0) << server.log();
 }

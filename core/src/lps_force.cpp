@@ -459,10 +459,21 @@ std::int64_t LpsForce::compute_raw(BondFamily& bonds, const double* position, co
             const double inv_m = m_[p] > 0 ? 1.0 / m_[p] : 0.0;
             const double theta = 3.0 * sum * inv_m;
             theta_[p] = theta;
+            if (exchange_) continue;
             A[p] = dilatation_factor * theta * inv_m;
             B[p] = 15.0 * G_ * inv_m;
         }  // implicit barrier
-           // Pass 2: the forces.
+        if (exchange_) {
+#pragma omp single
+            exchange_(theta_, q_);  // implicit barrier
+#pragma omp for schedule(static)
+            for (std::int64_t p = 0; p < n; ++p) {
+                const double inv_m = m_[p] > 0 ? 1.0 / m_[p] : 0.0;
+                A[p] = dilatation_factor * theta_[p] * inv_m;
+                B[p] = 15.0 * G_ * inv_m;
+            }  // implicit barrier
+        }
+        // Pass 2: the forces.
 #if defined(__AVX512F__)
         if (kernel_ == Kernel::simd) {
             ForcePass pass{V, A, B, FX, FY, FZ, {}, {}, {}, {}, {}, {}};
@@ -534,6 +545,7 @@ std::int64_t LpsForce::compute_corrected(BondFamily& bonds, const double* positi
     double* W = U + 6 * np;  // 6 blocks
     const double* V = volume_.data();
     theta_.resize(n);
+    q_.resize(n);
     const double K = K_, G = G_;
     std::int64_t broken = 0;
 #pragma omp parallel num_threads(threads_) reduction(+ : broken)
@@ -596,7 +608,17 @@ std::int64_t LpsForce::compute_corrected(BondFamily& bonds, const double* positi
             }
             const double theta = 3.0 * th * inv_m;
             theta_[p] = theta;
-            const double Q = sb - theta * correction_.m_beta[p] / 3;
+            q_[p] = sb - theta * correction_.m_beta[p] / 3;
+        }  // implicit barrier
+        if (exchange_) {
+#pragma omp single
+            exchange_(theta_, q_);  // implicit barrier
+        }
+#pragma omp for schedule(static)
+        for (std::int64_t p = 0; p < n; ++p) {
+            const double inv_m = m_[p] > 0 ? 1.0 / m_[p] : 0.0;
+            const double* c = &coefficient_[12 * p];
+            const double theta = theta_[p], Q = q_[p];
             const double Pd = 3.0 * inv_m * (K * theta - 5.0 * G * Q * inv_m);
             const double R = -5.0 * G * theta * inv_m;
             const double b = 15.0 * G * inv_m;

@@ -32,6 +32,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "body.hpp"
@@ -104,6 +105,14 @@ public:
     std::int64_t compute_raw(BondFamily& bonds, const double* position, const double* volume,
                              std::int64_t n, double* force_density, bool breaking);
 
+    // Called once per compute, between the passes, with theta_i summed over the
+    // particle's intact bonds (and, with the surface correction, Q_i; empty without
+    // it), before the force pass reads them: a domain split can overwrite its ghost
+    // particles' entries with their owners' values there. Empty: no call.
+    using DilatationExchange =
+        std::function<void(std::vector<double>& theta, std::vector<double>& q)>;
+    void set_dilatation_exchange(DilatationExchange f) { exchange_ = std::move(f); }
+
     Kernel kernel() const { return kernel_; }
     int threads() const { return threads_; }
     double bulk_modulus() const { return K_; }
@@ -125,7 +134,8 @@ private:
     Kernel kernel_;
     std::int64_t compute_corrected(BondFamily& bonds, const double* position, std::int64_t n,
                                    double* force_density, bool breaking);
-    std::vector<double> m_, theta_, volume_;
+    std::vector<double> m_, theta_, q_, volume_;
+    DilatationExchange exchange_;
     LpsSurfaceCorrection correction_;
     std::vector<double> coefficient_;  // corrected: A-hat | P, 12 per particle (quartic basis)
     std::vector<std::int64_t> group_block_;

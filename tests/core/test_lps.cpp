@@ -464,6 +464,45 @@ TEST(Lps, FractureRunWithOneAndTwoThreadsAgrees) {
     EXPECT_LT(du, 1e-6 * umax);
 }
 
+// The hook between the passes (for a domain split's ghost dilatations): called once per
+// compute with the dilatations the force pass then reads; a hook that changes nothing
+// leaves the force bit for bit, one that changes theta changes it. With and without the
+// surface correction (which also hands over Q_i).
+TEST(Lps, DilatationExchangeRunsBetweenThePasses) {
+    for (const bool corrected : {false, true}) {
+        json doc = lps_box(9, 8, 7, 0.3);
+        if (corrected) doc["discretization"]["surface_correction"] = "energy";
+        const Case cs = test::load_valid(doc);
+        const Body body = detail::build_body(cs);
+        BondFamily bonds = detail::build_bond_family(body, cs);
+        std::mt19937_64 rng(9);
+        std::uniform_real_distribution<double> u(-1, 1);
+        std::vector<double> x(body.reference);
+        for (double& v : x) v += 1e-3 * kH * u(rng);
+        LpsForce f(cs.material.bulk_modulus(), cs.material.shear_modulus(), 1.0, 2);
+        f.setup(bonds, body, corrected);
+        std::vector<double> plain(x.size()), hooked(x.size()), scaled(x.size());
+        f.compute(bonds, x, body.volume, plain, false);
+        const std::vector<double> theta = f.dilatation();
+        int calls = 0;
+        std::vector<double> seen;
+        std::size_t q_size = 0;
+        f.set_dilatation_exchange([&](std::vector<double>& t, std::vector<double>& q) {
+            ++calls, seen = t, q_size = q.size();
+        });
+        f.compute(bonds, x, body.volume, hooked, false);
+        EXPECT_EQ(calls, 1);
+        EXPECT_EQ(seen, theta);
+        EXPECT_EQ(q_size, corrected ? theta.size() : 0u);
+        EXPECT_EQ(hooked, plain) << (corrected ? "corrected" : "uncorrected");
+        f.set_dilatation_exchange([](std::vector<double>& t, std::vector<double>&) {
+            for (double& v : t) v *= 2;
+        });
+        f.compute(bonds, x, body.volume, scaled, false);
+        EXPECT_NE(scaled, plain);
+    }
+}
+
 TEST(Lps, CaseFormatRefusesWhatTheModelDoesNotTake) {
     auto error_at = [](const json& doc) {
         const auto r = load_case(doc);

@@ -135,7 +135,8 @@ TEST_F(ProcessExecutor, AJobRunsAsAChildAndStoresWhatTheThreadExecutorStores) {
     json paged = json::array();
     std::int64_t after = -1;
     for (int pages = 0; pages < 1000; ++pages) {
-        auto page = alice().get(job_path(id) + "/curve?after=" + std::to_string(after) + "&limit=3").json();
+        auto page =
+            alice().get(job_path(id) + "/curve?after=" + std::to_string(after) + "&limit=3").json();
         for (const auto& p : page["points"]) paged.push_back(p);
         if (page["next_after"].is_null()) break;
         EXPECT_EQ(page["points"].size(), 3u);
@@ -288,4 +289,37 @@ TEST(ProcessExecutorMemory, AChildOutOfMemoryFailsItsJobWithTheReason) {
     EXPECT_EQ(wait_for_state(client, ok, {"failed", "succeeded", "cancelled"})["state"],
               "succeeded");
     EXPECT_EQ(server.terminate(), 0) << server.log();
+}
+
+// A server stopped with SIGTERM sends its children SIGUSR1: each writes a final
+// checkpoint and stops, its job goes back to the queue, and the next start
+// resumes it from that checkpoint.
+TEST(ProcessExecutorShutdown, AJobStoppedByTheShutdownResumesFromItsFinalCheckpoint) {
+    ScratchStore scratch("peridynd-process-restart");
+    auto args = kProcessArgs;
+    for (std::size_t k = 0; k + 1 < args.size(); ++k)
+        if (args[k] == "--checkpoint-interval") args[k + 1] = "1000";  // only the final one
+    std::int64_t id = -1;
+    {
+        ServerProcess first(scratch.db, args);
+        first.start();
+        Client client(first.port(), scratch.alice_token);
+        id = submit(client, long_case(40000));
+        ASSERT_GT(wait_for_child(client, id, 2000), 0);
+        EXPECT_EQ(first.terminate(), 0) << first.log();
+        EXPECT_NE(first.log().find("re-queued: server shutting down"), std::string::npos)
+            << first.log();
+    }
+    ServerProcess second(scratch.db, args);
+    second.start();
+    Client client(second.port(), scratch.alice_token);
+    auto job = wait_for_state(client, id, {"succeeded", "failed", "cancelled"}, 120);
+    EXPECT_EQ(job["state"], "succeeded") << job.dump();
+    EXPECT_EQ(job["attempt"], 2);
+    ASSERT_TRUE(job["resumed_from_step"].is_number_integer()) << job.dump();
+    EXPECT_GE(job["resumed_from_step"].get<std::int64_t>(), 2000);
+    auto points = client.get(job_path(id) + "/curve").json()["points"];
+    ASSERT_FALSE(points.empty());
+    EXPECT_EQ(points.back()["step"], 40000);
+    EXPECT_EQ(second.terminate(), 0) << second.log();
 }

@@ -25,6 +25,10 @@ export function skipUnlessReady(what) {
   return missing ? `skipped: ${missing}` : false;
 }
 
+// Solvers at the server's own priority unless the test asks: ctest runs other tests
+// beside this one at nice 0, and a niced solver would wait on them.
+const niceArgs = (args) => (args.includes('--solver-nice') ? [] : ['--solver-nice', '0']);
+
 // peridynd serving WEB from a store, with `args` beside --listen, --db and --web.
 export class Peridynd {
   constructor(dbPath, args) {
@@ -37,7 +41,7 @@ export class Peridynd {
   // Resolves to the port it listens on ("127.0.0.1:0": any free one).
   start(listen) {
     return new Promise((resolvePort, reject) => {
-      const child = spawn(PERIDYND, ['--listen', listen, '--db', this.dbPath, '--web', WEB, ...this.args], {
+      const child = spawn(PERIDYND, ['--listen', listen, '--db', this.dbPath, '--web', WEB, ...niceArgs(this.args), ...this.args], {
         stdio: ['ignore', 'pipe', 'pipe'],
       });
       const timer = setTimeout(() => reject(new Error(`peridynd did not start:\n${this.log}`)), 15_000);

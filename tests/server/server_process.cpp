@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -70,6 +71,11 @@ void ServerProcess::start() {
     if (pipe(out) != 0) throw std::runtime_error("pipe failed");
     std::vector<std::string> argv_text = {PERIDYND, "--listen", "127.0.0.1:0", "--db", db_.string()};
     argv_text.insert(argv_text.end(), args_.begin(), args_.end());
+    // Solvers at the server's own priority unless a test asks (test_solver_priority does):
+    // ctest runs other tests beside this one at nice 0, and a niced solver would wait on
+    // them instead of on this server's request threads, which is what the nice is for.
+    if (std::find(args_.begin(), args_.end(), "--solver-nice") == args_.end())
+        argv_text.insert(argv_text.end(), {"--solver-nice", "0"});
     pid_ = fork();
     if (pid_ < 0) throw std::runtime_error("fork failed");
     if (pid_ == 0) {

@@ -122,9 +122,11 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
 
     if (c.discretization.surface_correction) {
         apply_surface_correction();
-        // A ghost's factor needs its whole family: its owner's.
+        // A ghost's factor needs its whole family: its owner's. (lps keeps no such factors:
+        // it calibrates its own in setup, where its two-horizon ghosts have whole families.)
         const std::int64_t np = bonds.padded_particles();
-        for (int k = 0; k < 3; ++k) domain.exchange(bonds.surface_factor.data() + k * np, 1);
+        if (!bonds.surface_factor.empty())
+            for (int k = 0; k < 3; ++k) domain.exchange(bonds.surface_factor.data() + k * np, 1);
     }
     if (c.material.model == Material::Model::lps) {
         lps.emplace(c.material.bulk_modulus(), c.material.shear_modulus(), critical_stretch(c), options.threads);

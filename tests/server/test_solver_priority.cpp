@@ -62,7 +62,8 @@ TEST(SolverPriority, TheThreadExecutorsSolverThreadsAreNicedAndTheServersAreNot)
 TEST(SolverPriority, TheProcessExecutorsChildrenAreNiced) {
     ScratchStore scratch("peridynd-nice-process");
     ServerProcess server(scratch.db,
-                         {"--executor", "process", "--peridyn", PERIDYN_CLI, "--threads", "1"});
+                         {"--executor", "process", "--peridyn", PERIDYN_CLI, "--threads", "1",
+                          "--solver-nice", "10"});
     server.start();
     Client client(server.port(), scratch.alice_token);
     auto r = client.post("/api/v1/jobs", {{"case", long_case()}});

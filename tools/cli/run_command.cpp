@@ -57,7 +57,7 @@ public:
     }
     void on_snapshot(const DamageSnapshot& s) override {
         if (!writer_) return;
-        if (events_ && events_->last_snapshot_step() != s.step) events_->snapshot(s);
+        if (events_) events_->snapshot(s);  // every one the solver sends, as the server stores them
         if (!series_.empty() && series_.back().step == s.step)
             return;  // final state already written
         char name[64];

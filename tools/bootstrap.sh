@@ -19,7 +19,7 @@ debian_packages=(
   gnuplot-nox sqlite3 curl
 )
 if [[ "$mode" == test ]]; then
-  debian_packages+=(chromium systemd nginx-light clang libclang-rt-14-dev libomp-14-dev python3-jsonschema lammps
+  debian_packages+=(chromium systemd nginx-light clang libclang-rt-14-dev libomp-14-dev python3-jsonschema lammps time
     slurm-wlm munge)
 fi
 

@@ -21,7 +21,7 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fopenmp
        -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
        -I"$root/core/include" -I"$root/core/src" -I"$root/server"
        -DBOOST_BEAST_USE_STD_STRING_VIEW)
-core_sources=(case_loader json_schema geometry body bond_family pmb_force lps_force)
+core_sources=(case_loader json_schema geometry body bond_family pmb_force lps_force surface_correction)
 
 # Objects, compiled once per source change: core/src/NAME.cpp or server/NAME.cpp.
 object() {  # folder name -> prints the object's path

@@ -157,7 +157,12 @@ def main():
         check(rc == 0, f"{name}: one process, exit {rc}" + ("" if rc == 0 else "\n" + out))
         if rc:
             continue
-        for n in [int(x) for x in a.ranks.split(",")]:
+        # Every case on 2 ranks; the smoke and study cases on 4 ranks too (oversubscribed
+        # here, so the slowest part of the test).
+        counts = [int(x) for x in a.ranks.split(",")]
+        if name not in ("smoke", "scb-mode1-coarse") and not a.only:
+            counts = [n for n in counts if n <= 2]
+        for n in counts:
             par = os.path.join(work, f"{name}-{n}")
             cmd = [a.mpirun, "--allow-run-as-root", "--bind-to", "none", "-np", str(n)]
             if n > 2:

@@ -330,4 +330,17 @@ void EventsFollower::finish() {
     reporter_.flush();
 }
 
+std::string stderr_tail(const fs::path& path, std::size_t max_bytes) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return {};
+    in.seekg(0, std::ios::end);
+    const auto size = static_cast<std::size_t>(in.tellg());
+    in.seekg(static_cast<std::streamoff>(size > max_bytes ? size - max_bytes : 0));
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+    for (auto& c : text)
+        if (c == '\n') c = '|';
+    return text;
+}
+
 }  // namespace peridyn::server

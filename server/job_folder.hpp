@@ -86,4 +86,8 @@ private:
     std::optional<std::string> host_;
 };
 
+// The end of a run's standard error, newlines as '|', for a failure reason a person
+// can act on (the process and slurm back ends).
+std::string stderr_tail(const std::filesystem::path& path, std::size_t max_bytes = 600);
+
 }  // namespace peridyn::server

@@ -66,20 +66,6 @@ const char* signal_name(int sig) {
     }
 }
 
-// The child's last words, for a reason a person can act on.
-std::string stderr_tail(const fs::path& path, std::size_t max_bytes = 600) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return {};
-    in.seekg(0, std::ios::end);
-    const auto size = static_cast<std::size_t>(in.tellg());
-    in.seekg(static_cast<std::streamoff>(size > max_bytes ? size - max_bytes : 0));
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
-    for (auto& c : text)
-        if (c == '\n') c = '|';
-    return text;
-}
-
 struct Child {
     pid_t pid = -1;  // also its process group
     int status = 0;

@@ -20,20 +20,6 @@ using clock_type = std::chrono::steady_clock;
 
 namespace {
 
-// The last lines of the job's standard error, for a reason a person can act on.
-std::string stderr_tail(const fs::path& path, std::size_t max_bytes = 600) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return {};
-    in.seekg(0, std::ios::end);
-    const auto size = static_cast<std::size_t>(in.tellg());
-    in.seekg(static_cast<std::streamoff>(size > max_bytes ? size - max_bytes : 0));
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
-    for (auto& c : text)
-        if (c == '\n') c = '|';
-    return text.empty() ? "" : "; its last output: " + text;
-}
-
 fs::path run_folder(const fs::path& folder, int run) {
     return folder / ("run-" + std::to_string(run));
 }
@@ -317,7 +303,8 @@ JobOutcome SlurmExecutor::run(const JobRecord& job, RunningJob& running, JobRepo
         services_.hub.publish(services_.store.set_placement(
             job.id, Store::Placement{std::nullopt, std::nullopt, host}));
 
-    const std::string tail = stderr_tail(folder / kStderrFile);
+    const std::string stderr_text = stderr_tail(folder / kStderrFile);
+    const std::string tail = stderr_text.empty() ? "" : "; its last output: " + stderr_text;
     const std::string slurm_job = "Slurm job " + std::to_string(slurm_id);
     if (protocol_error)
         return JobOutcome::failed("the run's report is malformed: " + *protocol_error);

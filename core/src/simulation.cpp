@@ -129,7 +129,8 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
             for (int k = 0; k < 3; ++k) domain.exchange(bonds.surface_factor.data() + k * np, 1);
     }
     if (c.material.model == Material::Model::lps) {
-        lps.emplace(c.material.bulk_modulus(), c.material.shear_modulus(), critical_stretch(c), options.threads);
+        lps.emplace(c.material.bulk_modulus(), c.material.shear_modulus(), critical_stretch(c),
+                    options.threads);
         lps->setup(bonds, body, c.discretization.surface_correction);
     }
 
@@ -213,8 +214,7 @@ void SimulationState::compute_forces(bool breaking) {
 }
 
 std::vector<double> SimulationState::stiffness_bound() const {
-    if (lps)
-        return lps->stiffness_sum(bonds, body);
+    if (lps) return lps->stiffness_sum(bonds, body);
     return stiffness_sum(bonds, body, force.micromodulus());
 }
 
@@ -321,8 +321,8 @@ SimulationState::Dofs SimulationState::dofs() {
             prescribed.data()};
 }
 
-bool SimulationState::regions_separated(const std::string& a, const std::string& b) const {
-    if (domain.distributed()) return regions_separated_on_ranks(a, b);
+// Each local particle's component of intact bonds, named by its least member (union-find).
+std::vector<std::int32_t> SimulationState::intact_components() const {
     const std::int64_t n = body.size();
     std::vector<std::int32_t> parent(n);
     for (std::int64_t i = 0; i < n; ++i) parent[i] = static_cast<std::int32_t>(i);
@@ -336,10 +336,18 @@ bool SimulationState::regions_separated(const std::string& a, const std::string&
             const std::int32_t ri = root(static_cast<std::int32_t>(i)), rj = root(j);
             if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj);
         });
+    for (std::int64_t i = 0; i < n; ++i) parent[i] = root(static_cast<std::int32_t>(i));
+    return parent;
+}
+
+bool SimulationState::regions_separated(const std::string& a, const std::string& b) const {
+    if (domain.distributed()) return regions_separated_on_ranks(a, b);
+    const std::int64_t n = body.size();
+    const auto root = intact_components();
     std::vector<unsigned char> in_a(n, 0);
-    for (std::int32_t i : regions.at(a)) in_a[root(i)] = 1;
+    for (std::int32_t i : regions.at(a)) in_a[root[i]] = 1;
     for (std::int32_t j : regions.at(b))
-        if (in_a[root(j)]) return false;
+        if (in_a[root[j]]) return false;
     return true;
 }
 
@@ -348,30 +356,19 @@ bool SimulationState::regions_separated(const std::string& a, const std::string&
 // until no label falls on any rank; then the regions' labels are compared.
 bool SimulationState::regions_separated_on_ranks(const std::string& a, const std::string& b) const {
     const std::int64_t n = body.size();
-    std::vector<std::int32_t> parent(n);
-    for (std::int64_t i = 0; i < n; ++i) parent[i] = static_cast<std::int32_t>(i);
-    auto root = [&](std::int32_t i) {
-        while (parent[i] != i) i = parent[i] = parent[parent[i]];
-        return i;
-    };
-    for (std::int64_t i = 0; i < n; ++i)
-        bonds.for_each_in_row(i, [&](std::int64_t k, std::int32_t j) {
-            if (!bonds.intact(k)) return;
-            const std::int32_t ri = root(static_cast<std::int32_t>(i)), rj = root(j);
-            if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj);
-        });
+    const auto root = intact_components();
     std::vector<double> label(n), least(n);  // global ids (< 2^53: exact in double)
     for (std::int64_t i = 0; i < n; ++i) label[i] = double(domain.global_id[i]);
     for (;;) {
         domain.exchange(label.data(), 1);
         std::fill(least.begin(), least.end(), std::numeric_limits<double>::infinity());
         for (std::int64_t i = 0; i < n; ++i) {
-            const auto r = root(static_cast<std::int32_t>(i));
+            const auto r = root[i];
             least[r] = std::min(least[r], label[i]);
         }
         bool fell = false;
         for (std::int64_t i = 0; i < n; ++i) {
-            const double v = least[root(static_cast<std::int32_t>(i))];
+            const double v = least[root[i]];
             if (v < label[i]) label[i] = v, fell = true;
         }
         if (!domain.comm.any(fell)) break;

@@ -73,6 +73,7 @@ struct SimulationState {
     bool regions_separated(const std::string& a,
                            const std::string& b) const;  // collective on ranks
     bool regions_separated_on_ranks(const std::string& a, const std::string& b) const;
+    std::vector<std::int32_t> intact_components() const;
     Energies energies_on_ranks() const;
     void apply_surface_correction();
     double mean_displacement(const std::string& region, Component k) const;

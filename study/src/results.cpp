@@ -1,5 +1,7 @@
 // Member results kept apart from their runs: the observables as JSON, the
 // summary read back.
+#include <stdexcept>
+
 #include "peridyn/study/study.hpp"
 
 namespace peridyn::study {
@@ -31,20 +33,21 @@ json observables_to_json(const MemberResult& r) {
 
 void observables_from_json(const json& j, MemberResult& r) {
     if (j.contains("crack")) {
-        const auto& c = j["crack"];
+        const auto& c = j.at("crack");
         r.has_crack = true;
         r.crack = {};
-        for (const auto& p : c["points"])
-            r.crack.points.push_back({p[0].get<double>(), p[1].get<double>(), p[2].get<int>()});
-        r.crack.angle_at_start_deg = c["angle_at_start_deg"].get<double>();
-        r.crack.max_abs_x_m = c["max_abs_x_m"].get<double>();
-        r.crack.top_y_m = c["top_y_m"].get<double>();
+        for (const auto& p : c.at("points"))
+            r.crack.points.push_back(
+                {p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<int>()});
+        r.crack.angle_at_start_deg = c.at("angle_at_start_deg").get<double>();
+        r.crack.max_abs_x_m = c.at("max_abs_x_m").get<double>();
+        r.crack.top_y_m = c.at("top_y_m").get<double>();
     }
     if (j.contains("mixity")) {
-        const auto& m = j["mixity"];
+        const auto& m = j.at("mixity");
         r.has_mixity = true;
-        r.mixity = {m["opening_m"].get<double>(), m["sliding_m"].get<double>(),
-                    m["pairs"].get<int>()};
+        r.mixity = {m.at("opening_m").get<double>(), m.at("sliding_m").get<double>(),
+                    m.at("pairs").get<int>()};
     }
 }
 
@@ -69,6 +72,67 @@ RunSummary summary_from_json(const json& j) {
     if (j.contains("separated_stages"))
         s.separated_stages = j["separated_stages"].get<std::vector<int>>();
     return s;
+}
+
+json member_result_to_json(const MemberResult& r, const json& document) {
+    json curve = json::array();
+    for (const auto& p : r.curve)
+        curve.push_back(
+            {p.step, p.time_s, p.stage_index, p.broken_bonds, p.displacement_m, p.force_N});
+    return {{"format", 1},
+            {"document", document},
+            {"summary", r.summary.to_json()},
+            {"observables", observables_to_json(r)},
+            {"wall_s", r.wall_s},
+            {"curve", std::move(curve)}};
+}
+
+MemberResult member_result_from_json(const json& j) {
+    auto need = [](const json& o, const char* name, json::value_t type) -> const json& {
+        const bool number = type == json::value_t::number_float;
+        if (!o.is_object() || !o.contains(name) ||
+            (number ? !o[name].is_number() : o[name].type() != type))
+            throw std::runtime_error(std::string("/") + name + ": missing or of the wrong type");
+        return o[name];
+    };
+    if (!j.is_object() || !j.contains("format") || j["format"] != 1)
+        throw std::runtime_error("/format: expected 1");
+    need(j, "document", json::value_t::object);
+    MemberResult r;
+    try {
+        r.summary = summary_from_json(need(j, "summary", json::value_t::object));
+    } catch (const json::exception& e) {
+        throw std::runtime_error(std::string("/summary: ") + e.what());
+    }
+    r.wall_s = need(j, "wall_s", json::value_t::number_float).get<double>();
+    try {
+        observables_from_json(need(j, "observables", json::value_t::object), r);
+    } catch (const json::exception& e) {
+        throw std::runtime_error(std::string("/observables: ") + e.what());
+    }
+    const json& curve = need(j, "curve", json::value_t::array);
+    for (std::size_t k = 0; k < curve.size(); ++k) {
+        const json& p = curve[k];
+        const std::string at = "/curve/" + std::to_string(k);
+        if (!p.is_array() || p.size() != 6 || !p[0].is_number_integer() || !p[1].is_number() ||
+            !p[2].is_number_integer() || !p[3].is_number_integer() || !p[4].is_array() ||
+            !p[5].is_array() || p[4].size() != p[5].size())
+            throw std::runtime_error(
+                at + ": expected [step, time_s, stage, broken_bonds, [displacements], [forces]]");
+        CurvePoint q;
+        q.step = p[0].get<std::int64_t>();
+        q.time_s = p[1].get<double>();
+        q.stage_index = p[2].get<int>();
+        q.broken_bonds = p[3].get<std::int64_t>();
+        for (std::size_t i = 0; i < p[4].size(); ++i) {
+            if (!p[4][i].is_number() || !p[5][i].is_number())
+                throw std::runtime_error(at + ": displacements and forces must be numbers");
+            q.displacement_m.push_back(p[4][i].get<double>());
+            q.force_N.push_back(p[5][i].get<double>());
+        }
+        r.curve.push_back(std::move(q));
+    }
+    return r;
 }
 
 }  // namespace peridyn::study

@@ -292,3 +292,69 @@ TEST(ValidateCli, UnbondedLayersAreValidWithAWarning) {
 }
 
 }  // namespace
+
+// --- reproduce --resume ----------------------------------------------------------
+
+// One quick member (tear-x-dy0, 4,842 particles), in one sequence so that it runs only
+// twice: --resume keeps it while its case is unchanged, runs it again when its case
+// changed, and refuses a damaged kept result without touching the output.
+TEST(ReproduceResume, KeepsUnchangedMembersRerunsChangedOnesAndRefusesADamagedResult) {
+    const fs::path out = scratch_dir() / "resume";
+    fs::remove_all(out);
+    auto args = [&](std::vector<std::string> extra) {
+        std::vector<std::string> a = {"reproduce", "--quick", "--only", "tear-x-dy0",
+                                      "--threads", "1",       "--out",  out.string()};
+        a.insert(a.end(), extra.begin(), extra.end());
+        return a;
+    };
+    const fs::path kept = out / "members" / "main" / "tear-x-dy0.json";
+    const auto first = run_cli(args({}));
+    ASSERT_EQ(first.exit_code, 0) << first.err;
+    ASSERT_TRUE(fs::exists(kept));
+    {
+        SCOPED_TRACE("an unchanged case is kept and gives the same tables");
+        const std::string table = read_text(out / "table1.csv"),
+                          curve = read_text(out / "curves/tear-x-dy0.csv");
+        fs::remove(out / "table1.csv");
+        const auto r = run_cli(args({"--resume"}));
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        EXPECT_NE(r.err.find("tear-x-dy0: kept from the earlier run"), std::string::npos) << r.err;
+        EXPECT_EQ(r.err.find("particles"), std::string::npos) << "nothing should have run:\n"
+                                                              << r.err;
+        EXPECT_EQ(read_text(out / "table1.csv"), table);
+        EXPECT_EQ(read_text(out / "curves/tear-x-dy0.csv"), curve);
+    }
+    {
+        SCOPED_TRACE("a changed case runs again, and its result is what is kept next");
+        const std::string before = read_text(kept);
+        const auto r = run_cli(args({"--resume", "--rate-scale", "6000"}));
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        EXPECT_NE(
+            r.err.find("tear-x-dy0: the case changed since the earlier run; running it again"),
+            std::string::npos)
+            << r.err;
+        EXPECT_NE(read_text(kept), before);
+        const auto again = run_cli(args({"--resume", "--rate-scale", "6000"}));
+        ASSERT_EQ(again.exit_code, 0) << again.err;
+        EXPECT_NE(again.err.find("tear-x-dy0: kept from the earlier run"), std::string::npos)
+            << again.err;
+    }
+    {
+        SCOPED_TRACE("a damaged kept result stops the run, naming the field, and changes nothing");
+        json j = json::parse(read_text(kept));
+        j["curve"][2][4] = "not a list";
+        std::ofstream(kept) << j.dump();
+        const std::string table = read_text(out / "table1.csv"),
+                          report = read_text(out / "report.md");
+        const auto r = run_cli(args({"--resume", "--rate-scale", "6000"}));
+        EXPECT_EQ(r.exit_code, 2) << r.err;
+        EXPECT_NE(r.err.find("tear-x-dy0.json: /curve/2: expected"), std::string::npos) << r.err;
+        EXPECT_EQ(read_text(out / "table1.csv"), table);
+        EXPECT_EQ(read_text(out / "report.md"), report);
+        j.erase("summary");
+        std::ofstream(kept) << j.dump();
+        const auto r2 = run_cli(args({"--resume", "--rate-scale", "6000"}));
+        EXPECT_EQ(r2.exit_code, 2) << r2.err;
+        EXPECT_NE(r2.err.find("/summary: missing"), std::string::npos) << r2.err;
+    }
+}

@@ -29,7 +29,8 @@ struct RunCommandOptions {
     // > 0: a checkpoint about this often, s. One rank with --events: OUT/checkpoint_<step>.pdckpt,
     // named by an events line; otherwise OUT/checkpoint/, one part per rank and manifest.json.
     double checkpoint_interval_s = 0;
-    // A checkpoint file (.pdckpt) or a checkpoint folder (manifest.json and its parts) to continue from.
+    // A checkpoint file (.pdckpt) or a checkpoint folder (manifest.json and its parts) to continue
+    // from.
     std::string resume_path;
 };
 int run_command(const RunCommandOptions& o);
@@ -40,6 +41,8 @@ struct ReproduceOptions {
     int threads = 0;
     // Runs side by side (each on `threads` threads).
     int jobs = 1;
+    // Keep the members an earlier run into out_dir finished (OUT/members/) with the same case.
+    bool resume = false;
 };
 int reproduce_command(const ReproduceOptions& o);
 

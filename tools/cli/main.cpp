@@ -79,6 +79,9 @@ int main(int argc, char** argv) {
                 return {};
             },
             "SCALE"));
+    reproduce->add_flag("--resume", po.resume,
+                        "Keep the members an earlier run into the same --out finished with the "
+                        "same case (OUT/members/), and run only the rest");
     reproduce
         ->add_option("--jobs", po.jobs,
                      "Runs side by side, each on --threads threads (on a shared machine prefer "

@@ -86,6 +86,30 @@ public:
     LocalRunner(const study::Plan& plan, const fs::path& out, int threads)
         : plan_(plan), out_(out), threads_(threads) {}
 
+    // Where a member's result is kept (written after every finished member).
+    static fs::path result_file(const fs::path& out, const study::Member& m) {
+        return out / "members" / (m.key + ".json");
+    }
+
+    // --resume: reads every kept result before anything runs, so that a damaged file
+    // stops the run with its name and field and changes nothing. Returns false then.
+    bool read_kept() {
+        for (const auto& m : plan_.members) {
+            const fs::path file = result_file(out_, m);
+            if (!fs::exists(file)) continue;
+            try {
+                std::ifstream in(file);
+                const json j = json::parse(in);
+                kept_[m.key] = {j.at("document"), study::member_result_from_json(j)};
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "%s: %s (delete the file to run %s again)\n", file.c_str(),
+                             e.what(), m.label.c_str());
+                return false;
+            }
+        }
+        return true;
+    }
+
     // A task: members run one after the other on one worker, each followed by the
     // members that need its result; the tearing cases of one pre-bend share its stage.
     struct Task {
@@ -130,16 +154,63 @@ private:
         return ok;
     }
 
+    // A kept result stands for the member when it ran the same case and its files are there.
+    bool keep(const study::Member& m, const json& document) {
+        const auto k = kept_.find(m.key);
+        if (k == kept_.end()) return false;
+        std::vector<std::string> files;
+        if (!m.curve_file.empty()) files.push_back(m.curve_file);
+        if (!m.summary_file.empty()) files.push_back(m.summary_file);
+        if (!m.damage_base.empty()) {
+            files.push_back(m.damage_base + ".vtu");
+            if (m.role == study::Role::study_case) files.push_back(m.damage_base + ".xyd");
+        }
+        const bool files_there = std::all_of(
+            files.begin(), files.end(), [&](const std::string& f) { return fs::exists(out_ / f); });
+        if (k->second.first != document || !files_there) {
+            std::fprintf(stderr, "%s: %s since the earlier run; running it again\n",
+                         m.label.c_str(),
+                         files_there ? "the case changed" : "its output files are missing");
+            return false;
+        }
+        std::fprintf(stderr, "%s: kept from the earlier run (%s)\n", m.label.c_str(),
+                     result_file(out_, m).c_str());
+        std::lock_guard lock(mutex_);
+        results[m.key] = k->second.second;
+        return true;
+    }
+
+    void write_result(const study::Member& m, const study::MemberResult& r, const json& document) {
+        const fs::path file = result_file(out_, m), part = file.string() + ".part";
+        std::error_code ec;
+        fs::create_directories(file.parent_path(), ec);
+        {
+            std::ofstream f(part);
+            f << study::member_result_to_json(r, document).dump() << '\n';
+            if (!f) {
+                std::fprintf(stderr, "warning: cannot write %s; --resume will run %s again\n",
+                             part.c_str(), m.label.c_str());
+                return;
+            }
+        }
+        fs::rename(part, file, ec);
+        if (ec)
+            std::fprintf(stderr, "warning: cannot write %s (%s); --resume will run %s again\n",
+                         file.c_str(), ec.message().c_str(), m.label.c_str());
+    }
+
     int run_member(const study::Member& m, std::map<std::string, Checkpoint>& prebend,
                    ProgressBar& bar) {
         const Case* c = m.loaded.get();
         std::optional<Case> completed;
+        json document = m.document;
         if (!m.after.empty()) {
             json doc;
             {
                 std::lock_guard lock(mutex_);
                 doc = study::complete_document(m, results.at(m.after));
             }
+            document = doc;
             auto loaded = load_case(doc);
             if (!loaded.ok()) {
                 for (const auto& e : loaded.errors)
@@ -149,6 +220,7 @@ private:
             completed = std::move(*loaded.value);
             c = &*completed;
         }
+        if (keep(m, document)) return ok;
         int index = 0, total = 1;
         if (m.role == study::Role::study_case) {
             total = 0;
@@ -206,6 +278,7 @@ private:
         if (!m.summary_file.empty())
             std::ofstream(out_ / m.summary_file) << summary.to_json().dump(2) << '\n';
         study::MemberResult r = study::observe(m, std::move(summary), sim->curve(), state, wall_s);
+        write_result(m, r, document);
         std::lock_guard lock(mutex_);
         results[m.key] = std::move(r);
         return ok;
@@ -215,6 +288,7 @@ private:
     fs::path out_;
     int threads_;
     std::mutex mutex_;
+    std::map<std::string, std::pair<json, study::MemberResult>> kept_;
 };
 
 // Runs tasks on `jobs` workers (each simulation on its own threads); the first failure
@@ -340,6 +414,7 @@ int reproduce_command(const ReproduceOptions& o) {
 
     const auto t_all = std::chrono::steady_clock::now();
     LocalRunner runner(plan, out, o.threads);
+    if (o.resume && !runner.read_kept()) return invalid_case;
     if (const int rc = run_tasks(runner, runner.tasks(), std::max(1, o.jobs)); rc != ok) return rc;
     const double runs_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count();

@@ -164,6 +164,13 @@ nlohmann::json observables_to_json(const MemberResult& r);
 void observables_from_json(const nlohmann::json& j, MemberResult& r);
 RunSummary summary_from_json(const nlohmann::json& j);
 
+// A finished member as one document, and back: what a local reproduce keeps in
+// OUT/members/ so that `--resume` can skip it. `document` is the case the member
+// ran. member_result_from_json() refuses a malformed document with a
+// std::runtime_error naming the field.
+nlohmann::json member_result_to_json(const MemberResult& r, const nlohmann::json& document);
+MemberResult member_result_from_json(const nlohmann::json& j);
+
 // The document of a member with `after`, from its parent's result.
 nlohmann::json complete_document(const Member& m, const MemberResult& parent);
 

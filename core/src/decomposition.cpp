@@ -63,10 +63,6 @@ Domain decompose(const Case& c) {
         return d;
     }
     const int ranks = d.comm.size(), me = d.comm.rank();
-    if (c.solver.type == Solver::Type::implicit)
-        throw std::invalid_argument(
-            "/solver/type: the implicit solver runs on one rank (this run has " +
-            std::to_string(ranks) + "); use explicit or adr on several ranks");
     const Body g = build_body(c);
     const std::int64_t n = g.size();
     if (n < ranks)

@@ -36,6 +36,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "simulation_impl.hpp"
@@ -56,7 +57,9 @@ using SpMat = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
 using ColMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 using Vec = Eigen::VectorXd;
 
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double seconds_since(Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 #ifdef PERIDYN_HAVE_CHOLMOD
 // CHOLMOD's supernodal Cholesky factorization K = L L^T of a tangent. The
@@ -91,8 +94,9 @@ public:
         cholmod_sparse A = view(K);
         if (!L_) {
             L_ = cholmod_analyze(&A, &cm_);
-            if (!L_) throw std::runtime_error("CHOLMOD could not analyse the tangent (status " +
-                                              std::to_string(cm_.status) + ")");
+            if (!L_)
+                throw std::runtime_error("CHOLMOD could not analyse the tangent (status " +
+                                         std::to_string(cm_.status) + ")");
         }
         blas_threads(threads_);
         cholmod_factorize(&A, L_, &cm_);
@@ -113,6 +117,7 @@ public:
         cholmod_free_dense(&X, &cm_);
         return x;
     }
+
 private:
     // The factorization is compute-bound (dense blocks), the triangular solves are
     // memory-bound matrix-vector products: the BLAS gets the run's threads for the
@@ -160,11 +165,17 @@ public:
     template <class M>
     explicit HeldPreconditioner(const M&) {}
     template <class M>
-    HeldPreconditioner& analyzePattern(const M&) { return *this; }
+    HeldPreconditioner& analyzePattern(const M&) {
+        return *this;
+    }
     template <class M>
-    HeldPreconditioner& factorize(const M&) { return *this; }
+    HeldPreconditioner& factorize(const M&) {
+        return *this;
+    }
     template <class M>
-    HeldPreconditioner& compute(const M&) { return *this; }
+    HeldPreconditioner& compute(const M&) {
+        return *this;
+    }
     template <class Rhs>
     Vec solve(const Rhs& b) const {
         if (supernodal) return supernodal->solve(b);
@@ -189,7 +200,8 @@ public:
         // Every particle's partners, both directions, sorted, itself included (bond -1).
         std::vector<std::int64_t> count(n + 1, 1);
         for (std::int64_t i = 0; i < n; ++i)
-            s.bonds.for_each_in_row(i, [&](std::int64_t, std::int32_t j) { ++count[i], ++count[j]; });
+            s.bonds.for_each_in_row(i,
+                                    [&](std::int64_t, std::int32_t j) { ++count[i], ++count[j]; });
         start_.assign(n + 1, 0);
         for (std::int64_t i = 0; i < n; ++i) start_[i + 1] = start_[i] + count[i];
         partner_.resize(start_[n]);
@@ -208,13 +220,20 @@ public:
     }
 
     // The free DOFs of the stage's prescribed set and the matrix pattern over them.
+    // On one rank the rows and the columns are the free DOFs. On several, the rows
+    // are this rank's owned free DOFs and the columns are local DOF indices (3 i + m,
+    // owned and ghost particles alike), so that a product reads a per-DOF array whose
+    // ghost entries the neighbours filled; the owned block (rows x owned free DOFs)
+    // is held apart as well, for the preconditioner.
     void set_free(const SimulationState& s) {
+        const Domain& domain = s.domain;
+        distributed_ = domain.distributed();
         const std::int64_t ndof = static_cast<std::int64_t>(s.prescribed.size());
         const std::int64_t n = ndof / 3;
         free_index.assign(ndof, -1);
         free_dof.clear();
         for (std::int64_t d = 0; d < ndof; ++d)
-            if (!s.prescribed[d]) {
+            if (!s.prescribed[d] && domain.owns(d / 3)) {
                 free_index[d] = static_cast<int>(free_dof.size());
                 free_dof.push_back(d);
             }
@@ -222,7 +241,7 @@ public:
         std::vector<int> free_in(n, 0);  // free components of each particle
         for (std::int64_t i = 0; i < n; ++i)
             for (int m = 0; m < 3; ++m) free_in[i] += s.prescribed[3 * i + m] ? 0 : 1;
-        K.resize(rows, rows);
+        K.resize(rows, distributed_ ? static_cast<int>(ndof) : rows);
         std::vector<std::int64_t> row_start(rows + 1, 0);
         for (int r = 0; r < rows; ++r) {
             const std::int64_t i = free_dof[r] / 3;
@@ -241,18 +260,41 @@ public:
             for (std::int64_t k = start_[i]; k < start_[i + 1]; ++k) {
                 const std::int64_t j = partner_[k].j;
                 for (int m = 0; m < 3; ++m) {
-                    const int col = free_index[3 * j + m];
-                    if (col < 0) continue;
-                    if (col == r) diagonal_[r] = pos;
+                    const std::int64_t d = 3 * j + m;
+                    if (s.prescribed[d]) continue;
+                    const int col = distributed_ ? static_cast<int>(d) : free_index[d];
+                    if (distributed_ ? d == free_dof[r] : col == r) diagonal_[r] = pos;
                     inner[pos++] = col;
                 }
             }
         }
+        owned_block_source_.clear();
+        block_diagonal_.clear();
+        if (!distributed_) return;
+        // The owned block: the entries of K whose column is an owned free DOF.
+        Koo.resize(rows, rows);
+        std::vector<int> block_outer(rows + 1, 0);
+        for (int r = 0; r < rows; ++r) {
+            for (std::int64_t pos = outer[r]; pos < outer[r + 1]; ++pos)
+                if (free_index[inner[pos]] >= 0) owned_block_source_.push_back(pos);
+            block_outer[r + 1] = static_cast<int>(owned_block_source_.size());
+        }
+        Koo.resizeNonZeros(static_cast<Eigen::Index>(owned_block_source_.size()));
+        std::copy(block_outer.begin(), block_outer.end(), Koo.outerIndexPtr());
+        block_diagonal_.assign(rows, 0);
+        for (int r = 0; r < rows; ++r)
+            for (int q = block_outer[r]; q < block_outer[r + 1]; ++q) {
+                const int col = free_index[inner[owned_block_source_[q]]];
+                Koo.innerIndexPtr()[q] = col;
+                if (col == r) block_diagonal_[r] = q;
+            }
+        scratch_.assign(ndof, 0.0);
     }
 
     // Values at the current positions, plus `regularization` x the mean diagonal on the diagonal.
     void assemble(const SimulationState& s, double regularization) {
         const std::int64_t n = s.body.size();
+        const Domain& domain = s.domain;
         const double c = s.force.micromodulus();
         const double* y = s.position.data();
         const double* V = s.body.volume.data();
@@ -264,6 +306,7 @@ public:
             std::vector<double> block;  // 9 per partner of the row
 #pragma omp for schedule(dynamic, 64)
             for (std::int64_t i = 0; i < n; ++i) {
+                if (!domain.owns(i)) continue;  // a ghost's row is its owner's
                 const std::int64_t k0 = start_[i], k1 = start_[i + 1];
                 block.assign(9 * (k1 - k0), 0.0);
                 double* self = nullptr;
@@ -286,7 +329,8 @@ public:
                     const double g = c * w * V[i] * V[j];
                     const double geometric = g * (1.0 / L - 1.0 / r), material = g / (r * r2);
                     for (int a = 0; a < 3; ++a)
-                        for (int m = 0; m < 3; ++m) B[3 * a + m] = (a == m ? geometric : 0.0) + material * e[a] * e[m];
+                        for (int m = 0; m < 3; ++m)
+                            B[3 * a + m] = (a == m ? geometric : 0.0) + material * e[a] * e[m];
                 }
                 for (std::int64_t k = k0; k < k1; ++k) {
                     if (partner_[k].bond < 0) continue;
@@ -302,29 +346,62 @@ public:
                         const double sign = partner_[k].bond < 0 ? 1.0 : -1.0;
                         const std::int64_t j = partner_[k].j;
                         for (int m = 0; m < 3; ++m)
-                            if (free_index[3 * j + m] >= 0) value[pos++] = sign * B[3 * a + m];
+                            if (!s.prescribed[3 * j + m]) value[pos++] = sign * B[3 * a + m];
                     }
                     diagonal_sum += self[3 * a + a];
                 }
             }
         }
-        const double shift = regularization * (K.rows() > 0 ? diagonal_sum / double(K.rows()) : 0.0);
+        // The mean over every rank's rows, so the shift is the one of one rank.
+        double sums[2] = {diagonal_sum, double(K.rows())};
+        if (distributed_) domain.comm.sum(sums, 2);
+        const double shift = regularization * (sums[1] > 0 ? sums[0] / sums[1] : 0.0);
         for (std::int64_t pos : diagonal_) value[pos] += shift;
+        if (distributed_)
+            for (std::size_t q = 0; q < owned_block_source_.size(); ++q)
+                Koo.valuePtr()[q] = value[owned_block_source_[q]];
     }
+
+    // The matrix the preconditioner factorizes: K on one rank, the owned block on several.
+    SpMat& block() { return distributed_ ? Koo : K; }
 
     void set_diagonal(const Vec& d) {
-        for (Eigen::Index r = 0; r < K.rows(); ++r) K.valuePtr()[diagonal_[r]] = d[r];
+        SpMat& B = block();
+        const auto& at = distributed_ ? block_diagonal_ : diagonal_;
+        for (Eigen::Index r = 0; r < B.rows(); ++r) B.valuePtr()[at[r]] = d[r];
     }
 
-    Vec diagonal() const {
-        Vec d(K.rows());
-        for (Eigen::Index r = 0; r < K.rows(); ++r) d[r] = K.valuePtr()[diagonal_[r]];
+    Vec diagonal() {
+        SpMat& B = block();
+        const auto& at = distributed_ ? block_diagonal_ : diagonal_;
+        Vec d(B.rows());
+        for (Eigen::Index r = 0; r < B.rows(); ++r) d[r] = B.valuePtr()[at[r]];
         return d;
     }
 
+    // Several ranks: y = K x over this rank's rows, x given on the owned free DOFs; the
+    // ghost DOFs' values come from their owners (one ghost exchange).
+    void multiply(const Domain& domain, const Vec& x, Vec& y, int threads) {
+        for (std::size_t k = 0; k < free_dof.size(); ++k) scratch_[free_dof[k]] = x[k];
+        domain.exchange(scratch_.data(), 3);
+        const int rows = static_cast<int>(K.rows());
+        y.resize(rows);
+        const int* outer = K.outerIndexPtr();
+        const int* inner = K.innerIndexPtr();
+        const double* value = K.valuePtr();
+        const double* v = scratch_.data();
+#pragma omp parallel for schedule(static) num_threads(threads)
+        for (int r = 0; r < rows; ++r) {
+            double sum = 0;
+            for (int pos = outer[r]; pos < outer[r + 1]; ++pos) sum += value[pos] * v[inner[pos]];
+            y[r] = sum;
+        }
+    }
+
     SpMat K;
-    std::vector<int> free_index;          // per DOF: its row, or -1 when prescribed
-    std::vector<std::int64_t> free_dof;   // per row: its DOF
+    SpMat Koo;                           // several ranks: the owned block of K
+    std::vector<int> free_index;         // per DOF: its row, or -1 (prescribed, or a ghost's)
+    std::vector<std::int64_t> free_dof;  // per row: its DOF
 
 private:
     struct Partner {
@@ -334,6 +411,10 @@ private:
     std::vector<std::int64_t> start_;
     std::vector<Partner> partner_;
     std::vector<std::int64_t> diagonal_;  // per row: position of its diagonal entry
+    bool distributed_ = false;
+    std::vector<std::int64_t> owned_block_source_;  // per entry of Koo: its position in K
+    std::vector<std::int64_t> block_diagonal_;      // per row: position of its diagonal in Koo
+    std::vector<double> scratch_;                   // per local DOF: a product's input
 };
 
 constexpr double regularization = 1e-8;
@@ -348,7 +429,8 @@ constexpr bool have_cholmod = false;
 
 Solver::Preconditioner resolved(Solver::Preconditioner p) {
     if (p != Solver::Preconditioner::automatic) return p;
-    return have_cholmod ? Solver::Preconditioner::supernodal_cholesky : Solver::Preconditioner::jacobi;
+    return have_cholmod ? Solver::Preconditioner::supernodal_cholesky
+                        : Solver::Preconditioner::jacobi;
 }
 // Refactor the held LDL^T once a solve needs more conjugate-gradient iterations than this.
 constexpr int refactor_iterations = 40;
@@ -357,7 +439,11 @@ constexpr int max_linear_iterations = 2000;
 class ImplicitDriver {
 public:
     ImplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary)
-        : s_(s), obs_(obs), sum_(summary), tangent_(s), supernodal_(s.force.threads()),
+        : s_(s),
+          obs_(obs),
+          sum_(summary),
+          tangent_(s),
+          supernodal_(s.force.threads()),
           preconditioner_(resolved(s.cs.solver.preconditioner)) {
         Eigen::setNbThreads(s.force.threads());
     }
@@ -378,30 +464,40 @@ public:
             double vmax = 0;
             const std::vector<double> delta = s_.increment_displacement(vmax);
             if (!sp.started) s_.start_quasi_static_stage(st);
-            if (st.end.type == EndCondition::Type::displacement && vmax == 0 && sp.start_displacement != st.end.value)
-                return fail("stage '" + st.name + "' waits for a displacement but drives nothing at a velocity");
+            if (st.end.type == EndCondition::Type::displacement && vmax == 0 &&
+                sp.start_displacement != st.end.value)
+                return fail("stage '" + st.name +
+                            "' waits for a displacement but drives nothing at a velocity");
             bool done = false;
             // Adaptive steps only where the end is a displacement (a stage ended by a
             // count of increments keeps its meaning).
-            const int longest = st.end.type == EndCondition::Type::steps ? 1 : s_.cs.solver.max_increment_factor;
+            const int longest =
+                st.end.type == EndCondition::Type::steps ? 1 : s_.cs.solver.max_increment_factor;
             double end_per_increment = 0;  // the end quantity's change per increment
             if (st.end.type == EndCondition::Type::displacement) {
+                // Over the region's owned particles of every rank.
                 for (const std::int32_t i : s_.regions.at(st.end.region))
-                    end_per_increment += delta[3 * std::size_t(i) + int(st.end.component)];
-                end_per_increment /= double(s_.regions.at(st.end.region).size());
+                    if (domain().owns(i))
+                        end_per_increment += delta[3 * std::size_t(i) + int(st.end.component)];
+                end_per_increment =
+                    domain().distributed()
+                        ? comm().sum(end_per_increment) / double(s_.region_size.at(st.end.region))
+                        : end_per_increment / double(s_.regions.at(st.end.region).size());
             }
             double factor = 1, last_stretch = -1;
             while (!done) {
                 if (sp.stage_increments >= st.max_steps)
-                    return fail("stage '" + st.name + "' reached max_steps (" + std::to_string(st.max_steps) +
+                    return fail("stage '" + st.name + "' reached max_steps (" +
+                                std::to_string(st.max_steps) +
                                 " increments) before its end condition");
                 ++sp.stage_increments;
                 ++sp.load_increment;
                 newton_in_increment_ = 0;
                 if (st.end.type == EndCondition::Type::displacement && end_per_increment != 0) {
                     // Do not step past the end.
-                    const double left = (st.end.value - s_.mean_displacement(st.end.region, st.end.component)) /
-                                        end_per_increment;
+                    const double left =
+                        (st.end.value - s_.mean_displacement(st.end.region, st.end.component)) /
+                        end_per_increment;
                     factor = std::max(1.0, std::min(factor, left));
                 }
                 const std::int64_t broken_before = s_.broken_bonds;
@@ -409,19 +505,24 @@ public:
                 if (!load_increment(delta, taken, si)) return;  // failed or cancelled
                 ++s_.step;
                 s_.iterations_per_increment.push_back(newton_in_increment_);
-                factor = next_factor(taken, longest, s_.broken_bonds == broken_before, last_stretch);
+                factor =
+                    next_factor(taken, longest, s_.broken_bonds == broken_before, last_stretch);
 
                 const double stage_fraction = s_.stage_fraction(st, sp.stage_increments, done);
                 auto p = s_.curve_point(si);
                 done |= s_.force_dropped(st, p);
                 s_.curve.push_back(p);
                 obs_.on_curve_point(p);
-                if (s_.cs.outputs.snapshot_every > 0 && sp.load_increment % s_.cs.outputs.snapshot_every == 0)
+                if (s_.cs.outputs.snapshot_every > 0 &&
+                    sp.load_increment % s_.cs.outputs.snapshot_every == 0)
                     obs_.on_snapshot(s_.snapshot(si));
                 last_fraction_ = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
                 if (!report(si, true)) return;
-                if (s_.options.checkpoint_interval_s > 0 && !done &&
-                    seconds_since(last_checkpoint_) >= s_.options.checkpoint_interval_s) {
+                std::int64_t checkpoint_due =
+                    s_.options.checkpoint_interval_s > 0 && !done &&
+                    seconds_since(last_checkpoint_) >= s_.options.checkpoint_interval_s;
+                comm().broadcast(&checkpoint_due, 1);  // rank 0's clock decides for all
+                if (checkpoint_due) {
                     last_checkpoint_ = Clock::now();
                     obs_.on_checkpoint(s_.checkpoint());
                 }
@@ -455,7 +556,8 @@ private:
             return 1;
         }
         const auto start = Clock::now();
-        const double stretch = s_.force.max_stretch(s_.bonds, s_.position) / s_.force.critical_stretch();
+        const double stretch =
+            comm().max(s_.force.max_stretch(s_.bonds, s_.position)) / s_.force.critical_stretch();
         s_.timing.residual_s += seconds_since(start);
         double next = newton_in_increment_ <= 3 ? std::min(2 * taken, double(longest)) : taken;
         if (last_stretch >= 0 && stretch > last_stretch) {
@@ -495,7 +597,7 @@ private:
             const std::int64_t broken_before = s_.broken_bonds;
             const int outcome = equilibrate_and_break(si, scale > 1);
             if (outcome < 0) return false;  // cancelled
-            if (outcome == 2) {  // a long step would break bonds: one increment instead
+            if (outcome == 2) {             // a long step would break bonds: one increment instead
                 ++s_.increment_cuts;
                 restore(start);
                 scale = 1;
@@ -504,8 +606,9 @@ private:
             }
             if (outcome == 0) {
                 if (++cuts > s_.cs.solver.max_cuts) {
-                    fail("increment " + std::to_string(s_.progress.load_increment) + " did not converge after " +
-                         std::to_string(s_.cs.solver.max_cuts) + " halvings of the load step");
+                    fail("increment " + std::to_string(s_.progress.load_increment) +
+                         " did not converge after " + std::to_string(s_.cs.solver.max_cuts) +
+                         " halvings of the load step");
                     return false;
                 }
                 ++s_.increment_cuts;
@@ -540,15 +643,24 @@ private:
             if (!newton()) return 0;
             const auto t = Clock::now();
             if (unbreakable) {
-                const bool over = s_.force.max_stretch(s_.bonds, s_.position) > s_.force.critical_stretch();
+                const bool over = comm().max(s_.force.max_stretch(s_.bonds, s_.position)) >
+                                  s_.force.critical_stretch();
                 s_.timing.residual_s += seconds_since(t);
                 if (over) return 2;
                 return 1;
             }
-            const std::int64_t newly = s_.force.break_overstretched(s_.bonds, s_.position);
+            std::int64_t newly = s_.force.break_overstretched(s_.bonds, s_.position);
+            if (domain().distributed()) {
+                // A bond between two ranks breaks on both (the same positions, the same test).
+                if (newly > 0) s_.account_breaks();
+                newly = comm().sum(newly);  // > 0 when a bond broke on any rank
+            }
             s_.timing.residual_s += seconds_since(t);
             if (newly == 0) return 1;
-            s_.broken_bonds += newly;
+            if (domain().distributed())
+                s_.sync_broken_bonds();
+            else
+                s_.broken_bonds += newly;
             if (!report(si, false)) return -1;
         }
     }
@@ -560,17 +672,18 @@ private:
         s_.timing.residual_s += seconds_since(t);
         const auto& fd = tangent_.free_dof;
         R.resize(static_cast<Eigen::Index>(fd.size()));
-        for (std::size_t k = 0; k < fd.size(); ++k) R[k] = s_.force_density[fd[k]] * s_.body.volume[fd[k] / 3];
-        return R.norm();
+        for (std::size_t k = 0; k < fd.size(); ++k)
+            R[k] = s_.force_density[fd[k]] * s_.body.volume[fd[k] / 3];
+        return domain().distributed() ? std::sqrt(comm().sum(R.squaredNorm())) : R.norm();
     }
     double goal() {
         double reaction = 0;
         for (std::size_t d = 0; d < s_.prescribed.size(); ++d) {
-            if (!s_.prescribed[d]) continue;
+            if (!s_.prescribed[d] || !domain().owns(d / 3)) continue;
             const double f = s_.force_density[d] * s_.body.volume[d / 3];
             reaction += f * f;
         }
-        reaction = std::sqrt(reaction);
+        reaction = std::sqrt(comm().sum(reaction));
         auto& sp = s_.progress;
         sp.max_reaction = std::max(sp.max_reaction, reaction);
         const double h = s_.cs.discretization.spacing;
@@ -595,7 +708,8 @@ private:
             // or a tenth of the reduction the nonlinearity allowed the last full step
             // (an inexact Newton step, Eisenstat-Walker style: a linear solve finer
             // than that buys nothing; the convergence test is on the true residual).
-            const double tol = std::clamp(std::max(0.1 * target / norm, 0.1 * nonlinear_ratio_), 1e-10, 1e-2);
+            const double tol =
+                std::clamp(std::max(0.1 * target / norm, 0.1 * nonlinear_ratio_), 1e-10, 1e-2);
             du = solve(R, tol);
             u0.resize(R.size());
             for (std::size_t k = 0; k < fd.size(); ++k) u0[k] = s_.displacement[fd[k]];
@@ -616,7 +730,8 @@ private:
             // How far this step got: beyond ten times the linear tolerance it was
             // the nonlinearity that stopped it; otherwise the next one solves finer.
             const double achieved = best / norm;
-            nonlinear_ratio_ = best_alpha == 1.0 && achieved > 10 * tol ? std::min(achieved, 1.0) : 0.1 * achieved;
+            nonlinear_ratio_ =
+                best_alpha == 1.0 && achieved > 10 * tol ? std::min(achieved, 1.0) : 0.1 * achieved;
             R.swap(Rt);
             norm = best;
         }
@@ -632,50 +747,84 @@ private:
     }
 
     Vec solve(const Vec& R, double tol) {
-        auto& K = tangent_.K;
+        auto& K = tangent_.block();
         const auto kind = preconditioner_;
         auto t = Clock::now();
         auto& P = cg_.preconditioner();
         P.supernodal = nullptr, P.ldlt = nullptr, P.ichol = nullptr;
+        bool factored = false;  // the held factorization is this tangent's
         if (kind == Solver::Preconditioner::supernodal_cholesky) {
-            if (!held_valid_) factorize_supernodal();
-            if (held_valid_) P.supernodal = &supernodal_;
-            else P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
+            if (!held_valid_) factorize_supernodal(), factored = true;
+            if (held_valid_)
+                P.supernodal = &supernodal_;
+            else
+                P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
         } else if (kind == Solver::Preconditioner::cholesky) {
-            if (!held_valid_) factorize();
+            if (!held_valid_) factorize(), factored = true;
             P.ldlt = &ldlt_;
         } else if (kind == Solver::Preconditioner::incomplete_cholesky) {
             ichol_.compute(K);
             ++s_.factorizations;
-            if (ichol_.info() == Eigen::Success) P.ichol = &ichol_;
-            else P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
+            if (ichol_.info() == Eigen::Success)
+                P.ichol = &ichol_;
+            else
+                P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
         } else {
             P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
         }
         s_.timing.factorization_s += seconds_since(t);
         t = Clock::now();
-        cg_.compute(K);
-        cg_.setTolerance(tol);
-        cg_.setMaxIterations(max_linear_iterations);
-        Vec du = cg_.solve(R);
-        std::int64_t iterations = cg_.iterations();
-        const bool held = kind == Solver::Preconditioner::cholesky ||
-                          (kind == Solver::Preconditioner::supernodal_cholesky && P.supernodal);
-        if (held && iterations > (P.supernodal ? refactor_iterations_supernodal : refactor_iterations)) {
+        const bool ranks = domain().distributed();
+        std::int64_t iterations = 0;
+        Vec du;
+        if (ranks) {
+            du = Vec::Zero(R.size());
+            iterations = distributed_cg(R, du, tol);
+        } else {
+            cg_.compute(K);
+            cg_.setTolerance(tol);
+            cg_.setMaxIterations(max_linear_iterations);
+            du = cg_.solve(R);
+            iterations = cg_.iterations();
+        }
+        // On several ranks each rank holds the factor of its owned block (block Jacobi),
+        // which a fresh factorization already leaves some iterations from the one-rank
+        // count: a held factor is refactored once a solve takes more than twice the
+        // iterations of the first solve after its factorization (and more than the
+        // one-rank limit). A rank whose block did not factorize uses its diagonal; the
+        // decisions are taken on quantities every rank shares.
+        const bool supernodal = kind == Solver::Preconditioner::supernodal_cholesky;
+        const bool held =
+            kind == Solver::Preconditioner::cholesky || (supernodal && (ranks || P.supernodal));
+        if (ranks && held) {
+            factored = comm().any(factored);
+            if (factored) fresh_iterations_ = iterations;
+        }
+        std::int64_t limit = supernodal ? refactor_iterations_supernodal : refactor_iterations;
+        if (ranks) limit = std::max(limit, 2 * fresh_iterations_);
+        if (held && !(ranks && factored) && iterations > limit) {
             // The held factorization no longer fits this tangent: refactor and solve again.
             s_.linear_iterations += iterations;
             s_.timing.linear_solve_s += seconds_since(t);
             t = Clock::now();
-            if (P.supernodal) {
+            if (supernodal) {
                 factorize_supernodal();
-                if (!held_valid_) P.supernodal = nullptr, P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
+                if (held_valid_)
+                    P.supernodal = &supernodal_;
+                else
+                    P.supernodal = nullptr, P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
             } else {
                 factorize();
             }
             s_.timing.factorization_s += seconds_since(t);
             t = Clock::now();
-            du = cg_.solveWithGuess(R, du);
-            iterations = cg_.iterations();
+            if (ranks) {
+                iterations = distributed_cg(R, du, tol);
+                fresh_iterations_ = iterations;
+            } else {
+                du = cg_.solveWithGuess(R, du);
+                iterations = cg_.iterations();
+            }
         }
         s_.linear_iterations += iterations;
         s_.timing.linear_solve_s += seconds_since(t);
@@ -689,14 +838,14 @@ private:
     // preconditioner is then the factor of K + shift mean(diag K) I, shift
     // 1e-6, 1e-4 or 1e-2, the first that factorizes (the solves still use K).
     void factorize_supernodal() {
-        held_valid_ = supernodal_.factorize(tangent_.K);
+        held_valid_ = supernodal_.factorize(tangent_.block());
         ++s_.factorizations;
         if (held_valid_) return;
         const Vec diagonal = tangent_.diagonal();
         const double mean = diagonal.size() > 0 ? diagonal.mean() : 0.0;
         for (const double shift : {1e-6, 1e-4, 1e-2}) {
             tangent_.set_diagonal(diagonal.array() + shift * mean);
-            held_valid_ = supernodal_.factorize(tangent_.K);
+            held_valid_ = supernodal_.factorize(tangent_.block());
             ++s_.factorizations;
             tangent_.set_diagonal(diagonal);
             if (held_valid_) return;
@@ -704,21 +853,66 @@ private:
     }
 
     void factorize() {
-        const ColMat Kc = tangent_.K;
+        const ColMat Kc = tangent_.block();
         ldlt_.compute(Kc);
         ++s_.factorizations;
         held_valid_ = ldlt_.info() == Eigen::Success;
-        if (!held_valid_) throw std::runtime_error("the tangent's LDL^T factorization failed");
+        // On several ranks every rank fails together (one rank's owned block can fail alone).
+        if (comm().any(!held_valid_))
+            throw std::runtime_error("the tangent's LDL^T factorization failed");
+    }
+
+    // Several ranks: preconditioned conjugate gradients on K x = b from the guess in x,
+    // as Eigen's ConjugateGradient runs them on one rank (the same recurrences and
+    // stopping test, |r| < tol |b|), with each product exchanging the ghost DOFs and each
+    // dot product summed over the ranks; the preconditioner is block Jacobi, each rank
+    // applying the held approximation of its owned block. Every rank sees the same
+    // reduced values, so every rank stops at the same iteration. Returns the iterations.
+    std::int64_t distributed_cg(const Vec& b, Vec& x, double tol) {
+        const auto& P = cg_.preconditioner();
+        const int threads = s_.force.threads();
+        auto dot = [&](const Vec& u, const Vec& v) { return comm().sum(u.dot(v)); };
+        const double rhs2 = dot(b, b);
+        if (rhs2 == 0) {
+            x.setZero();
+            return 0;
+        }
+        Vec r, p, z, Ap;
+        tangent_.multiply(domain(), x, Ap, threads);
+        r = b - Ap;
+        const double threshold = std::max(tol * tol * rhs2, std::numeric_limits<double>::min());
+        double r2 = dot(r, r);
+        if (r2 < threshold) return 0;
+        p = P.solve(r);
+        double rz = dot(r, p);
+        std::int64_t i = 0;
+        while (i < max_linear_iterations) {
+            tangent_.multiply(domain(), p, Ap, threads);
+            const double alpha = rz / dot(p, Ap);
+            x += alpha * p;
+            r -= alpha * Ap;
+            r2 = dot(r, r);
+            if (r2 < threshold) break;
+            z = P.solve(r);
+            const double previous = rz;
+            rz = dot(r, z);
+            p = z + (rz / previous) * p;
+            ++i;
+        }
+        return i;
     }
 
     // Progress after an increment (always) or a bond-breaking round (at most every interval).
     bool report(int si, bool increment_done) {
-        if (!increment_done && seconds_since(last_report_) < s_.options.progress_interval_s) return true;
+        std::int64_t due =
+            increment_done || seconds_since(last_report_) >= s_.options.progress_interval_s;
+        if (!increment_done) comm().broadcast(&due, 1);  // rank 0's clock decides for all
+        if (!due) return true;
         last_report_ = Clock::now();
         Progress p = s_.progress_report(si, last_fraction_, seconds_since(start_));
         p.iterations_in_increment = newton_in_increment_;
         obs_.on_progress(p);
-        if (obs_.cancel_requested()) {
+        if (comm().any(obs_.cancel_requested())) {
             sum_.status = RunSummary::Status::cancelled;
             return false;
         }
@@ -730,6 +924,9 @@ private:
         sum_.error = why;
     }
 
+    const Domain& domain() const { return s_.domain; }
+    const Comm& comm() const { return s_.domain.comm; }
+
     SimulationState& s_;
     RunObserver& obs_;
     RunSummary& sum_;
@@ -740,9 +937,12 @@ private:
     Solver::Preconditioner preconditioner_;
     Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>> ichol_;
     bool held_valid_ = false;
+    std::int64_t fresh_iterations_ =
+        0;      // several ranks: CG iterations of the first solve after a factorization
     Vec rate_;  // free DOFs' displacement per unit load step over the last step that broke nothing
     bool rate_valid_ = false;
-    double nonlinear_ratio_ = 0;  // |R| after / before the last Newton step, where the linear solve did not limit it
+    double nonlinear_ratio_ =
+        0;  // |R| after / before the last Newton step, where the linear solve did not limit it
     std::int64_t newton_in_increment_ = 0;
     Clock::time_point start_, last_report_, last_checkpoint_;
     double last_fraction_ = 0;

@@ -660,6 +660,7 @@ std::vector<double> SimulationState::increment_displacement(double& vmax) const 
     vmax = 0;
     for (std::size_t d = 0; d < ndof; ++d)
         if (prescribed[d]) vmax = std::max(vmax, std::fabs(prescribed_velocity[d]));
+    vmax = domain.comm.max(vmax);  // the fastest drive of every rank's particles
     std::vector<double> delta(ndof, 0.0);
     for (std::size_t d = 0; d < ndof; ++d)
         if (prescribed[d] && vmax > 0)

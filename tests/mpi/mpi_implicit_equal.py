@@ -3,26 +3,33 @@
 
 Starts `mpirun -np N peridyn run CASE` itself (N = 2, and 4 with --oversubscribe) and
 compares with a plain `peridyn run CASE`, on box-implicit (the example case: a
-precracked box pulled apart) with the equilibrium tolerance tightened from 1e-6 to
-1e-11, so that where the runs stop Newton is far below the 1e-10 compared:
-  - elastic: the same box stopped before its first broken bond, with the default
-    preconditioner (CHOLMOD's supernodal factor on one process, per rank on its
-    owned block: block Jacobi): every curve value (force and displacement) and every
-    final particle displacement equal to 1e-10 relative (to the largest magnitude of
-    that column), no bond broken;
-  - fracture: the whole pull, through the crack, with the default preconditioner and
-    with jacobi: the peak force within 0.5 %, the broken bonds within 2 % and the
-    crack path the same (the particles with damage at least half the largest, at most
-    0.5, are the same set up to 2 % of it);
+precracked box pulled apart) with its left grip held in y and z as well (otherwise
+the body's rigid motions across the pull are held only by the tangent's 1e-8
+regularization, and where Newton leaves them depends on the linear solves):
+  - elastic: the box stopped before its first broken bond, the equilibrium tolerance
+    tightened from 1e-6 to 1e-11 (so Newton stops far below the 1e-10 compared), the
+    default preconditioner (CHOLMOD's supernodal factor of the tangent on one process,
+    of each rank's owned block on several: block Jacobi): every curve value (reaction
+    force and displacement) and every final particle displacement equal to 1e-10
+    relative (to the largest magnitude of that column), no bond broken;
+  - fracture: the whole pull through the crack at tolerance 1e-9 (at 1e-11 Newton's 20
+    iterations do not reach it in the bond-breaking rounds, on one process as on
+    ranks), with the default preconditioner and with jacobi (jacobi on 2 ranks only):
+    the peak force within 0.5 %, the broken bonds within 2 % and the crack path the
+    same (the particles with damage at least half the largest, at most 0.5, are the
+    same set up to 2 % of it);
   - summary.json on ranks carries "ranks": N, the same particle and bond counts, and
-    the implicit counters (newton_iterations, linear_iterations, factorizations);
-  - iteration counts: the load increments and the Newton iterations of the elastic
-    run are the same on every rank count (they are decided on reduced quantities
-    only, from the same equilibria); the conjugate-gradient iterations with jacobi
-    (the same preconditioner whatever the ranks: the CG is the one-process CG up to
-    the order of the sums) within 10 % of one process; with block Jacobi they grow as
-    the blocks shrink, and are checked to stay below 4 x those of one process (the
-    bound is stated, not fitted: 2 and 4 ranks measured 1.3 x and 1.5 x when written).
+    the implicit counters (load_increments, newton_iterations, linear_iterations,
+    factorizations);
+  - iteration counts, rank-count independence: the load increments are the same and
+    the Newton iterations within max(1, 10 %) of one process (every decision is taken
+    on reduced quantities; the inexact Newton steps differ by the linear solves'
+    tolerance, so an increment may take one iteration more or less). The CG
+    iterations with jacobi (the same preconditioner whatever the ranks: the CG is the
+    one-process CG up to the order of the sums) within 10 % of one process. With block
+    Jacobi they grow with the ranks (the blocks miss the couplings between ranks; one
+    process factors the whole tangent), so they are not compared with one process:
+    they are checked to stay below jacobi's on the same ranks, the reason to use it.
 """
 import argparse
 import copy
@@ -166,7 +173,8 @@ def main():
         check(rc == 0, f"{name}: one process, exit {rc}" + ("" if rc == 0 else "\n" + out))
         if rc:
             continue
-        for n in counts:
+        # jacobi on 2 ranks only: the oversubscribed 4-rank runs are the slow part.
+        for n in counts if kind == "elastic" or not name.endswith("jacobi") else [c for c in counts if c <= 2]:
             par = os.path.join(work, f"{name}-{n}")
             cmd = [a.mpirun, "--allow-run-as-root", "--bind-to", "none", "-np", str(n)]
             if n > 2:

@@ -38,6 +38,11 @@ def main():
     case["outputs"]["snapshot_every"] = 0
     env = dict(os.environ, OMP_NUM_THREADS="1")
     env.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+    # Ranks that yield while they wait, as the tests run them: on a shared machine a rank
+    # spinning in a reduction keeps its partner off the core (measured 4.9 x slower at a
+    # load average of 17). On a quiet machine, PERIDYN_BENCH_SPIN=1 leaves Open MPI's default.
+    if not os.environ.get("PERIDYN_BENCH_SPIN"):
+        env.setdefault("OMPI_MCA_mpi_yield_when_idle", "1")
     rows = []
     load0 = os.getloadavg()[0]
     for pre in ("auto", "jacobi"):

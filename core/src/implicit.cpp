@@ -178,6 +178,7 @@ public:
     }
     template <class Rhs>
     Vec solve(const Rhs& b) const {
+        if (b.size() == 0) return Vec(0);  // a rank without free DOFs
         if (supernodal) return supernodal->solve(b);
         if (ldlt) return ldlt->solve(b);
         if (ichol) return ichol->solve(b);
@@ -763,9 +764,9 @@ private:
             if (!held_valid_) factorize(), factored = true;
             P.ldlt = &ldlt_;
         } else if (kind == Solver::Preconditioner::incomplete_cholesky) {
-            ichol_.compute(K);
+            if (K.rows() > 0) ichol_.compute(K);
             ++s_.factorizations;
-            if (ichol_.info() == Eigen::Success)
+            if (K.rows() > 0 && ichol_.info() == Eigen::Success)
                 P.ichol = &ichol_;
             else
                 P.inverse_diagonal = tangent_.diagonal().cwiseInverse();
@@ -838,7 +839,8 @@ private:
     // preconditioner is then the factor of K + shift mean(diag K) I, shift
     // 1e-6, 1e-4 or 1e-2, the first that factorizes (the solves still use K).
     void factorize_supernodal() {
-        held_valid_ = supernodal_.factorize(tangent_.block());
+        // A rank may own no free DOF (all its particles held): nothing to factorize.
+        held_valid_ = tangent_.block().rows() == 0 || supernodal_.factorize(tangent_.block());
         ++s_.factorizations;
         if (held_valid_) return;
         const Vec diagonal = tangent_.diagonal();
@@ -854,9 +856,9 @@ private:
 
     void factorize() {
         const ColMat Kc = tangent_.block();
-        ldlt_.compute(Kc);
+        if (Kc.rows() > 0) ldlt_.compute(Kc);
         ++s_.factorizations;
-        held_valid_ = ldlt_.info() == Eigen::Success;
+        held_valid_ = Kc.rows() == 0 || ldlt_.info() == Eigen::Success;
         // On several ranks every rank fails together (one rank's owned block can fail alone).
         if (comm().any(!held_valid_))
             throw std::runtime_error("the tangent's LDL^T factorization failed");

@@ -190,8 +190,8 @@ def main():
         if name.endswith("jacobi"):
             check(abs(many - one) <= 0.1 * one,
                   f"{name}: CG iterations with jacobi, one process {one}, {n} ranks {many} (within 10 %)")
-        elif name + "-jacobi" in {k for k, _ in linear}:
-            point = linear.get((name + "-jacobi", n), (0, 0))[1]
+        elif (name + "-jacobi", n) in linear:
+            point = linear[(name + "-jacobi", n)][1]
             check(many < point, f"{name}: CG iterations on {n} ranks, block Jacobi {many} < jacobi {point}")
     print(f"{len(FAILURES)} failures; outputs in {work}")
     return 1 if FAILURES else 0

@@ -16,4 +16,4 @@ set_tests_properties(mpi_checkpoint_resume PROPERTIES TIMEOUT 600)
 add_test(NAME mpi_implicit_equal
          COMMAND ${PERIDYN_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_implicit_equal.py
                  --peridyn $<TARGET_FILE:peridyn> --mpirun ${MPIEXEC_EXECUTABLE} --proto ${PERIDYN_PROTO_DIR})
-set_tests_properties(mpi_implicit_equal PROPERTIES TIMEOUT 300)
+set_tests_properties(mpi_implicit_equal PROPERTIES TIMEOUT 300 PROCESSORS 2)

@@ -10,6 +10,9 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(PERIDYN_NATIVE "Tune for the build machine's CPU (-march=native)" ON)
+# OFF: the bond kernels take their scalar path even where the target CPU has
+# AVX-512 or AVX2 + FMA (the baseline of bench/, and a reference build).
+option(PERIDYN_SIMD_KERNEL "Vectorised bond kernels where the target CPU allows" ON)
 option(PERIDYN_BUILD_SERVER "Build peridynd (Boost.Beast + SQLite)" ON)
 option(PERIDYN_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(PERIDYN_BUILD_BENCH "Build the benchmark programs" ON)
@@ -20,6 +23,9 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
   if(PERIDYN_NATIVE)
     add_compile_options(-march=native)
   endif()
+endif()
+if(NOT PERIDYN_SIMD_KERNEL)
+  add_compile_definitions(PERIDYN_SCALAR_BOND_KERNEL=1)
 endif()
 
 find_package(OpenMP REQUIRED)

@@ -6,9 +6,7 @@
 #include <cmath>
 #include <type_traits>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
+#include "simd_kernel.hpp"
 
 namespace peridyn::detail {
 
@@ -19,12 +17,14 @@ PmbForce::PmbForce(double micromodulus, double critical_stretch, int threads, Ke
       kernel_(simd_available() ? kernel : Kernel::scalar) {}
 
 bool PmbForce::simd_available() {
-#if defined(__AVX512F__)
+#if defined(PERIDYN_KERNEL_AVX512) || defined(PERIDYN_KERNEL_AVX2)
     return true;
 #else
     return false;
 #endif
 }
+
+const char* PmbForce::simd_name() { return simd_kernel_name(); }
 
 std::vector<std::int64_t> slot_balanced_blocks(const BondFamily& bonds, int threads) {
     const std::int64_t groups = bonds.group_count();
@@ -100,7 +100,7 @@ std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, BondFamily& bon
     return broken;
 }
 
-#if defined(__AVX512F__)
+#if defined(PERIDYN_KERNEL_AVX512)
 // The same groups, one slot (eight bonds of eight consecutive particles to
 // eight consecutive partners, all of one bond class) per iteration in
 // AVX-512 registers: the partners' positions are three contiguous loads, |xi|
@@ -222,6 +222,118 @@ std::int64_t accumulate_groups_avx512(std::int64_t g0, std::int64_t g1, std::int
     }
     return broken;
 }
+#elif defined(PERIDYN_KERNEL_AVX2)
+// The AVX-512 kernel's algorithm with four-lane vectors (AVX2 + FMA): each group
+// is walked twice, once per half (lanes 0-3, then 4-7), so that a half's own
+// positions and forces stay in registers; a slot's half with no intact lane is
+// skipped. The operations per bond are the AVX-512 kernel's (IEEE sqrt and
+// divide, the same fused multiply-adds). Lanes not intact are loaded as zero
+// (maskload never touches them), their bond vector and force factor are
+// cleared, so their read-modify-writes of the partners' forces add exactly zero:
+// these are plain unmasked loads and stores (AVX2 masked stores are slow on
+// AMD), which stay inside the padded arrays because a slot's first lane with a
+// bond has its partner below n (j0 + 7 < n + 8).
+template <bool UniformVolume, bool Breaking, bool Corrected>
+std::int64_t accumulate_groups_avx2(std::int64_t g0, std::int64_t g1, std::int64_t n,
+                                    BondFamily& bonds, const double* X, const double* Y,
+                                    const double* Z, const double* vol, double c, double s0,
+                                    double* FX, double* FY, double* FZ) {
+    using namespace avx2;
+    std::int64_t broken = 0;
+    const std::int64_t* group_slot = bonds.group_slot.data();
+    const std::int32_t* offset = bonds.offset.data();
+    const std::uint32_t* klass = bonds.klass.data();
+    std::uint8_t* intact = bonds.intact_bits.data();
+    const BondClass* classes = bonds.classes.data();
+    const std::int64_t np = bonds.padded_particles();
+    const double* GX = Corrected ? bonds.surface_factor.data() : nullptr;
+    const double* GY = Corrected ? GX + np : nullptr;
+    const double* GZ = Corrected ? GY + np : nullptr;
+    const double cv = UniformVolume ? c * vol[0] : c;
+    const __m256d vcv = _mm256_set1_pd(cv), vs0 = _mm256_set1_pd(s0), one = _mm256_set1_pd(1.0),
+                  two = _mm256_set1_pd(2.0);
+    for (std::int64_t g = g0; g < g1; ++g) {
+        const unsigned group_lanes = n - Lanes * g >= Lanes ? 0xffu : (1u << (n - Lanes * g)) - 1u;
+        for (int h = 0; h < 2; ++h) {
+            const unsigned gb = group_lanes >> (4 * h) & 15u;
+            if (!gb) continue;
+            const __m256i gm = lane_mask(gb);
+            const std::int64_t i0 = Lanes * g + 4 * h;
+            const __m256d xi = load(gm, X + i0), yi = load(gm, Y + i0), zi = load(gm, Z + i0);
+            __m256d vi = one;
+            if (!UniformVolume) vi = load_or(one, gm, vol + i0);
+            __m256d gxi = one, gyi = one, gzi = one;
+            if (Corrected) {
+                gxi = _mm256_loadu_pd(GX + i0);
+                gyi = _mm256_loadu_pd(GY + i0);
+                gzi = _mm256_loadu_pd(GZ + i0);
+            }
+            __m256d fx = _mm256_setzero_pd(), fy = _mm256_setzero_pd(), fz = _mm256_setzero_pd();
+            for (std::int64_t s = group_slot[g]; s < group_slot[g + 1]; ++s) {
+                unsigned bits = intact[s] >> (4 * h) & 15u;
+                if (!bits) continue;
+                __m256i k = lane_mask(bits);
+                const std::int64_t j0 = i0 + offset[s];
+                const BondClass& bc = classes[klass[s]];
+                __m256d dx = keep(k, _mm256_sub_pd(load(k, X + j0), xi));
+                __m256d dy = keep(k, _mm256_sub_pd(load(k, Y + j0), yi));
+                __m256d dz = keep(k, _mm256_sub_pd(load(k, Z + j0), zi));
+                // The scalar kernel's operation order (see the AVX-512 kernel); r = 1 off k.
+                const __m256d r2 =
+                    _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy)));
+                const __m256d r = _mm256_blendv_pd(one, _mm256_sqrt_pd(r2), _mm256_castsi256_pd(k));
+                const __m256d L = _mm256_set1_pd(bc.length0);
+                const __m256d sn = _mm256_sub_pd(r, L);
+                if (Breaking) {
+                    const unsigned breaks = unsigned(_mm256_movemask_pd(_mm256_cmp_pd(
+                                                sn, _mm256_mul_pd(vs0, L), _CMP_GT_OQ))) &
+                                            bits;
+                    if (breaks) {
+                        broken += __builtin_popcount(breaks);
+                        bits &= ~breaks;
+                        intact[s] = static_cast<std::uint8_t>(intact[s] & ~(breaks << (4 * h)));
+                        k = lane_mask(bits);
+                        dx = keep(k, dx), dy = keep(k, dy), dz = keep(k, dz);
+                    }
+                }
+                const __m256d w = _mm256_set1_pd(bc.weight);
+                __m256d denom = _mm256_mul_pd(L, r);
+                __m256d numer = _mm256_mul_pd(_mm256_mul_pd(vcv, sn), w);
+                if (Corrected) {
+                    // As the AVX-512 kernel: S_x S_y S_z / (2 sqrt(sum_k n_k^2 S_l^2 S_m^2)).
+                    const __m256d S0 = _mm256_add_pd(gxi, load_or(one, k, GX + j0));
+                    const __m256d S1 = _mm256_add_pd(gyi, load_or(one, k, GY + j0));
+                    const __m256d S2 = _mm256_add_pd(gzi, load_or(one, k, GZ + j0));
+                    const __m256d a0 = _mm256_mul_pd(S0, S0), a1 = _mm256_mul_pd(S1, S1),
+                                  a2 = _mm256_mul_pd(S2, S2);
+                    const __m256d inner = _mm256_fmadd_pd(
+                        _mm256_set1_pd(bc.n2[1]), a2, _mm256_mul_pd(_mm256_set1_pd(bc.n2[2]), a1));
+                    const __m256d sum = _mm256_fmadd_pd(
+                        _mm256_set1_pd(bc.n2[0]), _mm256_mul_pd(a1, a2), _mm256_mul_pd(a0, inner));
+                    numer = _mm256_mul_pd(numer, _mm256_mul_pd(_mm256_mul_pd(S0, S1), S2));
+                    denom = _mm256_mul_pd(_mm256_mul_pd(two, denom), _mm256_sqrt_pd(sum));
+                }
+                const __m256d kk = keep(k, _mm256_div_pd(numer, denom));
+                __m256d kj = kk, ki = kk;
+                if (!UniformVolume) {
+                    kj = _mm256_mul_pd(kk, load(k, vol + j0));
+                    ki = _mm256_mul_pd(kk, vi);
+                }
+                fx = _mm256_fmadd_pd(kj, dx, fx);
+                fy = _mm256_fmadd_pd(kj, dy, fy);
+                fz = _mm256_fmadd_pd(kj, dz, fz);
+                _mm256_storeu_pd(FX + j0, _mm256_fnmadd_pd(ki, dx, _mm256_loadu_pd(FX + j0)));
+                _mm256_storeu_pd(FY + j0, _mm256_fnmadd_pd(ki, dy, _mm256_loadu_pd(FY + j0)));
+                _mm256_storeu_pd(FZ + j0, _mm256_fnmadd_pd(ki, dz, _mm256_loadu_pd(FZ + j0)));
+            }
+            // Lanes past n hold +0 (their slots' bits are clear); i0 + 3 < n + 8.
+            _mm256_storeu_pd(FX + i0, _mm256_add_pd(fx, _mm256_loadu_pd(FX + i0)));
+            _mm256_storeu_pd(FY + i0, _mm256_add_pd(fy, _mm256_loadu_pd(FY + i0)));
+            _mm256_storeu_pd(FZ + i0, _mm256_add_pd(fz, _mm256_loadu_pd(FZ + i0)));
+        }
+    }
+    return broken;
+}
 #endif
 
 // Calls rows(uniform_volume, breaking) with both flags as compile-time constants.
@@ -274,13 +386,20 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
         }  // implicit barrier
         auto groups = [&](auto uniform_volume, auto breaks) {
             constexpr bool U = decltype(uniform_volume)::value, B = decltype(breaks)::value;
-#if defined(__AVX512F__)
+#if defined(PERIDYN_KERNEL_AVX512)
             if (kernel_ == Kernel::simd)
                 return bonds.surface_factor.empty()
                            ? accumulate_groups_avx512<U, B, false>(g_lo, g_hi, n, bonds, X, Y, Z,
                                                                    volume, c_, s0_, FX, FY, FZ)
                            : accumulate_groups_avx512<U, B, true>(g_lo, g_hi, n, bonds, X, Y, Z,
                                                                   volume, c_, s0_, FX, FY, FZ);
+#elif defined(PERIDYN_KERNEL_AVX2)
+            if (kernel_ == Kernel::simd)
+                return bonds.surface_factor.empty()
+                           ? accumulate_groups_avx2<U, B, false>(g_lo, g_hi, n, bonds, X, Y, Z,
+                                                                 volume, c_, s0_, FX, FY, FZ)
+                           : accumulate_groups_avx2<U, B, true>(g_lo, g_hi, n, bonds, X, Y, Z,
+                                                                volume, c_, s0_, FX, FY, FZ);
 #endif
             return accumulate_groups<U, B>(g_lo, g_hi, bonds, X, Y, Z, volume, c_, s0_, FX, FY, FZ);
         };

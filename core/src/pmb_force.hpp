@@ -14,11 +14,13 @@ namespace peridyn::detail {
 class PmbForce {
 public:
     // scalar: one bond at a time (the reference). simd: one slot (eight
-    // bonds) per iteration with AVX-512 when the build targets it, else scalar.
+    // bonds) per iteration with AVX-512 when the build targets it, as two
+    // four-lane halves with AVX2 + FMA, else scalar (simd_kernel.hpp).
     enum class Kernel { scalar, simd };
     PmbForce(double micromodulus, double critical_stretch, int threads,
              Kernel kernel = Kernel::simd);
     static bool simd_available();
+    static const char* simd_name();  // "avx512", "avx2" or "scalar"
     Kernel kernel() const { return kernel_; }
 
     // Splits the groups into contiguous, slot-balanced blocks, one per thread.

@@ -37,6 +37,7 @@ nlohmann::json RunSummary::to_json() const {
     j["neighbor_search_s"] = neighbor_search_s;
     j["bond_evaluations_per_s"] = bond_evaluations_per_s;
     j["bytes_per_bond"] = bytes_per_bond;
+    j["bond_kernel"] = bond_kernel;
     j["threads"] = threads;
     j["ranks"] = ranks;
     if (ranks > 1)
@@ -102,7 +103,8 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
       domain(decompose(c)),
       body(std::move(domain.local_body)),
       bonds(build_local_family(body, c, options.threads, domain)),
-      force(micromodulus(c), critical_stretch(c), options.threads) {
+      force(micromodulus(c), critical_stretch(c), options.threads,
+            options.scalar_bond_kernel ? PmbForce::Kernel::scalar : PmbForce::Kernel::simd) {
     const std::int64_t n = body.size();
     force.partition(bonds);
     position = body.reference;
@@ -130,7 +132,7 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
     }
     if (c.material.model == Material::Model::lps) {
         lps.emplace(c.material.bulk_modulus(), c.material.shear_modulus(), critical_stretch(c),
-                    options.threads);
+                    options.threads, force.kernel());
         lps->setup(bonds, body, c.discretization.surface_correction);
     }
 
@@ -838,6 +840,9 @@ RunSummary Simulation::run(RunObserver& observer) {
     // lps walks the slots twice per step (dilatation, then force).
     summary.bytes_per_bond = s.bonds.bytes_per_bond() * (s.lps ? 2 : 1);
     summary.threads = s.force.threads();
+    summary.bond_kernel = s.force.kernel() == detail::PmbForce::Kernel::simd
+                              ? detail::PmbForce::simd_name()
+                              : "scalar";
     summary.thickness_treatment = detail::thickness_text(s.cs);
     summary.solver = to_string(s.cs.solver.type);
     summary.integrator =

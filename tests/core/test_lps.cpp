@@ -431,7 +431,7 @@ TEST(Lps, SimdMatchesScalarAndThreadsAgree) {
         std::printf(
             "variant %zu (kernel %s, %d thread(s)) against scalar, 1 thread: max |dL| / max |L| = "
             "%.3g\n",
-            k, k < 2 ? "scalar" : "simd", int(k % 2) + 1, diff / scale);
+            k, k < 2 ? "scalar" : detail::PmbForce::simd_name(), int(k % 2) + 1, diff / scale);
         EXPECT_LT(diff, 1e-11 * scale);  // only the summation order differs
     }
 }
@@ -462,6 +462,51 @@ TEST(Lps, FractureRunWithOneAndTwoThreadsAgrees) {
     std::printf("%lld bonds broke in %lld steps; 1 vs 2 threads: max |du_x| / max |u_x| = %.3g\n",
                 (long long)summary[0].broken_bonds, (long long)summary[0].steps, du / umax);
     EXPECT_LT(du, 1e-6 * umax);
+}
+
+// A fracture run of the notched pull with the vector kernel and with the scalar
+// reference (RunOptions::scalar_bond_kernel): the same bonds break (the same damage
+// everywhere), the displacements agree to round-off. (The corrected passes are
+// compared bond by bond in LpsSurfaceCorrection.SimdMatchesScalarAndThreadsAgree; a
+// corrected run takes four times as long.)
+TEST(Lps, FractureRunWithTheVectorAndTheScalarKernelAgrees) {
+    if (!detail::PmbForce::simd_available())
+        GTEST_SKIP() << "this build has no vector bond kernel (its target has neither AVX-512 nor "
+                        "AVX2 + FMA)";
+    json doc = test::notched_pull_case();
+    doc["material"]["model"] = "lps";
+    doc["material"]["nu"] = 0.3;
+    const Case cs = test::load_valid(doc);
+    std::vector<RunSummary> summary;
+    std::vector<ParticleState> state;
+    for (bool scalar : {false, true}) {
+        RunOptions options{2};
+        options.scalar_bond_kernel = scalar;
+        Simulation sim(cs, options);
+        RunObserver quiet;
+        summary.push_back(sim.run(quiet));
+        ASSERT_EQ(summary.back().status, RunSummary::Status::succeeded) << summary.back().error;
+        state.push_back(sim.state());
+    }
+    EXPECT_EQ(summary[0].bond_kernel, detail::PmbForce::simd_name());
+    EXPECT_EQ(summary[1].bond_kernel, "scalar");
+    EXPECT_EQ(summary[0].steps, summary[1].steps);
+    EXPECT_EQ(summary[0].broken_bonds, summary[1].broken_bonds);
+    EXPECT_GT(summary[0].broken_bonds, 0);
+    EXPECT_EQ(state[0].damage, state[1].damage);
+    double du = 0, umax = 0;
+    for (std::size_t i = 0; i < state[0].ux.size(); ++i) {
+        const double a[3] = {state[0].ux[i], state[0].uy[i], state[0].uz[i]};
+        const double b[3] = {state[1].ux[i], state[1].uy[i], state[1].uz[i]};
+        for (int k = 0; k < 3; ++k)
+            du = std::max(du, std::fabs(a[k] - b[k])), umax = std::max(umax, std::fabs(a[k]));
+    }
+    std::printf(
+        "lps notched pull, %s vs scalar kernel: %lld bonds broke in %lld steps; max |du| / max "
+        "|u| = %.3g\n",
+        detail::PmbForce::simd_name(), (long long)summary[0].broken_bonds,
+        (long long)summary[0].steps, du / umax);
+    EXPECT_LT(du, 1e-10 * umax);
 }
 
 // The hook between the passes (for a domain split's ghost dilatations): called once per

@@ -380,13 +380,17 @@ TEST(PmbForce, RepeatedCallsGiveBitwiseTheSameForces) {
         }
 }
 
-// The AVX-512 kernel against the scalar reference: same broken bonds, same
-// forces to round-off, with uniform and with per-particle volumes, and with
-// rows whose length is not a multiple of the vector width (partial blocks).
+// The vector kernel (AVX-512, or AVX2 + FMA: whichever the build targets) against
+// the scalar reference in the same binary: same broken bonds, same forces to
+// round-off, with uniform and with per-particle volumes, and with a last group
+// that is not full (1287 particles: 160 groups of eight and one of seven).
 class SimdAgainstScalar : public ::testing::TestWithParam<bool> {};
 
 TEST_P(SimdAgainstScalar, SimdKernelMatchesTheScalarReference) {
-    if (!PmbForce::simd_available()) GTEST_SKIP() << "this build has no AVX-512 kernel";
+    if (!PmbForce::simd_available())
+        GTEST_SKIP() << "this build has no vector bond kernel (its target has neither AVX-512 nor "
+                        "AVX2 + FMA)";
+    std::printf("vector kernel: %s\n", PmbForce::simd_name());
     const bool corrected = GetParam();
     auto doc = test::box_case(13, 11, 9, kH);
     if (corrected) doc["discretization"]["surface_correction"] = "energy";
@@ -480,6 +484,63 @@ TEST(PmbForce, FractureRunWithOneAndTwoThreadsAgrees) {
     EXPECT_LT(du, 1e-10 * umax);
     EXPECT_LT(df, 1e-10 * fmax);
 }
+
+// A whole fracture run with the vector kernel and with the scalar reference (one
+// binary, RunOptions::scalar_bond_kernel), without and with the surface correction:
+// the same bonds break at the same steps (the same damage everywhere: the same crack
+// path), the displacements and the reaction curve agree to round-off.
+class FractureRunKernels : public ::testing::TestWithParam<bool> {};
+
+TEST_P(FractureRunKernels, VectorAndScalarKernelsBreakTheSameBonds) {
+    if (!PmbForce::simd_available())
+        GTEST_SKIP() << "this build has no vector bond kernel (its target has neither AVX-512 nor "
+                        "AVX2 + FMA)";
+    auto doc = test::notched_pull_case();
+    if (GetParam()) doc["discretization"]["surface_correction"] = "energy";
+    const auto loaded = load_case(doc);
+    ASSERT_TRUE(loaded.ok());
+    std::vector<ParticleState> state;
+    std::vector<RunSummary> summary;
+    std::vector<std::vector<CurvePoint>> curve;
+    for (bool scalar : {false, true}) {
+        RunOptions options{2};
+        options.scalar_bond_kernel = scalar;
+        Simulation sim(*loaded.value, options);
+        RunObserver quiet;
+        summary.push_back(sim.run(quiet));
+        ASSERT_EQ(summary.back().status, RunSummary::Status::succeeded) << summary.back().error;
+        state.push_back(sim.state());
+        curve.push_back(sim.curve());
+    }
+    EXPECT_EQ(summary[0].bond_kernel, PmbForce::simd_name());
+    EXPECT_EQ(summary[1].bond_kernel, "scalar");
+    EXPECT_EQ(summary[0].steps, summary[1].steps);
+    EXPECT_EQ(summary[0].broken_bonds, summary[1].broken_bonds);
+    EXPECT_GT(summary[0].broken_bonds, 0) << "the notched block should fracture";
+    EXPECT_EQ(state[0].damage, state[1].damage);
+    double du = 0, umax = 0;
+    for (std::size_t i = 0; i < state[0].ux.size(); ++i) {
+        const double a[3] = {state[0].ux[i], state[0].uy[i], state[0].uz[i]};
+        const double b[3] = {state[1].ux[i], state[1].uy[i], state[1].uz[i]};
+        for (int k = 0; k < 3; ++k)
+            du = std::max(du, std::fabs(a[k] - b[k])), umax = std::max(umax, std::fabs(a[k]));
+    }
+    double df = 0, fmax = 0;
+    ASSERT_EQ(curve[0].size(), curve[1].size());
+    for (std::size_t p = 0; p < curve[0].size(); ++p) {
+        df = std::max(df, std::fabs(curve[0][p].force_N[0] - curve[1][p].force_N[0]));
+        fmax = std::max(fmax, std::fabs(curve[0][p].force_N[0]));
+    }
+    std::printf(
+        "notched pull, surface correction %s, %s vs scalar kernel: %lld steps, %lld bonds broken, "
+        "max |du| / max |u| = %.3g, max |dF| / max |F| = %.3g\n",
+        GetParam() ? "on" : "off", PmbForce::simd_name(), (long long)summary[0].steps,
+        (long long)summary[0].broken_bonds, du / umax, df / fmax);
+    EXPECT_LT(du, 1e-10 * umax);
+    EXPECT_LT(df, 1e-10 * fmax);
+}
+
+INSTANTIATE_TEST_SUITE_P(SurfaceCorrection, FractureRunKernels, ::testing::Bool());
 
 }  // namespace
 }  // namespace peridyn

@@ -19,6 +19,9 @@ struct RunOptions {
     double progress_interval_s = 0.25;
     int stop_after_stage = -1;        // >= 0: return (succeeded) once this stage has ended
     double checkpoint_interval_s = 0; // > 0: RunObserver::on_checkpoint about this often
+    // The bond kernels' scalar reference even where the build has a vector path
+    // (for comparing the two: the results agree to round-off).
+    bool scalar_bond_kernel = false;
 };
 
 // Where a run stands within its stages (explicit steps or ADR increments).
@@ -84,6 +87,7 @@ struct RunSummary {
     std::string integrator;
     std::string solver;  // "explicit", "adr" or "implicit"
     double bytes_per_bond = 0;  // bond storage per bond, empty lanes included
+    std::string bond_kernel;    // the bond kernel that ran: "avx512", "avx2" or "scalar"
     std::string thickness_treatment;  // e.g. "layers: 3 over 0.02 m, layer_spacing 0.00125 m"
     std::vector<ObservableSummary> observables;
     std::vector<std::int64_t> iterations_per_increment;  // adr: relaxation, implicit: Newton iterations

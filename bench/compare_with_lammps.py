@@ -471,7 +471,8 @@ def breakdown_lines(problem, results):
             lines.append(
                 f"  peridyn {cores} thread(s): kernel {b['loop_s']:.2f} s; neighbour search "
                 f"{fmt(b.get('neighbor_search_s'), '.2f')} s (before the loop); broken bonds at end "
-                f"{b['broken_or_damage']}; its own bond-evals/s {fmt_si(rep)}; run wall {b['wall_s']:.1f} s")
+                f"{b['broken_or_damage']}; its own bond-evals/s {fmt_si(rep)}; run wall {b['wall_s']:.1f} s; "
+                f"bond kernel {b['summary'].get('bond_kernel', 'not reported')}")
     return lines
 
 
@@ -496,7 +497,7 @@ def per_step_paragraph(results, lammps, model="pmb"):
         f"    (skin {LAMMPS_SKIN_FACTOR} h), plus fix nve (velocity Verlet). Its bond-evals/s here count each bond ONCE",
         "    (bonds * steps / loop time), although it does the work twice.",
         "  peridyn: each bond once per step from contiguous bond slots (eight consecutive particles to eight consecutive",
-        "    partners per slot, AVX-512 where the build targets it), force applied to both ends; velocity Verlet;",
+        "    partners per slot, AVX-512 or AVX2 + FMA where the build targets it), force applied to both ends; velocity Verlet;",
         f"    bonds built once before the loop (neighbour_search_s, not in the kernel time); {peri_contact}.",
         "  Time: LAMMPS's 'Loop time' and peridyn's kernel_s both cover the whole time-stepping loop only.",
         "  B/bond: peridyn's reported bytes moved per bond evaluation; LAMMPS's is a lower bound from its data layout:",

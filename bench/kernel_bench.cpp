@@ -1,5 +1,5 @@
 // The bond kernel alone, both implementations in the same run: the scalar
-// reference and the AVX-512 one. Builds the kernel tests' simple-cubic block
+// reference and the vector one (AVX-512 or AVX2 + FMA, as built). Builds the kernel tests' simple-cubic block
 // (tests/core/box_case.hpp: the study's material, delta = 3 h, partial
 // volumes), displaces it by a smooth field so every bond carries force, and
 // times PmbForce::compute on 1 and 2 threads.
@@ -60,13 +60,13 @@ void print_family(const char* what, const detail::Body& body, const detail::Bond
     std::printf(
         "%s: %lld particles, %lld bonds (each once), %.2f B/bond, %lld slots (%.1f %% of lanes "
         "filled; %lld "
-        "split off by bond class), %zu classes, surface correction %s, AVX-512 kernel %s\n",
+        "split off by bond class), %zu classes, surface correction %s, vector kernel %s\n",
         what, (long long)body.size(), (long long)bonds.bond_count(), bonds.bytes_per_bond(),
         (long long)bonds.slot_count(),
         100.0 * double(bonds.bond_count()) / (8.0 * double(bonds.slot_count())),
         (long long)bonds.split_slots, bonds.classes.size(),
         bonds.surface_factor.empty() ? "off" : "on",
-        PmbForce::simd_available() ? "built" : "not built (scalar only)");
+        PmbForce::simd_available() ? PmbForce::simd_name() : "not built (scalar only)");
 }
 
 void compare_kernels(detail::BondFamily& bonds, const std::vector<double>& pos,

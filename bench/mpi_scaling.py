@@ -41,7 +41,7 @@ def peridyn_on_ranks(exe, mpirun, problem, ranks, steps, workdir):
     s = json.load(open(os.path.join(out_dir, "summary.json")))
     r = {"code": "peridyn", "cores": ranks, "particles": s["particles"], "bonds": s["bonds"], "steps": s["steps"],
          "loop_s": s["kernel_s"], "wall_s": wall, "ranks": s.get("ranks"), "decomposition": s.get("decomposition"),
-         "other_load_cores": cwl.last_other_load["cores"]}
+         "other_load_cores": cwl.last_other_load["cores"], "bond_kernel": s.get("bond_kernel", "not reported")}
     cwl.rates(r)
     # kernel_s also holds the forces of the initial configuration (steps + 1 force
     # evaluations): the summary's rate counts them all.
@@ -73,7 +73,8 @@ def main():
         r = peridyn_on_ranks(a.peridyn, a.mpirun, problem, ranks, steps, os.path.join(a.work, f"peridyn-{ranks}"))
         results.append(r)
         print(f"peridyn {ranks} rank(s): {r['steps']} steps, loop {r['loop_s']:.3f} s, "
-              f"{r['bond_evals_per_s']:.4g} bond evaluations/s (other load {r['other_load_cores']:.2f} cores)",
+              f"{r['bond_evals_per_s']:.4g} bond evaluations/s, bond kernel {r['bond_kernel']} "
+              f"(other load {r['other_load_cores']:.2f} cores)",
               flush=True)
     lammps = cwl.Lammps(a.lmp, a.mpirun)
     lr = cwl.rates(lammps.run(problem, 2, a.lammps_steps, os.path.join(a.work, "lammps-2")))

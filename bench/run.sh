@@ -41,7 +41,8 @@ while (($#)); do
 done
 
 build_dir="${PERIDYN_BUILD_DIR:-$here/build}"
-work_dir="${BENCH_WORK_DIR:-$build_dir/bench-work/$mode$([[ $model == lps ]] && echo -lps)}"
+suffix=""; [[ $model == lps ]] && suffix=-lps
+work_dir="${BENCH_WORK_DIR:-$build_dir/bench-work/$mode$suffix}"
 
 # The peer and the measuring tools, from Debian's packages.
 packages=(lammps openmpi-bin time python3)

@@ -486,18 +486,15 @@ TEST(PmbForce, FractureRunWithOneAndTwoThreadsAgrees) {
 }
 
 // A whole fracture run with the vector kernel and with the scalar reference (one
-// binary, RunOptions::scalar_bond_kernel), without and with the surface correction:
-// the same bonds break at the same steps (the same damage everywhere: the same crack
-// path), the displacements and the reaction curve agree to round-off.
-class FractureRunKernels : public ::testing::TestWithParam<bool> {};
-
-TEST_P(FractureRunKernels, VectorAndScalarKernelsBreakTheSameBonds) {
+// binary, RunOptions::scalar_bond_kernel): the same bonds break at the same steps
+// (the same damage everywhere: the same crack path), the displacements and the
+// reaction curve agree to round-off. (The corrected kernel is compared bond by bond
+// above; a corrected run takes twice as long.)
+TEST(PmbForce, FractureRunWithTheVectorAndTheScalarKernelAgrees) {
     if (!PmbForce::simd_available())
         GTEST_SKIP() << "this build has no vector bond kernel (its target has neither AVX-512 nor "
                         "AVX2 + FMA)";
-    auto doc = test::notched_pull_case();
-    if (GetParam()) doc["discretization"]["surface_correction"] = "energy";
-    const auto loaded = load_case(doc);
+    const auto loaded = load_case(test::notched_pull_case());
     ASSERT_TRUE(loaded.ok());
     std::vector<ParticleState> state;
     std::vector<RunSummary> summary;
@@ -532,15 +529,13 @@ TEST_P(FractureRunKernels, VectorAndScalarKernelsBreakTheSameBonds) {
         fmax = std::max(fmax, std::fabs(curve[0][p].force_N[0]));
     }
     std::printf(
-        "notched pull, surface correction %s, %s vs scalar kernel: %lld steps, %lld bonds broken, "
-        "max |du| / max |u| = %.3g, max |dF| / max |F| = %.3g\n",
-        GetParam() ? "on" : "off", PmbForce::simd_name(), (long long)summary[0].steps,
-        (long long)summary[0].broken_bonds, du / umax, df / fmax);
+        "notched pull, %s vs scalar kernel: %lld steps, %lld bonds broken, max |du| / max |u| = "
+        "%.3g, max |dF| / max |F| = %.3g\n",
+        PmbForce::simd_name(), (long long)summary[0].steps, (long long)summary[0].broken_bonds,
+        du / umax, df / fmax);
     EXPECT_LT(du, 1e-10 * umax);
     EXPECT_LT(df, 1e-10 * fmax);
 }
-
-INSTANTIATE_TEST_SUITE_P(SurfaceCorrection, FractureRunKernels, ::testing::Bool());
 
 }  // namespace
 }  // namespace peridyn

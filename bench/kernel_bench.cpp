@@ -1,5 +1,6 @@
 // The bond kernel alone, both implementations in the same run: the scalar
-// reference and the vector one (AVX-512 or AVX2 + FMA, as built). Builds the kernel tests' simple-cubic block
+// reference and the vector one (AVX-512 or AVX2 + FMA, as built). Builds the
+// kernel tests' simple-cubic block
 // (tests/core/box_case.hpp: the study's material, delta = 3 h, partial
 // volumes), displaces it by a smooth field so every bond carries force, and
 // times PmbForce::compute on 1 and 2 threads.

@@ -10,14 +10,15 @@ target_include_directories(kernel_bench PRIVATE ${PROJECT_SOURCE_DIR}/core/src $
 target_link_libraries(kernel_bench PRIVATE peridyn::core)
 
 # The trajectory cross-check with LAMMPS on a shared free block (pmb and lps): both codes'
-# final displacements agree to 1e-10 of the largest; skipped when lmp is not installed.
+# final displacements agree to 1e-10 of the largest after 400 steps at 100/s; skipped when lmp
+# is not installed. Every run in it is one process on one core and nothing in it is timed, so
+# it runs beside other tests.
 if(PERIDYN_BUILD_TESTS)
   foreach(model pmb lps)
     add_test(NAME lammps_cross_check_${model} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cross_check_test.sh ${model})
     set_tests_properties(lammps_cross_check_${model} PROPERTIES
       SKIP_RETURN_CODE 77
       TIMEOUT 600
-      RUN_SERIAL TRUE
       ENVIRONMENT "PERIDYN_BUILD_DIR=${CMAKE_BINARY_DIR};BENCH_WORK_DIR=${CMAKE_BINARY_DIR}/bench-work/ctest-cross-check-${model}")
   endforeach()
 endif()

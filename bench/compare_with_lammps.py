@@ -546,7 +546,7 @@ def largest_difference(ua, ub):
     return worst, largest, (worst / largest if largest > 0 else float("inf"))
 
 
-def cross_check(edge, lammps, peridyn, steps, workdir, model="pmb"):
+def cross_check(edge, lammps, peridyn, steps, workdir, model="pmb", rates=None):
     """Same problem, same answer: final displacements of both codes, particle by particle.
 
     LAMMPS integrates positions, so its displacements carry its own round-off: about
@@ -554,12 +554,13 @@ def cross_check(edge, lammps, peridyn, steps, workdir, model="pmb"):
     spacings in x measures that floor. At the benchmark's initial strain rate (1/s) the
     displacements are so small that this floor sits far above 1e-10 of them; the check is
     therefore also run at 100/s (0.6 % strain after 400 steps, still far below s0).
+    `rates`: the initial strain rates to run (default both); the verdict is the 100/s run's.
     """
     head = f"Cross-check, same problem in both codes ({model}, {edge}^3, {steps} steps, 1 core):"
     if peridyn is None:
         return [head, "  pending (no peridyn CLI)."], False
     lines, passed = [head], False
-    for rate in (STRAIN_RATE_PER_S, CROSS_CHECK_STRAIN_RATE):
+    for rate in rates or (STRAIN_RATE_PER_S, CROSS_CHECK_STRAIN_RATE):
         problem = Problem(edge, rate, model=model)
         shifted = Problem(edge, rate, shift_cells=80, model=model)
         where = os.path.join(workdir, f"rate-{rate:g}")
@@ -685,8 +686,11 @@ def main():
     lammps = Lammps(args.lmp, args.mpirun)
     peridyn = Peridyn(args.peridyn) if args.peridyn and os.access(args.peridyn, os.X_OK) else None
     if args.cross_check_only:
+        # Only the rate the verdict is taken at: the 1/s run (whose LAMMPS round-off floor sits
+        # above the goal) is the full benchmark report's explanation, not part of the verdict.
         lines, passed = cross_check(edges[0], lammps, peridyn, CROSS_CHECK_STEPS,
-                                    os.path.join(args.work, f"cross-check-{args.model}"), args.model)
+                                    os.path.join(args.work, f"cross-check-{args.model}"), args.model,
+                                    rates=(CROSS_CHECK_STRAIN_RATE,))
         print("\n".join(lines), flush=True)
         return 0 if passed else 1
 

@@ -6,8 +6,8 @@
 #                           --scb-threads N, default 2)
 #   bench/run.sh --repeats N   each measurement the fastest of N runs (default 1)
 #   bench/run.sh --wait-quiet S   before each run wait up to S s for the shared machine to be idle
-#   bench/run.sh --cross-check    only the LAMMPS trajectory cross-check (22^3, 400 steps; exit 1
-#                                 unless the final displacements agree to 1e-10 of the largest)
+#   bench/run.sh --cross-check    only the LAMMPS trajectory cross-check (22^3, 400 steps, at 100/s;
+#                                 exit 1 unless the final displacements agree to 1e-10 of the largest)
 #   bench/run.sh --edges 100,159  blocks of these edges instead of the mode's
 #   bench/run.sh --model lps      both codes run the linear peridynamic solid (LAMMPS peri/lps,
 #                                 nu = 0.3); combines with every option above, --cross-check too

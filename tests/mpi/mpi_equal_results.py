@@ -23,6 +23,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 
 FAILURES = []
 
@@ -34,7 +35,11 @@ def check(ok, what):
 
 
 def run(cmd, timeout, env):
+    t0 = time.monotonic()
     p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout, env=env)
+    ranks = cmd[cmd.index("-np") + 1] if "-np" in cmd else "1"
+    print(f"     ran {os.path.basename(cmd[cmd.index('--out') + 1]) if '--out' in cmd else ''} "
+          f"({ranks} rank(s)) in {time.monotonic() - t0:.1f} s", flush=True)
     return p.returncode, p.stdout
 
 
@@ -109,7 +114,7 @@ def main():
     ap.add_argument("--mpirun", required=True)
     ap.add_argument("--proto", required=True)
     ap.add_argument("--ranks", default="2,4")
-    ap.add_argument("--only", default="")
+    ap.add_argument("--only", default="", help="comma-separated case names (and 'implicit'); default all")
     a = ap.parse_args()
     env = dict(os.environ)
     env["OMP_NUM_THREADS"] = "1"
@@ -150,6 +155,11 @@ def main():
         ("scb-mode1-coarse", study_path, "fracture"),
     ]
     if a.only:
+        known = {c[0] for c in cases} | {"implicit"}
+        unknown = [n for n in a.only.split(",") if n not in known]
+        if unknown:
+            print(f"--only: unknown case(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})")
+            return 64
         cases = [c for c in cases if c[0] in a.only.split(",")]
     for name, path, kind in cases:
         serial = os.path.join(work, name + "-1")
@@ -160,7 +170,7 @@ def main():
         # Every case on 2 ranks; the smoke and study cases on 4 ranks too (oversubscribed
         # here, so the slowest part of the test).
         counts = [int(x) for x in a.ranks.split(",")]
-        if name not in ("smoke", "scb-mode1-coarse") and not a.only:
+        if name not in ("smoke", "scb-mode1-coarse"):
             counts = [n for n in counts if n <= 2]
         for n in counts:
             par = os.path.join(work, f"{name}-{n}")

@@ -1,5 +1,10 @@
-// Reads what `peridyn reproduce --quick` wrote (2.5 mm spacing, 3 layers) and
-// checks the validation properties of the study that the model reproduces.
+// Reads what the runs of `peridyn reproduce --quick` wrote (2.5 mm spacing, 3 layers;
+// tests/reproduce/CMakeLists.txt) and checks the validation properties of the study that
+// the model reproduces. Each run writes its own folder:
+//   tear-x/     the in-plane tearing cases and the rate study (--rate-study 30000)
+//   mode1/      scb-mode1 and its mixity run
+//   tear-z/     tear-z-dy0 and its literal variant (--variants literal)
+//   thickness/  tear-z-dy0 and tear-z-confined with --thickness-study, at --rate-scale 30000
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,7 +18,9 @@
 
 namespace {
 
-const std::string out = REPRODUCE_OUT;
+const std::string base = REPRODUCE_OUT;
+const std::string tear_x = base + "/tear-x", mode1 = base + "/mode1", tear_z = base + "/tear-z",
+                  thickness = base + "/thickness";
 
 std::vector<std::map<std::string, std::string>> read_csv(const std::string& path) {
     std::ifstream in(path);
@@ -35,8 +42,16 @@ std::vector<std::map<std::string, std::string>> read_csv(const std::string& path
     return rows;
 }
 
+std::string read_text(const std::string& path) {
+    std::ifstream in(path);
+    EXPECT_TRUE(in) << path;
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
 nlohmann::json validation() {
-    std::ifstream in(out + "/validation.json");
+    std::ifstream in(mode1 + "/validation.json");
     return nlohmann::json::parse(in);
 }
 
@@ -54,7 +69,7 @@ void expect_main_rows(const Rows& rows, const Rows& main,
 }
 
 TEST(ReproduceQuick, Table1HasTheDocumentedColumnsAndTheStudysRows) {
-    const auto rows = read_csv(out + "/table1.csv");
+    const auto rows = read_csv(tear_x + "/table1.csv");
     ASSERT_EQ(rows.size(), 4u);
     for (const char* col : {"delta_y_mm", "delta_x_stage1_mm", "delta_x_at_max_mm", "max_fx_N",
                             "study_max_fx_N", "rel_diff"})
@@ -70,8 +85,8 @@ TEST(ReproduceQuick, Table1HasTheDocumentedColumnsAndTheStudysRows) {
 
 TEST(ReproduceQuick, RateStudyRepeatsTable1AtTheMainRateAndAddsTheOtherRate) {
     // The run asks for --rate-study 30000 beside the cases' own rate scale (3000).
-    const auto rows = read_csv(out + "/rate-study.csv");
-    const auto table = read_csv(out + "/table1.csv");
+    const auto rows = read_csv(tear_x + "/rate-study.csv");
+    const auto table = read_csv(tear_x + "/table1.csv");
     ASSERT_EQ(rows.size(), 8u);
     ASSERT_EQ(table.size(), 4u);
     for (int k = 0; k < 8; ++k) {
@@ -90,9 +105,10 @@ TEST(ReproduceQuick, RateStudyRepeatsTable1AtTheMainRateAndAddsTheOtherRate) {
 }
 
 TEST(ReproduceQuick, ThicknessStudyRepeatsTheTearZRunsOnATrue3DLattice) {
-    // The run asks for --thickness-study with tear-z-dy0 and tear-z-confined.
-    const auto rows = read_csv(out + "/thickness-study.csv");
-    const auto tearz = read_csv(out + "/tear-z.csv");
+    // The run asks for --thickness-study with tear-z-dy0 and tear-z-confined, every run at
+    // --rate-scale 30000: which row is which, and how the rows relate, do not depend on the rate.
+    const auto rows = read_csv(thickness + "/thickness-study.csv");
+    const auto tearz = read_csv(thickness + "/tear-z.csv");
     ASSERT_EQ(rows.size(), 4u);
     ASSERT_EQ(tearz.size(), 2u);
     for (int k = 0; k < 4; ++k) {
@@ -121,7 +137,7 @@ TEST(ReproduceQuick, ModeISpecimenIsSymmetricAtTheNotchTip) {
 
 TEST(ReproduceQuick, PreBendingLowersTheInPlaneTearingStrength) {
     // The study's conclusion: max F_x falls as Delta_y grows.
-    const auto rows = read_csv(out + "/table1.csv");
+    const auto rows = read_csv(tear_x + "/table1.csv");
     ASSERT_EQ(rows.size(), 4u);
     for (int k = 1; k < 4; ++k)
         EXPECT_LT(std::stod(rows[k].at("max_fx_N")), std::stod(rows[k - 1].at("max_fx_N")))
@@ -158,7 +174,7 @@ TEST(ReproduceQuick, ModeIPeakIsNearTheLefmEstimateFromTheModelsOwnG0) {
 TEST(ReproduceQuick, QuasiStaticColumnsAreEmptyWhenTheRunsAreOff) {
     // The suite runs reproduce without --quasi-static (430 s for scb-mode1's implicit run alone
     // at this spacing): the columns exist and their cells are empty.
-    const auto rows = read_csv(out + "/table1.csv");
+    const auto rows = read_csv(tear_x + "/table1.csv");
     ASSERT_EQ(rows.size(), 4u);
     for (const auto& r : rows) {
         ASSERT_TRUE(r.count("qs_max_fx_N")) << "Delta_y = " << r.at("delta_y_mm");
@@ -168,26 +184,30 @@ TEST(ReproduceQuick, QuasiStaticColumnsAreEmptyWhenTheRunsAreOff) {
 }
 
 TEST(ReproduceQuick, ReportAndPlotsAreWritten) {
-    for (const char* f :
-         {"report.md", "rate-study.csv", "thickness-study.csv", "table1.md", "validation.json",
-          "curves/scb-mode1.csv", "damage/scb-mode1-final.vtu"}) {
-        std::ifstream in(out + "/" + f);
+    // Each run writes its report, tables and plots: the sections of the studies it ran.
+    for (const std::string& f :
+         {tear_x + "/report.md", tear_x + "/rate-study.csv", tear_x + "/table1.md",
+          thickness + "/report.md", thickness + "/thickness-study.csv", mode1 + "/report.md",
+          mode1 + "/validation.json", mode1 + "/curves/scb-mode1.csv",
+          mode1 + "/damage/scb-mode1-final.vtu"}) {
+        std::ifstream in(f);
         EXPECT_TRUE(in.good()) << f;
     }
-    std::ifstream report(out + "/report.md");
-    std::stringstream ss;
-    ss << report.rdbuf();
-    EXPECT_NE(ss.str().find("thickness"), std::string::npos);
-    EXPECT_NE(ss.str().find("LEFM"), std::string::npos);
-    EXPECT_NE(ss.str().find("Loading-rate study"), std::string::npos);
-    EXPECT_NE(ss.str().find("Thickness study"), std::string::npos);
+    EXPECT_NE(read_text(mode1 + "/report.md").find("LEFM"), std::string::npos);
+    EXPECT_NE(read_text(tear_x + "/report.md").find("Loading-rate study"), std::string::npos);
+    const std::string tz = read_text(thickness + "/report.md");
+    EXPECT_NE(tz.find("thickness"), std::string::npos);
+    EXPECT_NE(tz.find("Thickness study"), std::string::npos);
 }
 
 TEST(ReproduceQuick, ThroughThicknessTearingRunsToSeparationOr120mm) {
     // Every z case stops when no chain of intact bonds joins the supports, or at Delta_z = 120 mm;
     // the zones are never empty and ordered.
-    for (const char* file : {"/tear-z.csv", "/tear-z-literal.csv"}) {
-        const auto rows = read_csv(out + file);
+    // tear-z-dy0 and its literal variant at their own rates, tear-z-dy0 and tear-z-confined at
+    // 10x the cases' rate.
+    for (const std::string& file :
+         {tear_z + "/tear-z.csv", tear_z + "/tear-z-literal.csv", thickness + "/tear-z.csv"}) {
+        const auto rows = read_csv(file);
         ASSERT_FALSE(rows.empty()) << file;
         for (const auto& r : rows) {
             for (const char* col : {"max_fz_N", "delta_z_at_max_mm", "fz_at_20mm_N",
@@ -209,17 +229,17 @@ TEST(ReproduceQuick, ThroughThicknessTearingRunsToSeparationOr120mm) {
 
 TEST(ReproduceQuick, LiteralVariantHasUnbondedLayersAndItsOwnTables) {
     // The run asks for --variants literal --variant-only tear-z-dy0.
-    const auto main = read_csv(out + "/tear-z.csv");
-    const auto lit = read_csv(out + "/tear-z-literal.csv");
+    const auto main = read_csv(tear_z + "/tear-z.csv");
+    const auto lit = read_csv(tear_z + "/tear-z-literal.csv");
     ASSERT_EQ(lit.size(), 1u);
     ASSERT_GE(main.size(), 1u);
-    std::ifstream vin(out + "/validation-literal.json");
+    std::ifstream vin(tear_z + "/validation-literal.json");
     ASSERT_TRUE(vin.good());
     const auto v = nlohmann::json::parse(vin);
     EXPECT_TRUE(v.contains("tear-z-dy0"));
     // The literal run's summary records the layers' warning; the main run's has none.
-    std::ifstream sl(out + "/curves/literal/tear-z-dy0.summary.json"),
-        sm(out + "/curves/tear-z-dy0.summary.json");
+    std::ifstream sl(tear_z + "/curves/literal/tear-z-dy0.summary.json"),
+        sm(tear_z + "/curves/tear-z-dy0.summary.json");
     const auto jl = nlohmann::json::parse(sl), jm = nlohmann::json::parse(sm);
     ASSERT_EQ(jl.at("warnings").size(), 1u);
     EXPECT_EQ(jl["warnings"][0].at("path"), "/discretization/thickness/layer_spacing");
@@ -231,11 +251,9 @@ TEST(ReproduceQuick, LiteralVariantHasUnbondedLayersAndItsOwnTables) {
     // run measured 45 mm against 6 mm).
     EXPECT_GT(std::stod(lit[0].at("no_crack_until_dz_mm")),
               2 * std::stod(main[0].at("no_crack_until_dz_mm")));
-    std::ifstream report(out + "/report.md");
-    std::stringstream ss;
-    ss << report.rdbuf();
-    EXPECT_NE(ss.str().find("The study as written"), std::string::npos);
-    EXPECT_NE(ss.str().find("docs/model.md"), std::string::npos);
+    const std::string report = read_text(tear_z + "/report.md");
+    EXPECT_NE(report.find("The study as written"), std::string::npos);
+    EXPECT_NE(report.find("docs/model.md"), std::string::npos);
 }
 
 }  // namespace

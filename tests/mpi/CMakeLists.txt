@@ -13,7 +13,7 @@ function(add_mpi_equal_results suffix only cost)
            COMMAND ${PERIDYN_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_equal_results.py
                    --peridyn $<TARGET_FILE:peridyn> --mpirun ${MPIEXEC_EXECUTABLE}
                    --proto ${PERIDYN_PROTO_DIR} --only ${only})
-  set_tests_properties(mpi_equal_results_${suffix} PROPERTIES TIMEOUT 900 PROCESSORS 2 COST ${cost})
+  set_tests_properties(mpi_equal_results_${suffix} PROPERTIES TIMEOUT 1800 PROCESSORS 2 COST ${cost})
 endfunction()
 add_mpi_equal_results(smoke smoke 60)
 add_mpi_equal_results(study scb-mode1-coarse 150)

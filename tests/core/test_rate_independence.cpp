@@ -62,7 +62,9 @@ double force_at(const Curve& c, double u) {
 TEST(RateIndependence, ExplicitAtTwoRatesAndAdrAgreeUpToThePeak) {
     // 4x the study's spacing (5 mm): about 1,200 particles, same layers, grips of 2.5 spacings.
     json doc = coarse_mode1(4.0);
-    constexpr double travel = 0.006;
+    // 3 mm: past the peak (at 1.9 mm, asserted below). ADR follows the quasi-static path one
+    // increment at a time, so its curve up to 3 mm is that of a longer run.
+    constexpr double travel = 0.003;
     doc["stages"][0]["end"]["value"] = -travel;
 
     json adr = doc;
@@ -70,7 +72,8 @@ TEST(RateIndependence, ExplicitAtTwoRatesAndAdrAgreeUpToThePeak) {
         {"type", "adr"}, {"increment", 5e-5}, {"tolerance", 1e-5}, {"max_iterations", 100000}};
     const Curve qs = run(adr);
     ASSERT_GT(qs.peak_f, 0);
-    ASSERT_LT(qs.peak_u, 0.0059) << "the ADR curve must pass its peak within the imposed 6 mm";
+    ASSERT_LT(qs.peak_u, 0.98 * travel)
+        << "the ADR curve must pass its peak within the imposed " << 1e3 * travel << " mm";
     std::printf("ADR: peak %.1f N at %.3f mm\n", qs.peak_f, 1e3 * qs.peak_u);
 
     // The explicit runs stop at 1.5 times the ADR's peak displacement instead of 6 mm: the curves

@@ -223,9 +223,14 @@ TEST_F(Studies, CancelStopsTheMembersNotYetFinishedAndOnlyTheOwnerMayCancel) {
 }
 
 TEST_F(Studies, AReproduceStudyQueuesTheMixityRunOnceItsBendingRunIsDone) {
-    auto r = alice().post("/api/v1/studies",
-                          {{"study", "reproduce"},
-                           {"options", {{"quick", true}, {"only", {"scb-mode1", "tear-x-dy0"}}}}});
+    // At 10x the cases' loading rate (rate_scale 30000 against 3000): what is checked is the
+    // order of the members, the tables and the report against local runs of the same plan, none
+    // of which depends on the rate; at the cases' rate scb-mode1 alone took 122 s.
+    auto r = alice().post(
+        "/api/v1/studies",
+        {{"study", "reproduce"},
+         {"options",
+          {{"quick", true}, {"rate_scale", 30000}, {"only", {"scb-mode1", "tear-x-dy0"}}}}});
     ASSERT_EQ(r.status, 202) << r.body;
     const std::int64_t id = r.json()["id"];
     auto study = alice().get(study_path(id)).json();
@@ -243,6 +248,7 @@ TEST_F(Studies, AReproduceStudyQueuesTheMixityRunOnceItsBendingRunIsDone) {
     peridyn::study::ReproduceOptions o;
     o.cases_dir = std::string(PERIDYN_PROTO_DIR) + "/cases";
     o.quick = true;
+    o.rate_scale = 30000;
     o.only = {"scb-mode1", "tear-x-dy0"};
     const auto plan = peridyn::study::plan_reproduce(o);
     auto local = peridyn::study::analyse(plan, run_locally(plan));

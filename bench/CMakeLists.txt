@@ -14,11 +14,15 @@ target_link_libraries(kernel_bench PRIVATE peridyn::core)
 # is not installed. Every run in it is one process on one core and nothing in it is timed, so
 # it runs beside other tests.
 if(PERIDYN_BUILD_TESTS)
+  # COST: about half of what both rates took in CI (lps 107 s, pmb 44 s), so ctest starts them early.
+  set(cross_check_cost_pmb 22)
+  set(cross_check_cost_lps 55)
   foreach(model pmb lps)
     add_test(NAME lammps_cross_check_${model} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cross_check_test.sh ${model})
     set_tests_properties(lammps_cross_check_${model} PROPERTIES
       SKIP_RETURN_CODE 77
       TIMEOUT 600
+      COST ${cross_check_cost_${model}}
       ENVIRONMENT "PERIDYN_BUILD_DIR=${CMAKE_BINARY_DIR};BENCH_WORK_DIR=${CMAKE_BINARY_DIR}/bench-work/ctest-cross-check-${model}")
   endforeach()
 endif()

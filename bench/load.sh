@@ -122,21 +122,28 @@ done
 sleep 2
 echo "peridynd on $base, jobs ${job_ids[*]} running ($running of 2)"
 
-# CPU seconds used so far by peridynd's threads that are not niced (I/O,
-# handlers, store; the thread executor's solver threads run niced).
+# CPU seconds used so far by peridynd's threads that run at the server's own
+# priority (I/O, handlers, store): not the thread executor's solver threads,
+# which run niced or under SCHED_IDLE. "all" counts every thread.
 server_cpu() {
-    python3 - "$server_pid" <<'PY'
+    python3 - "$server_pid" "${1:-own}" <<'PY'
 import os, sys
-pid, total = sys.argv[1], 0
+pid, which, total = sys.argv[1], sys.argv[2], 0
 for tid in os.listdir(f"/proc/{pid}/task"):
     try:
         fields = open(f"/proc/{pid}/task/{tid}/stat").read().rsplit(")", 1)[1].split()
     except OSError:
         continue
-    if int(fields[16]) == 0:  # field 19, nice
+    # field 19: nice; field 41: scheduling policy (5: SCHED_IDLE)
+    if which == "all" or (int(fields[16]) == 0 and int(fields[38]) != 5):
         total += int(fields[11]) + int(fields[12])  # utime + stime
 print(f"{total / os.sysconf('SC_CLK_TCK'):.2f}")
 PY
+}
+
+# CPU seconds the whole machine has been busy (every core, /proc/stat).
+machine_busy() {
+    awk '$1 == "cpu" {printf "%.2f", ($2 + $3 + $4 + $7 + $8) / 100}' /proc/stat
 }
 
 # Solver steps completed so far, summed over the jobs (a counter of /metrics).
@@ -194,12 +201,12 @@ EOF
 sse_pids+=($!)
 
 echo "wrk: $connections connections, $wrk_threads threads, ${duration}s; $sse_clients SSE clients open"
-t2=$(date +%s.%N); s2=$(steps_total); c2=$(server_cpu)
+t2=$(date +%s.%N); s2=$(steps_total); c2=$(server_cpu); a2=$(server_cpu all); m2=$(machine_busy)
 /usr/bin/time -f "wrk_cpu_s=%U+%S" -o "$work/wrk.time" \
     wrk -t "$wrk_threads" -c "$connections" -d "${duration}s" --timeout 5s --latency -s "$work/load.lua" "$base" \
     | tee "$work/wrk.txt"
 
-t3=$(date +%s.%N); s3=$(steps_total); c3=$(server_cpu)
+t3=$(date +%s.%N); s3=$(steps_total); c3=$(server_cpu); a3=$(server_cpu all); m3=$(machine_busy)
 loaded_rate=$(python3 -c "print(f'{($s3 - $s2) / ($t3 - $t2):.1f}')")
 ratio=$(python3 -c "print(f'{$loaded_rate / $idle_rate:.3f}' if $idle_rate > 0 else 'nan')")
 
@@ -219,6 +226,9 @@ echo "  sse_open_at_end=$open_streams/$sse_clients sse_with_events=$fed/$sse_cli
 echo "$health_probe" | tr ' ' '\n' | sed 's/^/  /'
 echo "  health_after=$health jobs=[$states]"
 wrk_cpu=$(sed -n 's/^wrk_cpu_s=\(.*\)+\(.*\)$/\1 \2/p' "$work/wrk.time" | awk '{printf "%.2f", $1 + $2}')
-echo "  cores_used_by_wrk=$(python3 -c "print(f'{$wrk_cpu / ($t3 - $t2):.2f}')") cores_used_by_server_threads=$(python3 -c "print(f'{($c3 - $c2) / ($t3 - $t2):.2f}')")"
+echo "  cores_used_by_wrk=$(python3 -c "print(f'{$wrk_cpu / ($t3 - $t2):.2f}')") cores_used_by_server_threads=$(python3 -c "print(f'{($c3 - $c2) / ($t3 - $t2):.2f}')") cores_used_by_solvers=$(python3 -c "print(f'{(($a3 - $a2) - ($c3 - $c2)) / ($t3 - $t2):.2f}')")"
+# Everything else the machine ran meanwhile (other work on a shared box; the
+# harness's own curl clients are in it too, a few hundredths of a core).
+echo "  other_load_cores=$(python3 -c "print(f'{max(0.0, ($m3 - $m2) - ($a3 - $a2) - $wrk_cpu) / ($t3 - $t2):.2f}')")"
 echo "  jobs_steps_per_s_idle=$idle_rate jobs_steps_per_s_loaded=$loaded_rate jobs_throughput_ratio=$ratio"
 echo "  machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -10,6 +10,7 @@ add_library(peridyn_server STATIC
   store.cpp
   auth.cpp
   problem.cpp
+  response_cache.cpp
   router.cpp
   http_listener.cpp
   http_session.cpp

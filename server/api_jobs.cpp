@@ -21,7 +21,8 @@ std::optional<std::string> idempotency_key(const RequestContext& ctx) {
     bool printable = !key.empty() && key.size() <= 200;
     for (unsigned char c : key) printable = printable && c > 0x20 && c < 0x7f;
     if (!printable) {
-        throw ProblemError{http::status::bad_request, "bad Idempotency-Key header",
+        throw ProblemError{http::status::bad_request,
+                           "bad Idempotency-Key header",
                            {{"Idempotency-Key", "must be 1 to 200 visible ASCII characters"}}};
     }
     return key;
@@ -43,7 +44,8 @@ Response submitted(Server& server, NewJob job) {
                                std::to_string(result.job.id) + ")",
                            {{"Idempotency-Key", "already used with another body"}});
         case Outcome::replayed:
-        case Outcome::created: break;
+        case Outcome::created:
+            break;
     }
     if (result.outcome == Outcome::created) {
         server.hub().publish(result.events);
@@ -57,12 +59,15 @@ Response submitted(Server& server, NewJob job) {
 
 std::int64_t last_event_id(const RequestContext& ctx) {
     std::string text;
-    if (auto it = ctx.request.find("Last-Event-ID"); it != ctx.request.end()) text = std::string(it->value());
-    else if (auto q = ctx.query_value("last_event_id")) text = *q;
+    if (auto it = ctx.request.find("Last-Event-ID"); it != ctx.request.end())
+        text = std::string(it->value());
+    else if (auto q = ctx.query_value("last_event_id"))
+        text = *q;
     if (text.empty()) return 0;
     auto value = parse_int64(text);
     if (!value || *value < 0) {
-        throw ProblemError{http::status::bad_request, "bad Last-Event-ID",
+        throw ProblemError{http::status::bad_request,
+                           "bad Last-Event-ID",
                            {{"Last-Event-ID", "must be the id of an event this stream sent"}}};
     }
     return *value;
@@ -78,21 +83,25 @@ void register_jobs_routes(Server& server) {
         auto key = idempotency_key(ctx);
         json body = parse_json_body(ctx);
         if (!body.is_object()) {
-            throw ProblemError{http::status::unprocessable_entity, "the body must be an object",
+            throw ProblemError{http::status::unprocessable_entity,
+                               "the body must be an object",
                                {{"", "expected {\"case\": CASE} or {\"case_id\": ID}"}}};
         }
         std::vector<FieldError> errors;
         for (const auto& [name, value] : body.items()) {
-            if (name != "case" && name != "case_id") errors.push_back({"/" + name, "unknown field"});
+            if (name != "case" && name != "case_id")
+                errors.push_back({"/" + name, "unknown field"});
         }
         bool has_case = body.contains("case"), has_id = body.contains("case_id");
         if (has_case == has_id) {
             errors.push_back({has_case ? "/case_id" : "/case",
-                              has_case ? "give either case or case_id, not both"
-                                       : "required: the case document, or case_id of a stored case"});
+                              has_case
+                                  ? "give either case or case_id, not both"
+                                  : "required: the case document, or case_id of a stored case"});
         }
         if (!errors.empty()) {
-            throw ProblemError{http::status::unprocessable_entity, "bad job submission", std::move(errors)};
+            throw ProblemError{http::status::unprocessable_entity, "bad job submission",
+                               std::move(errors)};
         }
         NewJob job;
         job.owner_id = ctx.caller().id;
@@ -101,20 +110,24 @@ void register_jobs_routes(Server& server) {
         // recurses once per nesting level, and an unchecked body may nest millions deep.
         if (has_id) {
             if (!body["case_id"].is_number_integer()) {
-                throw ProblemError{http::status::unprocessable_entity, "bad case_id",
+                throw ProblemError{http::status::unprocessable_entity,
+                                   "bad case_id",
                                    {{"/case_id", "must be an integer id"}}};
             }
             auto id = body["case_id"].get<std::int64_t>();
             auto record = store.get_case(id);
             if (!record) {
-                throw ProblemError{http::status::unprocessable_entity, "no case " + std::to_string(id),
+                throw ProblemError{http::status::unprocessable_entity,
+                                   "no case " + std::to_string(id),
                                    {{"/case_id", "no stored case has this id"}}};
             }
             if (record->particles > server.config().max_particles) {
-                throw ProblemError{http::status::unprocessable_entity, "the case is too large",
-                                   {{"/case_id", "case has " + std::to_string(record->particles) +
-                                                     " particles; the limit per job is " +
-                                                     std::to_string(server.config().max_particles)}}};
+                throw ProblemError{
+                    http::status::unprocessable_entity,
+                    "the case is too large",
+                    {{"/case_id", "case has " + std::to_string(record->particles) +
+                                      " particles; the limit per job is " +
+                                      std::to_string(server.config().max_particles)}}};
             }
             job.ranks = case_ranks(json::parse(record->document, nullptr, false));
             check_ranks(job.ranks, server.executor().max_ranks(), server.executor().name());
@@ -142,50 +155,74 @@ void register_jobs_routes(Server& server) {
         filter.before_id = page.before_id;
         if (auto state = ctx.query_value("state")) {
             if (std::find(kStates.begin(), kStates.end(), *state) == kStates.end()) {
-                throw ProblemError{http::status::bad_request, "bad state filter",
-                                   {{"state", "must be one of queued, running, succeeded, failed, "
-                                              "cancelled; got `" + *state + "`"}}};
+                throw ProblemError{http::status::bad_request,
+                                   "bad state filter",
+                                   {{"state",
+                                     "must be one of queued, running, succeeded, failed, "
+                                     "cancelled; got `" +
+                                         *state + "`"}}};
             }
             filter.state = *state;
         }
-        if (auto owner = ctx.query_value("owner")) {
-            auto name = *owner == "me" ? ctx.caller().name : *owner;
-            auto user = store.user_by_name(name);
-            if (!user) return json_response(http::status::ok, page_json(json::array(), page.limit, {}));
-            filter.owner_id = user->id;
-        }
-        auto jobs = store.list_jobs(filter);
-        json items = json::array();
-        for (const auto& j : jobs) items.push_back(job_json(j));
-        return json_response(http::status::ok,
-                             page_json(std::move(items), page.limit,
-                                       jobs.empty() ? std::nullopt : std::optional(jobs.back().id)));
+        std::optional<std::string> owner;
+        if (auto name = ctx.query_value("owner")) owner = *name == "me" ? ctx.caller().name : *name;
+        // The owner's name last: it is free text, the fields before it are not.
+        const auto key = "jobs?state=" + filter.state.value_or("") +
+                         "&limit=" + std::to_string(page.limit) +
+                         "&cursor=" + std::to_string(page.before_id.value_or(0)) +
+                         (owner ? "&owner=" + *owner : std::string());
+        return server.responses().serve(store, ctx, key, [&]() -> ResponseCache::Body {
+            if (owner) {
+                auto user = store.user_by_name(*owner);
+                if (!user)
+                    return {"application/json",
+                            json_text(page_json(json::array(), page.limit, {}))};
+                filter.owner_id = user->id;
+            }
+            auto jobs = store.list_jobs(filter);
+            json items = json::array();
+            for (const auto& j : jobs) items.push_back(job_json(j));
+            return {
+                "application/json",
+                json_text(page_json(std::move(items), page.limit,
+                                    jobs.empty() ? std::nullopt : std::optional(jobs.back().id)))};
+        });
     });
 
-    router.add(http::verb::get, "/api/v1/jobs/{id}", Access::user, [&](RequestContext& ctx) -> Reply {
-        return json_response(http::status::ok, job_json(existing_job(server.store(), ctx)));
-    });
+    router.add(
+        http::verb::get, "/api/v1/jobs/{id}", Access::user, [&](RequestContext& ctx) -> Reply {
+            const auto id = id_param(ctx, "id");
+            return server.responses().serve(
+                store, ctx, "job/" + std::to_string(id), [&]() -> ResponseCache::Body {
+                    return {"application/json", json_text(job_json(existing_job(store, ctx)))};
+                });
+        });
 
-    router.add(http::verb::get, "/api/v1/jobs/{id}/case", Access::user, [&](RequestContext& ctx) -> Reply {
-        auto job = existing_job(server.store(), ctx);
-        auto document = store.get_job_document(job.id);
-        return text_response(http::status::ok, document.value_or("null"), "application/json");
-    });
+    router.add(
+        http::verb::get, "/api/v1/jobs/{id}/case", Access::user, [&](RequestContext& ctx) -> Reply {
+            auto job = existing_job(server.store(), ctx);
+            auto document = store.get_job_document(job.id);
+            return text_response(http::status::ok, document.value_or("null"), "application/json");
+        });
 
-    router.add(http::verb::post, "/api/v1/jobs/{id}/cancel", Access::user, [&](RequestContext& ctx) -> Reply {
-        auto job = existing_job(server.store(), ctx);
-        require_owner_or_admin(ctx, job.owner_id, "job " + std::to_string(job.id));
-        if (job.state == "succeeded" || job.state == "failed") {
-            return problem(http::status::conflict,
-                           "job " + std::to_string(job.id) + " already " + job.state + "; nothing to cancel");
-        }
-        auto change = store.request_cancel(job.id);
-        server.hub().publish(change.events);
-        if (!change.job) return problem(http::status::not_found, "no job " + std::to_string(job.id));
-        bool stopping = change.job->state == "running";
-        if (stopping) server.queue().cancel(job.id);
-        return json_response(stopping ? http::status::accepted : http::status::ok, job_json(*change.job));
-    });
+    router.add(http::verb::post, "/api/v1/jobs/{id}/cancel", Access::user,
+               [&](RequestContext& ctx) -> Reply {
+                   auto job = existing_job(server.store(), ctx);
+                   require_owner_or_admin(ctx, job.owner_id, "job " + std::to_string(job.id));
+                   if (job.state == "succeeded" || job.state == "failed") {
+                       return problem(http::status::conflict, "job " + std::to_string(job.id) +
+                                                                  " already " + job.state +
+                                                                  "; nothing to cancel");
+                   }
+                   auto change = store.request_cancel(job.id);
+                   server.hub().publish(change.events);
+                   if (!change.job)
+                       return problem(http::status::not_found, "no job " + std::to_string(job.id));
+                   bool stopping = change.job->state == "running";
+                   if (stopping) server.queue().cancel(job.id);
+                   return json_response(stopping ? http::status::accepted : http::status::ok,
+                                        job_json(*change.job));
+               });
 
     router.add(
         http::verb::post, "/api/v1/jobs/{id}/rerun", Access::user,
@@ -209,23 +246,26 @@ void register_jobs_routes(Server& server) {
             return submitted(server, std::move(rerun));
         });
 
-    router.add(http::verb::delete_, "/api/v1/jobs/{id}", Access::user, [&](RequestContext& ctx) -> Reply {
-        auto job = existing_job(server.store(), ctx);
-        require_owner_or_admin(ctx, job.owner_id, "job " + std::to_string(job.id));
-        std::vector<StoredEvent> events;
-        switch (store.delete_job(job.id, events)) {
-            case Store::DeleteOutcome::not_found:
-                return problem(http::status::not_found, "no job " + std::to_string(job.id));
-            case Store::DeleteOutcome::running:
-                return problem(http::status::conflict,
-                               "job " + std::to_string(job.id) + " is running; cancel it first");
-            case Store::DeleteOutcome::deleted: break;
-        }
-        server.hub().publish(events);
-        // Streams following the job end now; its log went with it.
-        server.hub().publish(StoredEvent{job.id, 0, "deleted", nlohmann::json{{"id", job.id}}.dump()});
-        return Response{http::status::no_content, 11};
-    });
+    router.add(
+        http::verb::delete_, "/api/v1/jobs/{id}", Access::user, [&](RequestContext& ctx) -> Reply {
+            auto job = existing_job(server.store(), ctx);
+            require_owner_or_admin(ctx, job.owner_id, "job " + std::to_string(job.id));
+            std::vector<StoredEvent> events;
+            switch (store.delete_job(job.id, events)) {
+                case Store::DeleteOutcome::not_found:
+                    return problem(http::status::not_found, "no job " + std::to_string(job.id));
+                case Store::DeleteOutcome::running:
+                    return problem(http::status::conflict, "job " + std::to_string(job.id) +
+                                                               " is running; cancel it first");
+                case Store::DeleteOutcome::deleted:
+                    break;
+            }
+            server.hub().publish(events);
+            // Streams following the job end now; its log went with it.
+            server.hub().publish(
+                StoredEvent{job.id, 0, "deleted", nlohmann::json{{"id", job.id}}.dump()});
+            return Response{http::status::no_content, 11};
+        });
 
     router.add(http::verb::get, "/api/v1/jobs/{id}/events", Access::user_or_query_token,
                [&](RequestContext& ctx) -> Reply {
@@ -234,7 +274,9 @@ void register_jobs_routes(Server& server) {
                });
 
     router.add(http::verb::get, "/api/v1/events", Access::user_or_query_token,
-               [&](RequestContext& ctx) -> Reply { return EventStreamRequest{0, last_event_id(ctx)}; });
+               [&](RequestContext& ctx) -> Reply {
+                   return EventStreamRequest{0, last_event_id(ctx)};
+               });
 }
 
 }  // namespace peridyn::server

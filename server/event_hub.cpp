@@ -1,6 +1,26 @@
 #include "event_hub.hpp"
 
+#include <nlohmann/json.hpp>
+
 namespace peridyn::server {
+
+std::string sse_frame(const StoredEvent& e) {
+    std::string frame;
+    frame.reserve(e.data.size() + 40);
+    if (e.seq > 0) frame += "id: " + std::to_string(e.seq) + "\n";
+    frame += "event: " + e.kind + "\n";
+    // The data is JSON without raw newlines (nlohmann's dump escapes them).
+    frame += "data: " + e.data + "\n\n";
+    return frame;
+}
+
+bool is_final_state(const StoredEvent& e) {
+    if (e.kind != "state") return false;
+    auto data = nlohmann::json::parse(e.data, nullptr, false);
+    if (!data.is_object()) return false;
+    auto state = data.value("state", "");
+    return state == "succeeded" || state == "failed" || state == "cancelled";
+}
 
 std::unique_ptr<EventHub::Subscription> EventHub::subscribe(std::int64_t topic, Callback callback) {
     std::lock_guard lock(mutex_);
@@ -18,10 +38,10 @@ void EventHub::unsubscribe(std::int64_t topic, std::uint64_t id) {
 }
 
 void EventHub::publish(const StoredEvent& event) {
-    auto shared = std::make_shared<const StoredEvent>(event);
     std::lock_guard lock(mutex_);
     auto it = topics_.find(event.topic);
     if (it == topics_.end()) return;
+    auto shared = std::make_shared<const LiveEvent>(event);
     for (auto& [id, callback] : it->second) callback(shared);
 }
 
@@ -32,7 +52,7 @@ void EventHub::publish(const std::vector<StoredEvent>& events) {
 void EventHub::broadcast_shutdown() {
     std::lock_guard lock(mutex_);
     for (auto& [topic, subscribers] : topics_) {
-        auto event = std::make_shared<const StoredEvent>(StoredEvent{topic, 0, "shutdown", "{}"});
+        auto event = std::make_shared<const LiveEvent>(StoredEvent{topic, 0, "shutdown", "{}"});
         for (auto& [id, callback] : subscribers) callback(event);
     }
 }

@@ -2,9 +2,12 @@
 
 namespace peridyn::server {
 
+std::string json_text(const nlohmann::json& body) {
+    return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 Response json_response(http::status status, const nlohmann::json& body) {
-    return text_response(status, body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
-                         "application/json");
+    return text_response(status, json_text(body), "application/json");
 }
 
 Response text_response(http::status status, std::string body, std::string content_type) {
@@ -29,8 +32,9 @@ Response problem(http::status status, std::string detail, std::vector<FieldError
         list.push_back(std::move(item));
     }
     body["errors"] = std::move(list);
-    auto res = text_response(status, body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
-                             "application/problem+json");
+    auto res =
+        text_response(status, body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+                      "application/problem+json");
     return res;
 }
 

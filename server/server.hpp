@@ -5,11 +5,10 @@
 #pragma once
 
 #include <atomic>
-#include <memory>
-#include <string>
-
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/thread_pool.hpp>
+#include <memory>
+#include <string>
 
 #include "auth.hpp"
 #include "config.hpp"
@@ -17,6 +16,7 @@
 #include "executor.hpp"
 #include "job_queue.hpp"
 #include "metrics.hpp"
+#include "response_cache.hpp"
 #include "router.hpp"
 #include "static_files.hpp"
 #include "store.hpp"
@@ -47,6 +47,7 @@ public:
     JobQueue& queue() { return queue_; }
     StudyService& studies() { return studies_; }
     Metrics& metrics() { return metrics_; }
+    ResponseCache& responses() { return responses_; }
     Executor& executor() { return *executor_; }
     Router& router() { return router_; }
     boost::asio::io_context& io() { return io_; }
@@ -62,6 +63,7 @@ private:
     Store store_;
     EventHub hub_;
     Metrics metrics_;
+    ResponseCache responses_;
     std::unique_ptr<Executor> executor_;
     JobQueue queue_;
     StudyService studies_;

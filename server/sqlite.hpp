@@ -38,7 +38,9 @@ public:
     Statement& bind(int index, double value);
     Statement& bind(int index, std::string_view text);
     Statement& bind(int index, const char* text) { return bind(index, std::string_view(text)); }
-    Statement& bind(int index, const std::string& text) { return bind(index, std::string_view(text)); }
+    Statement& bind(int index, const std::string& text) {
+        return bind(index, std::string_view(text));
+    }
     Statement& bind(int index, std::nullopt_t);
     Statement& bind(int index, const std::optional<std::int64_t>& value);
     Statement& bind(int index, const std::optional<std::string>& value);
@@ -76,6 +78,8 @@ public:
     Statement prepare(std::string_view sql) { return Statement(db_, sql); }
     std::int64_t last_insert_rowid() const;
     int changes() const;
+    // Rows changed by this connection since it opened.
+    std::int64_t total_changes() const;
     sqlite3* handle() { return db_; }
 
 private:

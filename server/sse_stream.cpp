@@ -1,9 +1,8 @@
 #include "sse_stream.hpp"
 
-#include <chrono>
-
 #include <boost/asio/post.hpp>
 #include <boost/asio/write.hpp>
+#include <chrono>
 #include <nlohmann/json.hpp>
 
 #include "server.hpp"
@@ -17,24 +16,7 @@ namespace {
 constexpr std::size_t kMaxQueuedFrames = 20'000;  // a client this far behind is dropped
 constexpr int kReplayPage = 500;
 
-bool is_final_state(const StoredEvent& e) {
-    if (e.kind != "state") return false;
-    auto data = nlohmann::json::parse(e.data, nullptr, false);
-    if (!data.is_object()) return false;
-    auto state = data.value("state", "");
-    return state == "succeeded" || state == "failed" || state == "cancelled";
-}
 }  // namespace
-
-std::string sse_frame(const StoredEvent& e) {
-    std::string frame;
-    frame.reserve(e.data.size() + 40);
-    if (e.seq > 0) frame += "id: " + std::to_string(e.seq) + "\n";
-    frame += "event: " + e.kind + "\n";
-    // The data is JSON without raw newlines (nlohmann's dump escapes them).
-    frame += "data: " + e.data + "\n\n";
-    return frame;
-}
 
 SseStream::SseStream(beast::tcp_stream&& stream, Server& server, EventStreamRequest request)
     : stream_(std::move(stream)),
@@ -51,11 +33,12 @@ SseStream::~SseStream() { --server_.open_event_streams; }
 void SseStream::start() {
     std::weak_ptr<SseStream> weak = weak_from_this();
     auto executor = stream_.get_executor();
-    subscription_ = server_.hub().subscribe(topic_, [weak, executor](std::shared_ptr<const StoredEvent> e) {
-        net::post(executor, [weak, e] {
-            if (auto self = weak.lock()) self->on_live(*e);
+    subscription_ =
+        server_.hub().subscribe(topic_, [weak, executor](std::shared_ptr<const LiveEvent> e) {
+            net::post(executor, [weak, e] {
+                if (auto self = weak.lock()) self->on_live(*e);
+            });
         });
-    });
     if (topic_ != 0) {
         auto job = server_.store().get_job(topic_);
         finished_at_start_ = !job || job->terminal();
@@ -63,7 +46,7 @@ void SseStream::start() {
     if (study_id_ != 0) {
         replaying_ = false;  // a study has no log of its own: its state comes first
         study_subscription_ = server_.hub().subscribe(
-            -study_id_, [weak, executor](std::shared_ptr<const StoredEvent> e) {
+            -study_id_, [weak, executor](std::shared_ptr<const LiveEvent> e) {
                 net::post(executor, [weak, e] {
                     if (auto self = weak.lock()) self->on_live(*e);
                 });
@@ -145,11 +128,12 @@ void SseStream::on_study_event(const StoredEvent& e) {
 // while replaying, stored events are left to the replay (they are committed
 // before they are published, so a later page holds them) and the last page
 // read, on this strand, switches to live delivery.
-void SseStream::on_live(const StoredEvent& e) {
+void SseStream::on_live(const LiveEvent& live) {
+    const auto& e = live.event;
     if (e.kind == "shutdown") return end("server shutting down");
     if (study_id_ != 0) return on_study_event(e);
     if (replaying_) return;
-    deliver(e);
+    deliver(e, live.frame, live.final_state);
 }
 
 void SseStream::replay_page() {
@@ -160,14 +144,20 @@ void SseStream::replay_page() {
     if (!replaying_ && finished_at_start_) end("job finished");
 }
 
-void SseStream::deliver(const StoredEvent& e) {
+void SseStream::deliver(const StoredEvent& e, std::shared_ptr<const std::string> frame,
+                        bool final_state) {
     if (ending_ || closed_) return;
     if (e.seq > 0) {
         if (e.seq <= last_sent_) return;
         last_sent_ = e.seq;
     }
-    enqueue(sse_frame(e));
-    if (topic_ != 0 && is_final_state(e)) end("job finished");
+    if (frame) {
+        enqueue(std::move(frame));
+    } else {
+        enqueue(sse_frame(e));
+        final_state = is_final_state(e);
+    }
+    if (topic_ != 0 && final_state) end("job finished");
     if (topic_ != 0 && e.kind == "deleted") end("job deleted");
 }
 
@@ -178,6 +168,10 @@ void SseStream::end(const std::string& reason) {
 }
 
 void SseStream::enqueue(std::string frame) {
+    enqueue(std::make_shared<const std::string>(std::move(frame)));
+}
+
+void SseStream::enqueue(std::shared_ptr<const std::string> frame) {
     if (closed_) return;
     if (queue_.size() >= kMaxQueuedFrames) return close();
     queue_.push_back(std::move(frame));
@@ -193,7 +187,7 @@ void SseStream::write_next() {
     }
     writing_ = true;
     stream_.expires_after(duration_of_seconds(server_.config().write_timeout_s));
-    net::async_write(stream_, net::buffer(queue_.front()),
+    net::async_write(stream_, net::buffer(*queue_.front()),
                      beast::bind_front_handler(&SseStream::on_write, shared_from_this()));
 }
 
@@ -207,11 +201,11 @@ void SseStream::on_write(beast::error_code ec, std::size_t) {
 
 // The client sends nothing on an event stream; a read completes only when it leaves.
 void SseStream::watch_peer() {
-    stream_.socket().async_read_some(net::buffer(peer_bytes_),
-                                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
-                                         if (ec) return self->close();
-                                         self->watch_peer();
-                                     });
+    stream_.socket().async_read_some(
+        net::buffer(peer_bytes_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+            if (ec) return self->close();
+            self->watch_peer();
+        });
 }
 
 void SseStream::arm_heartbeat() {

@@ -7,15 +7,14 @@
 // connection's strand, one write at a time from one outgoing queue.
 #pragma once
 
+#include <boost/asio/steady_timer.hpp>
+#include <boost/beast/core.hpp>
 #include <deque>
 #include <map>
 #include <memory>
 #include <optional>
 #include <set>
 #include <string>
-
-#include <boost/asio/steady_timer.hpp>
-#include <boost/beast/core.hpp>
 
 #include "event_hub.hpp"
 #include "router.hpp"
@@ -31,16 +30,19 @@ public:
     void start();
 
 private:
-    void on_live(const StoredEvent& event);
+    void on_live(const LiveEvent& event);
     void on_study_event(const StoredEvent& event);
     // The member index of a job of this study, refreshing the links when the job is new.
     std::optional<std::int64_t> member_of(std::int64_t job_id);
     void send_study(bool full);
-    void deliver(const StoredEvent& event);
+    // A stored event (replayed) or a live one, with its frame built once for every stream.
+    void deliver(const StoredEvent& event, std::shared_ptr<const std::string> frame = nullptr,
+                 bool final_state = false);
     // The next page of the stored log, read when the queue has drained, so a
     // long log never sits in memory at once.
     void replay_page();
     void enqueue(std::string frame);
+    void enqueue(std::shared_ptr<const std::string> frame);
     void write_next();
     void on_write(boost::beast::error_code ec, std::size_t bytes);
     void watch_peer();
@@ -56,7 +58,7 @@ private:
     std::map<std::int64_t, std::int64_t> study_jobs_;  // job id -> member index
     std::set<std::int64_t> other_jobs_;                // jobs of no concern to this study
     boost::asio::steady_timer heartbeat_;
-    std::deque<std::string> queue_;
+    std::deque<std::shared_ptr<const std::string>> queue_;
     std::array<char, 512> peer_bytes_{};
     bool writing_ = false;
     bool replaying_ = true;
@@ -66,8 +68,5 @@ private:
     std::unique_ptr<EventHub::Subscription> subscription_;
     std::unique_ptr<EventHub::Subscription> study_subscription_;  // the study's own notices
 };
-
-// "id: N\nevent: KIND\ndata: JSON\n\n" (no id line for unstored events).
-std::string sse_frame(const StoredEvent& event);
 
 }  // namespace peridyn::server

@@ -25,11 +25,16 @@ std::string now_iso8601() {
     return buf;
 }
 
-// A connection borrowed from the pool for the length of one store call.
+// A connection borrowed from the pool for the length of one store call. A
+// call that changed rows bumps the store's version when it gives the
+// connection back (after its commit, before the call returns).
 class Store::Lease {
 public:
-    Lease(Store& store, std::unique_ptr<Database> db) : store_(store), db_(std::move(db)) {}
+    Lease(Store& store, std::unique_ptr<Database> db)
+        : store_(store), db_(std::move(db)), changes_at_start_(db_->total_changes()) {}
     ~Lease() {
+        if (db_->total_changes() != changes_at_start_)
+            store_.version_.fetch_add(1, std::memory_order_acq_rel);
         std::lock_guard lock(store_.pool_mutex_);
         store_.idle_.push_back(std::move(db_));
         store_.pool_cv_.notify_one();
@@ -42,6 +47,7 @@ public:
 private:
     Store& store_;
     std::unique_ptr<Database> db_;
+    std::int64_t changes_at_start_;
 };
 
 Store::Lease Store::lease() {
@@ -863,7 +869,6 @@ Store::Counts Store::job_counts() {
     return c;
 }
 
-
 // ---- studies ----
 
 namespace {
@@ -910,8 +915,8 @@ StudyRecord Store::create_study(std::int64_t owner_id, const std::string& kind,
         .bind(5, now)
         .run();
     const std::int64_t study_id = db->last_insert_rowid();
-    auto insert = db->prepare(
-        "INSERT INTO study_members(study_id, idx, key, job_id) VALUES(?,?,?,?)");
+    auto insert =
+        db->prepare("INSERT INTO study_members(study_id, idx, key, job_id) VALUES(?,?,?,?)");
     for (std::size_t k = 0; k < members.size(); ++k) {
         std::optional<std::int64_t> job_id;
         if (members[k].job) job_id = insert_job(*db, *members[k].job, now);

@@ -5,6 +5,7 @@
 // publish exactly what was committed.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <map>
@@ -60,8 +61,8 @@ struct JobRecord {
     std::optional<std::string> started_at, finished_at;
     std::optional<std::string> progress, summary, error;  // JSON, JSON, text
     std::int64_t last_seq = 0;
-    std::optional<int> threads;                      // solver threads, fixed at its first start
-    std::optional<std::int64_t> checkpoint_step;     // of the stored checkpoint, if any
+    std::optional<int> threads;                   // solver threads, fixed at its first start
+    std::optional<std::int64_t> checkpoint_step;  // of the stored checkpoint, if any
     std::optional<std::string> checkpoint_at;
     std::optional<std::int64_t> resumed_from_step;  // this attempt continued a checkpoint
     // Where it runs (migration 6): the MPI ranks its case asks for, the
@@ -158,7 +159,7 @@ struct StudyMemberRow {
     std::string key;
     std::optional<std::int64_t> job_id;  // empty: waiting for another member's result, or deleted
     std::optional<std::string> job_state, progress;  // the job's, JSON progress
-    std::optional<std::string> observables;          // JSON, what the study keeps of its final state
+    std::optional<std::string> observables;  // JSON, what the study keeps of its final state
 };
 
 struct NewStudyMember {
@@ -176,6 +177,11 @@ public:
     Store& operator=(const Store&) = delete;
 
     int schema_version() const { return schema_version_; }
+
+    // Counts the store calls that changed a row, bumped before such a call
+    // returns: a response built after reading version() shows every change
+    // made before it, so a cache keyed on it never serves stale data.
+    std::uint64_t version() const { return version_.load(std::memory_order_acquire); }
 
     // Users and tokens. add_token creates the user when new; --admin promotes.
     void add_token(const std::string& user, bool admin, const std::string& token_sha256);
@@ -235,7 +241,8 @@ public:
     std::vector<StoredEvent> record_progress(std::int64_t job_id, const std::string& progress_json,
                                              std::span<const CurvePoint> new_points,
                                              std::int64_t first_index);
-    void store_body(std::int64_t job_id, std::int64_t particles, std::span<const std::byte> positions);
+    void store_body(std::int64_t job_id, std::int64_t particles,
+                    std::span<const std::byte> positions);
     std::vector<StoredEvent> store_snapshot(std::int64_t job_id, std::int64_t index,
                                             const DamageSnapshot& meta,
                                             std::span<const std::byte> blob);
@@ -249,8 +256,10 @@ public:
     std::vector<StoredEvent> list_events_after(std::int64_t seq, int limit);
 
     // Results.
-    // after: only points with a larger index (-1: from the first); limit: at most this many (< 0: all).
-    std::vector<CurveRow> curve(std::int64_t job_id, std::int64_t after = -1, std::int64_t limit = -1);
+    // after: only points with a larger index (-1: from the first); limit: at most this many (< 0:
+    // all).
+    std::vector<CurveRow> curve(std::int64_t job_id, std::int64_t after = -1,
+                                std::int64_t limit = -1);
     std::vector<SnapshotInfo> snapshots(std::int64_t job_id);
     std::optional<std::vector<std::byte>> snapshot_blob(std::int64_t job_id, std::int64_t index,
                                                         SnapshotInfo* info = nullptr);
@@ -290,7 +299,8 @@ public:
 private:
     class Lease;
     Lease lease();
-    std::vector<StoredEvent> finish_locked(Database& db, std::int64_t job_id, const std::string& state,
+    std::vector<StoredEvent> finish_locked(Database& db, std::int64_t job_id,
+                                           const std::string& state,
                                            const std::optional<std::string>& summary_json,
                                            const std::optional<std::string>& error,
                                            const std::string& reason);
@@ -299,6 +309,7 @@ private:
     std::condition_variable pool_cv_;
     std::vector<std::unique_ptr<Database>> idle_;
     int schema_version_ = 0;
+    std::atomic<std::uint64_t> version_{0};
 };
 
 std::string now_iso8601();

@@ -107,9 +107,10 @@ StudyService::StudyService(const ServerConfig& config, Store& store, EventHub& h
 StudyService::~StudyService() { stop(); }
 
 void StudyService::start() {
-    subscription_ = hub_.subscribe(0, [this](std::shared_ptr<const StoredEvent> e) {
-        if (e->kind != "state") return;
-        auto data = json::parse(e->data, nullptr, false);
+    subscription_ = hub_.subscribe(0, [this](std::shared_ptr<const LiveEvent> live) {
+        const auto& e = live->event;
+        if (e.kind != "state") return;
+        auto data = json::parse(e.data, nullptr, false);
         if (!data.is_object() || data.value("state", "") != "succeeded") return;
         std::lock_guard lock(mutex_);
         todo_.push_back(data.value("id", std::int64_t{0}));

@@ -27,9 +27,10 @@ struct ServerConfig {
     double write_timeout_s = 30;  // to send one response or one event
     int max_connections = 1024;
 
-    double heartbeat_s = 15;           // SSE comment line while nothing else is sent
+    double heartbeat_s = 15;            // SSE comment line while nothing else is sent
     double progress_interval_s = 0.25;  // at most this often a job's progress is stored and sent
-    double checkpoint_interval_s = 30;  // a running job's solver state is stored this often; 0: never
+    double checkpoint_interval_s =
+        30;  // a running job's solver state is stored this often; 0: never
 
     int max_queued_per_user = 16;
     std::int64_t max_particles = 2'000'000;
@@ -46,14 +47,16 @@ struct ServerConfig {
     std::string mpirun_args;          // extra mpirun arguments, space-separated
     int max_ranks = 1;                // the most MPI ranks a job may ask for
     double kill_grace_s = 10;         // after SIGTERM (cancel) or SIGUSR1 (shutdown), then SIGKILL
-    int solver_nice = 10;  // solver threads and children run this much nicer than the server
+    int solver_nice = 10;      // solver threads and children run this much nicer than the server
+    bool solver_idle = false;  // ... and under SCHED_IDLE (Linux): only on cores nothing else wants
     std::int64_t child_memory_mb = 0;  // RLIMIT_AS of each child (per rank), 0: none
     SlurmConfig slurm;                 // --executor slurm (docs/slurm.md)
 };
 
 // Flags give seconds as decimals; timers want the clock's duration.
 inline std::chrono::steady_clock::duration duration_of_seconds(double s) {
-    return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+    return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(s));
 }
 
 }  // namespace peridyn::server

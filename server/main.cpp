@@ -3,10 +3,9 @@
 //   peridynd token add NAME [--admin] [--db PATH]   prints the new token on its last line
 //   peridynd token list [--db PATH]
 //   peridynd token revoke NAME [--db PATH]
+#include <CLI/CLI.hpp>
 #include <csignal>
 #include <iostream>
-
-#include <CLI/CLI.hpp>
 
 #include "auth.hpp"
 #include "migrations.hpp"
@@ -57,37 +56,59 @@ int main(int argc, char** argv) {
     CLI::App app{"peridynd: peridynamics fracture simulations as a lab service"};
     app.add_option("--listen", config.listen, "HOST:PORT to listen on (port 0: any free port)")
         ->capture_default_str();
-    app.add_option("--db", config.db_path, "SQLite store, created and migrated on start")->capture_default_str();
+    app.add_option("--db", config.db_path, "SQLite store, created and migrated on start")
+        ->capture_default_str();
     app.add_option("--web", config.web_dir, "folder served at / (the web page)");
-    app.add_option("--workers", config.workers, "jobs run at once")->capture_default_str()->check(CLI::Range(1, 256));
-    app.add_option("--threads", config.threads_per_job, "solver threads per job (0: the core's default)")
+    app.add_option("--workers", config.workers, "jobs run at once")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 256));
+    app.add_option("--threads", config.threads_per_job,
+                   "solver threads per job (0: the core's default)")
         ->capture_default_str()
         ->check(CLI::Range(0, 1024));
-    app.add_option("--io-threads", config.io_threads, "threads serving HTTP")->capture_default_str()->check(CLI::Range(1, 64));
+    app.add_option("--io-threads", config.io_threads, "threads serving HTTP")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 64));
     app.add_option("--handler-threads", config.handler_threads, "threads running request handlers")
         ->capture_default_str()
         ->check(CLI::Range(1, 256));
-    app.add_option("--max-header-bytes", config.max_header_bytes, "request header limit (431 above)")->capture_default_str();
-    app.add_option("--max-body-bytes", config.max_body_bytes, "request body limit (413 above)")->capture_default_str();
-    app.add_option("--read-timeout", config.read_timeout_s, "seconds to receive one request")->capture_default_str();
-    app.add_option("--idle-timeout", config.idle_timeout_s, "seconds a kept-alive connection may idle")->capture_default_str();
-    app.add_option("--write-timeout", config.write_timeout_s, "seconds to send one response or event")->capture_default_str();
-    app.add_option("--max-connections", config.max_connections, "open connections before 503")->capture_default_str();
-    app.add_option("--heartbeat", config.heartbeat_s, "seconds between SSE heartbeats")->capture_default_str();
-    app.add_option("--progress-interval", config.progress_interval_s, "seconds between stored progress reports")
+    app.add_option("--max-header-bytes", config.max_header_bytes,
+                   "request header limit (431 above)")
+        ->capture_default_str();
+    app.add_option("--max-body-bytes", config.max_body_bytes, "request body limit (413 above)")
+        ->capture_default_str();
+    app.add_option("--read-timeout", config.read_timeout_s, "seconds to receive one request")
+        ->capture_default_str();
+    app.add_option("--idle-timeout", config.idle_timeout_s,
+                   "seconds a kept-alive connection may idle")
+        ->capture_default_str();
+    app.add_option("--write-timeout", config.write_timeout_s,
+                   "seconds to send one response or event")
+        ->capture_default_str();
+    app.add_option("--max-connections", config.max_connections, "open connections before 503")
+        ->capture_default_str();
+    app.add_option("--heartbeat", config.heartbeat_s, "seconds between SSE heartbeats")
+        ->capture_default_str();
+    app.add_option("--progress-interval", config.progress_interval_s,
+                   "seconds between stored progress reports")
         ->capture_default_str();
     app.add_option("--checkpoint-interval", config.checkpoint_interval_s,
-                   "seconds between checkpoints of a running job, from which it resumes after a crash (0: none)")
+                   "seconds between checkpoints of a running job, from which it resumes after a "
+                   "crash (0: none)")
         ->capture_default_str()
         ->check(CLI::NonNegativeNumber);
-    app.add_option("--max-queued-per-user", config.max_queued_per_user, "queued jobs per user (429 above)")
+    app.add_option("--max-queued-per-user", config.max_queued_per_user,
+                   "queued jobs per user (429 above)")
         ->capture_default_str();
-    app.add_option("--max-particles", config.max_particles, "particles per job (422 above)")->capture_default_str();
-    app.add_option("--max-attempts", config.max_attempts, "server deaths a job survives before it fails")
+    app.add_option("--max-particles", config.max_particles, "particles per job (422 above)")
+        ->capture_default_str();
+    app.add_option("--max-attempts", config.max_attempts,
+                   "server deaths a job survives before it fails")
         ->capture_default_str();
     app.add_flag("--log-requests", config.log_requests, "one stderr line per request");
-    app.add_option("--study-cases", config.study_cases_dir,
-                   "folder of the reproduction's case files (default: the source tree's proto/cases)");
+    app.add_option(
+        "--study-cases", config.study_cases_dir,
+        "folder of the reproduction's case files (default: the source tree's proto/cases)");
 
     app.add_option("--executor", config.executor,
                    "where jobs run: thread (inside peridynd), process (a child peridyn run each, "
@@ -116,6 +137,9 @@ int main(int argc, char** argv) {
                    "server's (0-19)")
         ->capture_default_str()
         ->check(CLI::Range(0, 19));
+    app.add_flag("--solver-idle", config.solver_idle,
+                 "run solver threads and children under SCHED_IDLE (Linux): they get a core only "
+                 "when no other thread of the machine wants it");
     app.add_option("--child-memory-mb", config.child_memory_mb,
                    "address-space limit of each child process (each rank), MiB; 0: none")
         ->capture_default_str()

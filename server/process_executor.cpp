@@ -1,6 +1,7 @@
 #include "process_executor.hpp"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
@@ -74,7 +75,7 @@ struct Child {
 
 // fork + exec with everything prepared before the fork: between the two only
 // async-signal-safe calls.
-Child spawn(const std::vector<std::string>& argv, const fs::path& folder, int nice,
+Child spawn(const std::vector<std::string>& argv, const fs::path& folder, int nice, bool idle,
             std::int64_t memory_mb) {
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
@@ -95,6 +96,10 @@ Child spawn(const std::vector<std::string>& argv, const fs::path& folder, int ni
         prctl(PR_SET_PDEATHSIG, SIGKILL);
         if (getppid() != parent) _exit(127);
 #endif
+        if (idle) {
+            sched_param none{};
+            sched_setscheduler(0, SCHED_IDLE, &none);
+        }
         if (nice > 0) setpriority(PRIO_PROCESS, 0, nice);
         if (memory_mb > 0) setrlimit(RLIMIT_AS, &limit);
         sigset_t none;
@@ -215,7 +220,8 @@ ProcessExecutor::ProcessExecutor(const ExecutorServices& services) : services_(s
               << (mpirun_.empty() ? ""
                                   : ", up to " + std::to_string(services.config.max_ranks) +
                                         " ranks by " + mpirun_)
-              << ", niced by " << services.config.solver_nice << std::endl;
+              << ", niced by " << services.config.solver_nice
+              << (services.config.solver_idle ? ", under SCHED_IDLE" : "") << std::endl;
 }
 
 JobOutcome ProcessExecutor::run(const JobRecord& job, RunningJob& running, JobReporter& reporter) {
@@ -257,7 +263,7 @@ JobOutcome ProcessExecutor::attempt(const JobRecord& job, RunningJob& running,
     const auto argv = child_command(config, peridyn_, mpirun_, job, folder, resume);
     Child child;
     try {
-        child = spawn(argv, folder, config.solver_nice, config.child_memory_mb);
+        child = spawn(argv, folder, config.solver_nice, config.solver_idle, config.child_memory_mb);
     } catch (const std::exception& e) {
         return JobOutcome::failed(std::string("the solver process could not be started: ") +
                                   e.what());

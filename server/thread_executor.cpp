@@ -1,5 +1,6 @@
 #include "thread_executor.hpp"
 
+#include <sched.h>
 #include <sys/resource.h>
 #include <unistd.h>
 #ifdef __linux__
@@ -21,16 +22,21 @@ namespace peridyn::server {
 
 using nlohmann::json;
 
-bool lower_thread_priority(int nice) {
+bool lower_thread_priority(int nice, bool idle) {
 #ifdef __linux__
-    if (nice <= 0) return true;
     const auto tid = static_cast<id_t>(syscall(SYS_gettid));
+    if (idle) {
+        sched_param none{};
+        if (sched_setscheduler(static_cast<pid_t>(tid), SCHED_IDLE, &none) != 0) return false;
+    }
+    if (nice <= 0) return true;
     errno = 0;
     const int current = getpriority(PRIO_PROCESS, tid);
     if (errno != 0) return false;
     return setpriority(PRIO_PROCESS, tid, std::min(19, current + nice)) == 0;
 #else
     (void)nice;
+    (void)idle;
     return false;
 #endif
 }
@@ -149,7 +155,7 @@ JobOutcome ThreadExecutor::run(const JobRecord& job, RunningJob& running, JobRep
     if (!niced) {
         // Once per worker thread: its solver (and the OpenMP team it creates) yields to the
         // server's threads.
-        if (!lower_thread_priority(config.solver_nice))
+        if (!lower_thread_priority(config.solver_nice, config.solver_idle))
             std::cerr << "peridynd: could not lower the solver thread's priority" << std::endl;
         niced = true;
     }

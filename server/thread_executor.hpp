@@ -18,8 +18,10 @@ private:
     ExecutorServices services_;
 };
 
-// Lowers the calling thread's CPU priority by nice steps (Linux: per thread;
-// elsewhere a no-op). Returns false when the system refused.
-bool lower_thread_priority(int nice);
+// Lowers the calling thread's CPU priority by nice steps and, with idle, puts
+// it under SCHED_IDLE (it runs only when no other thread wants the core).
+// Linux: per thread, inherited by the threads it creates; elsewhere a no-op.
+// Returns false when the system refused.
+bool lower_thread_priority(int nice, bool idle = false);
 
 }  // namespace peridyn::server

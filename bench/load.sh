@@ -122,20 +122,23 @@ done
 sleep 2
 echo "peridynd on $base, jobs ${job_ids[*]} running ($running of 2)"
 
-# CPU seconds used so far by peridynd's threads that run at the server's own
-# priority (I/O, handlers, store): not the thread executor's solver threads,
-# which run niced or under SCHED_IDLE. "all" counts every thread.
+# CPU seconds used so far by peridynd's own threads (I/O, handlers, store):
+# not the thread executor's solver threads, named peridynd-solver (their
+# OpenMP threads inherit the name), niced or under SCHED_IDLE. "all" counts
+# every thread.
 server_cpu() {
     python3 - "$server_pid" "${1:-own}" <<'PY'
 import os, sys
 pid, which, total = sys.argv[1], sys.argv[2], 0
 for tid in os.listdir(f"/proc/{pid}/task"):
     try:
-        fields = open(f"/proc/{pid}/task/{tid}/stat").read().rsplit(")", 1)[1].split()
+        stat = open(f"/proc/{pid}/task/{tid}/stat").read()
     except OSError:
         continue
+    name, fields = stat.split("(", 1)[1].rsplit(")", 1)[0], stat.rsplit(")", 1)[1].split()
     # field 19: nice; field 41: scheduling policy (5: SCHED_IDLE)
-    if which == "all" or (int(fields[16]) == 0 and int(fields[38]) != 5):
+    solver = name == "peridynd-solver" or int(fields[16]) != 0 or int(fields[38]) == 5
+    if which == "all" or not solver:
         total += int(fields[11]) + int(fields[12])  # utime + stime
 print(f"{total / os.sysconf('SC_CLK_TCK'):.2f}")
 PY

@@ -10,6 +10,15 @@ info:
     cannot set headers. Errors are `application/problem+json` (see Problem); the
     `path` of each entry in `errors` is a JSON Pointer into the case document for
     case validation errors, or the name of the offending field, header or parameter.
+
+    Reads of a job, the job list and a curve carry an `ETag` (with `Cache-Control:
+    private, no-cache`). The tag names the store's state when the body was built: a
+    client that sends it back in `If-None-Match` gets `304 Not Modified` with no body
+    while nothing in the store has changed, and the new body as soon as anything has.
+    The server keeps these bodies serialised and builds one again only after a
+    change, so a read is never older than the store. Large reads are paged: the job
+    list (`limit` at most 200) and the curve (`limit` at most 100,000; a JSON curve
+    without `limit` is one page of at most 10,000 points, with `next_after`).
 servers:
   - url: http://127.0.0.1:8080
 security:
@@ -143,24 +152,29 @@ paths:
         - {$ref: "#/components/parameters/cursor"}
         - {name: state, in: query, schema: {$ref: "#/components/schemas/JobState"}}
         - {name: owner, in: query, schema: {type: string}, description: A user name, or `me`.}
+        - {$ref: "#/components/parameters/If-None-Match"}
       responses:
         "200":
           description: One page.
           content:
             application/json:
               schema: {$ref: "#/components/schemas/JobPage"}
+        "304": {$ref: "#/components/responses/NotModified"}
         "400": {$ref: "#/components/responses/Problem"}
   /api/v1/jobs/{id}:
     parameters:
       - {$ref: "#/components/parameters/id"}
     get:
       summary: A job's state, latest progress and, once finished, its summary.
+      parameters:
+        - {$ref: "#/components/parameters/If-None-Match"}
       responses:
         "200":
           description: The job.
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Job"}
+        "304": {$ref: "#/components/responses/NotModified"}
         "404": {$ref: "#/components/responses/Problem"}
     delete:
       summary: Delete a job that is not running, with its results (its owner or an admin).
@@ -265,8 +279,12 @@ paths:
         description: Only the points with a larger index (a client following a run asks for what it has not seen).
       - name: limit
         in: query
-        schema: {type: integer, minimum: 1, maximum: 1000000}
-        description: At most this many points; `next_after` then says where the next page starts.
+        schema: {type: integer, minimum: 1, maximum: 100000}
+        description: |
+          At most this many points; `next_after` then says where the next page starts
+          (null on the last page). JSON without `limit` is a page of at most 10,000 points;
+          CSV without `limit` is the whole series (a download).
+      - {$ref: "#/components/parameters/If-None-Match"}
     get:
       summary: Force-displacement series of every observable, so far or final.
       responses:
@@ -276,6 +294,7 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Curve"}
             text/csv: {schema: {type: string}}
+        "304": {$ref: "#/components/responses/NotModified"}
         "400": {$ref: "#/components/responses/Problem"}
         "404": {$ref: "#/components/responses/Problem"}
   /api/v1/jobs/{id}/summary:
@@ -555,7 +574,16 @@ components:
     access_token: {name: access_token, in: query, schema: {type: string}, description: The bearer token, for EventSource.}
     last_event_id_query: {name: last_event_id, in: query, schema: {type: integer, minimum: 0}}
     Last-Event-ID: {name: Last-Event-ID, in: header, schema: {type: integer, minimum: 0}}
+    If-None-Match:
+      name: If-None-Match
+      in: header
+      schema: {type: string}
+      description: An ETag of an earlier answer (or a list of them); 304 while it still holds.
   responses:
+    NotModified:
+      description: Nothing in the store has changed since the tag in If-None-Match; no body.
+      headers:
+        ETag: {schema: {type: string}}
     Problem:
       description: What went wrong, and where.
       content:
@@ -771,7 +799,7 @@ components:
         state: {$ref: "#/components/schemas/JobState"}
         observables: {type: array, items: {type: string}}
         points: {type: array, items: {$ref: "#/components/schemas/CurvePoint"}}
-        next_after: {type: [integer, "null"], description: "With limit: the index to pass as after for the next page; null when this page holds the rest."}
+        next_after: {type: [integer, "null"], description: "The index to pass as after for the next page; null when this page holds the rest."}
     SnapshotInfo:
       type: object
       properties:

@@ -1,5 +1,6 @@
 #include "thread_executor.hpp"
 
+#include <pthread.h>
 #include <sched.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -157,6 +158,10 @@ JobOutcome ThreadExecutor::run(const JobRecord& job, RunningJob& running, JobRep
         // server's threads.
         if (!lower_thread_priority(config.solver_nice, config.solver_idle))
             std::cerr << "peridynd: could not lower the solver thread's priority" << std::endl;
+#ifdef __linux__
+        // The threads it creates inherit the name: top -H and bench/load.sh tell them apart.
+        pthread_setname_np(pthread_self(), "peridynd-solver");
+#endif
         niced = true;
     }
     if (job.ranks > 1)  // submitted under another --executor, or a study member

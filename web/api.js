@@ -52,6 +52,20 @@ export async function api(method, path, { body, as = 'json', headers = {} } = {}
   return response.arrayBuffer();
 }
 
+// A job's whole curve: the server pages it (at most 10,000 points a page without ?limit),
+// so follow next_after until the last page.
+export async function wholeCurve(jobId) {
+  const first = await api('GET', `/api/v1/jobs/${jobId}/curve`);
+  const points = [...first.points];
+  let next = first.next_after;
+  while (next !== null && next !== undefined) {
+    const page = await api('GET', `/api/v1/jobs/${jobId}/curve?after=${next}`);
+    points.push(...page.points);
+    next = page.next_after;
+  }
+  return { ...first, points, next_after: null };
+}
+
 // An EventSource that survives server restarts: it resumes from the last event id
 // it saw (the server replays what was missed), reopens when the browser gives up,
 // and reports 'live' | 'reconnecting' | 'closed' to onStatus.

@@ -1,5 +1,5 @@
 // The peridynd page: submit a case, follow the job list and one job live, read the results.
-import { api, auth, ApiError, ResumableStream } from './api.js';
+import { api, auth, ApiError, ResumableStream, wholeCurve } from './api.js';
 import { CurvePlot } from './curve.js';
 import { StudyView } from './study.js';
 import { parseVtuPositions, parseSnapshot, latticeOf, projectDamage, drawDamage, drawCracks, DAMAGE_GRADIENT_CSS } from './damage.js';
@@ -654,7 +654,7 @@ class JobView {
     try {
       this.job = await api('GET', `/api/v1/jobs/${this.id}`);
       this.caseDoc = await api('GET', `/api/v1/jobs/${this.id}/case`);
-      const curve = await api('GET', `/api/v1/jobs/${this.id}/curve`);
+      const curve = await wholeCurve(this.id);
       this.curve.reset(curve.observables);
       this.curve.add(curve.points);
       this.drawCurve();

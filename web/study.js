@@ -1,7 +1,7 @@
 // One study (proto/openapi.yaml, /api/v1/studies/{id}): its members with their progress,
 // its tables filling in as members finish, the members' force-displacement curves
 // overlaid, the verdicts, and downloads of the tables and the report.
-import { api, auth } from './api.js';
+import { api, auth, wholeCurve } from './api.js';
 import uPlot from './node_modules/uplot/dist/uPlot.esm.js';
 
 const COLOURS = ['#c0392b', '#2167c7', '#1e8449', '#8e44ad', '#d68910', '#17202a', '#16a085', '#7f8c8d'];
@@ -198,7 +198,7 @@ export class StudyView {
   async loadCurves() {
     const todo = this.study.members.filter((m) => m.state === 'succeeded' && m.job_id && !this.curves.has(m.index));
     for (const m of todo) {
-      const c = await api('GET', `/api/v1/jobs/${m.job_id}/curve`);
+      const c = await wholeCurve(m.job_id);
       const x = c.points.map((p) => (p.displacement_m[0] ?? NaN) * 1e3);
       const y = c.points.map((p) => p.force_N[0] ?? NaN);
       // Loads pushing in -u are drawn as -u, -F so every curve rises.

@@ -19,7 +19,8 @@ add_executable(peridynd_tests
   test_process_protocol.cpp
   test_solver_priority.cpp
   test_mpi_ranks.cpp
-  test_events_follower.cpp)
+  test_events_follower.cpp
+  test_response_cache.cpp)
 target_link_libraries(peridynd_tests PRIVATE peridyn_server GTest::gtest_main SQLite::SQLite3)
 target_compile_definitions(peridynd_tests PRIVATE ${PERIDYN_TEST_DEFINES}
   PERIDYND="$<TARGET_FILE:peridynd>"

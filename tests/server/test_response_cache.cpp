@@ -112,7 +112,8 @@ TEST_F(ResponseCache, AnEtagGives304UntilTheStoreChanges) {
     auto id = submit(test_case("quick"));
     wait_for_state(alice(), id, {"succeeded", "failed", "cancelled"});
     settled_tag();
-    for (const std::string target : {job_path(id), job_path(id) + "/curve", std::string("/api/v1/jobs")}) {
+    for (const std::string& target :
+         {job_path(id), job_path(id) + "/curve", std::string("/api/v1/jobs")}) {
         auto first = alice().get(target);
         ASSERT_EQ(first.status, 200) << target;
         const auto tag = first.header("etag");
@@ -125,7 +126,8 @@ TEST_F(ResponseCache, AnEtagGives304UntilTheStoreChanges) {
         EXPECT_EQ(same.status, 304) << target;
         EXPECT_TRUE(same.body.empty());
         EXPECT_EQ(same.header("etag"), tag);
-        EXPECT_EQ(get_if_none_match(target, "\"other\", W/" + tag).status, 304) << "a list, weak form";
+        EXPECT_EQ(get_if_none_match(target, "\"other\", W/" + tag).status, 304)
+            << "a list, weak form";
         EXPECT_EQ(get_if_none_match(target, "\"other\"").status, 200);
     }
     // Another representation of the same curve has its own tag.

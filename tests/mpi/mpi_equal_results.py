@@ -17,13 +17,15 @@ and compares with a plain `peridyn run CASE`:
 """
 import argparse
 import copy
-import csv
 import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from mpi_outputs import read_curve, read_particles, rel_columns  # noqa: E402
 
 FAILURES = []
 
@@ -41,29 +43,6 @@ def run(cmd, timeout, env):
     print(f"     ran {os.path.basename(cmd[cmd.index('--out') + 1]) if '--out' in cmd else ''} "
           f"({ranks} rank(s)) in {time.monotonic() - t0:.1f} s", flush=True)
     return p.returncode, p.stdout
-
-
-def read_curve(d):
-    with open(os.path.join(d, "curve.csv")) as f:
-        rows = list(csv.reader(f))
-    return rows[0], [[float(x) for x in r] for r in rows[1:]]
-
-
-def read_particles(d):
-    with open(os.path.join(d, "particles.csv")) as f:
-        rows = list(csv.reader(f))
-    return [[float(x) for x in r] for r in rows[1:]]
-
-
-def rel_columns(a, b, cols, nrows):
-    worst = 0.0
-    for c in cols:
-        scale = max(abs(r[c]) for r in a[:nrows]) if nrows else 0
-        if scale == 0:
-            continue
-        for ra, rb in zip(a[:nrows], b[:nrows]):
-            worst = max(worst, abs(ra[c] - rb[c]) / scale)
-    return worst
 
 
 def compare(name, kind, serial, parallel, nranks):

@@ -33,12 +33,14 @@ regularization, and where Newton leaves them depends on the linear solves):
 """
 import argparse
 import copy
-import csv
 import json
 import os
 import subprocess
 import sys
 import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from mpi_outputs import read_curve, read_particles, rel_columns  # noqa: E402
 
 FAILURES = []
 
@@ -52,29 +54,6 @@ def check(ok, what):
 def run(cmd, timeout, env):
     p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout, env=env)
     return p.returncode, p.stdout
-
-
-def read_curve(d):
-    with open(os.path.join(d, "curve.csv")) as f:
-        rows = list(csv.reader(f))
-    return rows[0], [[float(x) for x in r] for r in rows[1:]]
-
-
-def read_particles(d):
-    with open(os.path.join(d, "particles.csv")) as f:
-        rows = list(csv.reader(f))
-    return [[float(x) for x in r] for r in rows[1:]]
-
-
-def rel_columns(a, b, cols, nrows):
-    worst = 0.0
-    for c in cols:
-        scale = max(abs(r[c]) for r in a[:nrows]) if nrows else 0
-        if scale == 0:
-            continue
-        for ra, rb in zip(a[:nrows], b[:nrows]):
-            worst = max(worst, abs(ra[c] - rb[c]) / scale)
-    return worst
 
 
 def counters(summary):

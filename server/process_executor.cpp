@@ -177,7 +177,10 @@ std::vector<std::string> child_command(const ServerConfig& config, const std::st
                                        const fs::path& folder, bool resume) {
     std::vector<std::string> argv;
     if (job.ranks > 1) {
-        argv = {mpirun, "-np", std::to_string(job.ranks)};
+        // Ranks that wait for a neighbour yield the core instead of spinning: this box is shared
+        // with the server and other jobs (an implicit job on 2 ranks took 237 s spinning, 48 s
+        // yielding). --mpirun-args comes after, so "--mca mpi_yield_when_idle 0" restores spinning.
+        argv = {mpirun, "-np", std::to_string(job.ranks), "--mca", "mpi_yield_when_idle", "1"};
         for (auto& w : split_words(config.mpirun_args)) argv.push_back(w);
     }
     const std::string dir = fs::absolute(folder).string();

@@ -5,11 +5,13 @@
 // summary.json), the test says so and skips.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 
 #include "live_server.hpp"
+#include "process_executor.hpp"
 
 using namespace peridyn::test;
 using nlohmann::json;
@@ -69,4 +71,36 @@ TEST(MpiRanks, AJobAskingTwoRanksRunsUnderMpirunOnTwoRanks) {
     EXPECT_EQ(refused.status, 422) << refused.body;
     EXPECT_NE(refused.body.find("/parallel/ranks"), std::string::npos) << refused.body;
     EXPECT_EQ(server.terminate(), 0) << server.log();
+}
+
+// The command line of a job on ranks: waiting ranks yield the shared cores, and the admin's
+// --mpirun-args come after, so they can restore spinning. One rank: no mpirun at all.
+TEST(MpiRanks, AJobOnRanksYieldsWhileWaitingUnlessTheAdminsArgumentsSayOtherwise) {
+    peridyn::server::ServerConfig config;
+    config.mpirun_args = "--oversubscribe --mca mpi_yield_when_idle 0";
+    peridyn::server::JobRecord job;
+    job.id = 7;
+    job.ranks = 2;
+    const auto argv = peridyn::server::child_command(config, "/opt/peridyn", "/usr/bin/mpirun", job,
+                                                     "/srv/jobs/7", false);
+    const std::vector<std::string> head = {"/usr/bin/mpirun",
+                                           "-np",
+                                           "2",
+                                           "--mca",
+                                           "mpi_yield_when_idle",
+                                           "1",
+                                           "--oversubscribe",
+                                           "--mca",
+                                           "mpi_yield_when_idle",
+                                           "0",
+                                           "/opt/peridyn",
+                                           "run"};
+    ASSERT_GE(argv.size(), head.size());
+    EXPECT_EQ(std::vector<std::string>(argv.begin(), argv.begin() + head.size()), head);
+    job.ranks = 1;
+    const auto one = peridyn::server::child_command(config, "/opt/peridyn", "/usr/bin/mpirun", job,
+                                                    "/srv/jobs/7", false);
+    ASSERT_FALSE(one.empty());
+    EXPECT_EQ(one[0], "/opt/peridyn");
+    EXPECT_EQ(std::find(one.begin(), one.end(), "--mca"), one.end());
 }

@@ -19,31 +19,11 @@ import argparse
 import copy
 import json
 import os
-import subprocess
 import sys
 import tempfile
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from mpi_outputs import read_curve, read_particles, rel_columns  # noqa: E402
-
-FAILURES = []
-
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what, flush=True)
-    if not ok:
-        FAILURES.append(what)
-
-
-def run(cmd, timeout, env):
-    t0 = time.monotonic()
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout, env=env)
-    ranks = cmd[cmd.index("-np") + 1] if "-np" in cmd else "1"
-    print(f"     ran {os.path.basename(cmd[cmd.index('--out') + 1]) if '--out' in cmd else ''} "
-          f"({ranks} rank(s)) in {time.monotonic() - t0:.1f} s", flush=True)
-    return p.returncode, p.stdout
-
+from mpi_outputs import FAILURES, check, read_curve, read_particles, rel_columns, run  # noqa: E402
 
 def compare(name, kind, serial, parallel, nranks):
     sa = json.load(open(os.path.join(serial, "summary.json")))

@@ -35,26 +35,11 @@ import argparse
 import copy
 import json
 import os
-import subprocess
 import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from mpi_outputs import read_curve, read_particles, rel_columns  # noqa: E402
-
-FAILURES = []
-
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what, flush=True)
-    if not ok:
-        FAILURES.append(what)
-
-
-def run(cmd, timeout, env):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout, env=env)
-    return p.returncode, p.stdout
-
+from mpi_outputs import FAILURES, check, read_curve, read_particles, rel_columns, run  # noqa: E402
 
 def counters(summary):
     return {k: summary.get(k) for k in ("load_increments", "newton_iterations", "linear_iterations", "factorizations")}

@@ -1,6 +1,28 @@
-"""What the MPI tests read from a run's folder, and how they compare two runs' columns."""
+"""What the MPI tests share: running a command, recording checks, reading a run's folder and
+comparing two runs' columns."""
 import csv
 import os
+import subprocess
+import time
+
+FAILURES = []
+
+
+def check(ok, what):
+    """Prints one check's verdict; a failed one is kept in FAILURES."""
+    print(("ok   " if ok else "FAIL ") + what, flush=True)
+    if not ok:
+        FAILURES.append(what)
+
+
+def run(cmd, timeout, env):
+    """Runs cmd (stderr into stdout), prints how long it took; returns (exit code, output)."""
+    t0 = time.monotonic()
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout, env=env)
+    ranks = cmd[cmd.index("-np") + 1] if "-np" in cmd else "1"
+    print(f"     ran {os.path.basename(cmd[cmd.index('--out') + 1]) if '--out' in cmd else ''} "
+          f"({ranks} rank(s)) in {time.monotonic() - t0:.1f} s", flush=True)
+    return p.returncode, p.stdout
 
 
 def read_curve(d):

@@ -10,6 +10,7 @@
 
 #include "body.hpp"
 #include "case_builder.hpp"
+#include "lps_block.hpp"
 #include "lps_force.hpp"
 #include "peridyn/simulation.hpp"
 #include "simulation_impl.hpp"
@@ -32,20 +33,10 @@ json lps_box(int nx, int ny, int nz, double nu, std::int64_t steps = 1) {
     return doc;
 }
 
-struct Block {
-    Case cs;
-    Body body;
-    BondFamily bonds;
-    LpsForce force;
+struct Block : test::LpsBlock {
     explicit Block(const json& doc, int threads = 1,
                    LpsForce::Kernel kernel = LpsForce::Kernel::simd)
-        : cs(test::load_valid(doc)),
-          body(detail::build_body(cs)),
-          bonds(detail::build_bond_family(body, cs)),
-          force(cs.material.bulk_modulus(), cs.material.shear_modulus(), critical_stretch(cs),
-                threads, kernel) {
-        force.setup(bonds, body);
-    }
+        : LpsBlock(doc, false, threads, kernel) {}
     // Farther than margin from every face.
     bool interior(std::int64_t i, double margin) const {
         for (int k = 0; k < 3; ++k) {
@@ -63,29 +54,6 @@ struct Block {
                     x[3 * i + a] += grad[a][b] * (body.reference[3 * i + b] -
                                                   0.5 * (cs.geometry.min[b] + cs.geometry.max[b]));
         return x;
-    }
-    // Per-particle LPS energy density W_i (the integrand of lps_strain_energy), from theta of the
-    // kernel.
-    std::vector<double> energy_density(const std::vector<double>& x) {
-        std::vector<double> L(x.size());
-        force.compute(bonds, x, body.volume, L, false);
-        const auto& theta = force.dilatation();
-        const auto& m = force.weighted_volume();
-        const double K = force.bulk_modulus(), G = force.shear_modulus();
-        std::vector<double> W(body.size());
-        for (std::int64_t i = 0; i < body.size(); ++i) W[i] = 0.5 * K * theta[i] * theta[i];
-        for (std::int64_t i = 0; i < body.size(); ++i)
-            bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
-                const std::int64_t j = j32;
-                const auto& k = bonds.class_of(b);
-                double r2 = 0;
-                for (int c = 0; c < 3; ++c) r2 += std::pow(x[3 * j + c] - x[3 * i + c], 2);
-                const double e = std::sqrt(r2) - k.length0;
-                const double ei = e - theta[i] * k.length0 / 3, ej = e - theta[j] * k.length0 / 3;
-                W[i] += 7.5 * G / m[i] * k.influence * ei * ei * k.weight * body.volume[j];
-                W[j] += 7.5 * G / m[j] * k.influence * ej * ej * k.weight * body.volume[i];
-            });
-        return W;
     }
 };
 

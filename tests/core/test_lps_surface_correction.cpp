@@ -11,6 +11,7 @@
 
 #include "body.hpp"
 #include "case_builder.hpp"
+#include "lps_block.hpp"
 #include "lps_force.hpp"
 #include "peridyn/simulation.hpp"
 #include "simulation_impl.hpp"
@@ -42,52 +43,16 @@ json lps_plate(int nx, int ny, double nu, bool corrected) {
     return doc;
 }
 
-struct Block {
-    Case cs;
-    Body body;
-    BondFamily bonds;
-    LpsForce force;
+struct Block : test::LpsBlock {
     explicit Block(const json& doc, int threads = 1,
                    LpsForce::Kernel kernel = LpsForce::Kernel::simd)
-        : cs(test::load_valid(doc)),
-          body(detail::build_body(cs)),
-          bonds(detail::build_bond_family(body, cs)),
-          force(cs.material.bulk_modulus(), cs.material.shear_modulus(), critical_stretch(cs),
-                threads, kernel) {
-        force.setup(bonds, body, cs.discretization.surface_correction);
-    }
+        : LpsBlock(doc, true, threads, kernel) {}
     std::vector<double> deformed(const double grad[3][3]) const {
         std::vector<double> x(body.reference);
         for (std::int64_t i = 0; i < body.size(); ++i)
             for (int a = 0; a < 3; ++a)
                 for (int b = 0; b < 3; ++b) x[3 * i + a] += grad[a][b] * body.reference[3 * i + b];
         return x;
-    }
-    // W_i = K theta_i^2 / 2 + (15 G / (2 m_i)) sum_j beta_i omega (e - theta_i |xi| / 3)^2 w V_j
-    // with theta from the kernel (beta = 1 without the correction).
-    std::vector<double> energy_density(const std::vector<double>& x) {
-        std::vector<double> L(x.size());
-        force.compute(bonds, x, body.volume, L, false);
-        const auto& theta = force.dilatation();
-        const auto& m = force.weighted_volume();
-        const auto& c = force.surface_correction();
-        const double K = force.bulk_modulus(), G = force.shear_modulus();
-        std::vector<double> W(body.size());
-        for (std::int64_t i = 0; i < body.size(); ++i) W[i] = 0.5 * K * theta[i] * theta[i];
-        for (std::int64_t i = 0; i < body.size(); ++i)
-            bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j32) {
-                const std::int64_t j = j32;
-                const auto& k = bonds.class_of(b);
-                double r2 = 0;
-                for (int a = 0; a < 3; ++a) r2 += std::pow(x[3 * j + a] - x[3 * i + a], 2);
-                const double e = std::sqrt(r2) - k.length0;
-                const double ei = e - theta[i] * k.length0 / 3, ej = e - theta[j] * k.length0 / 3;
-                const double bi = c.empty() ? 1.0 : c.beta(i, k.n2);
-                const double bj = c.empty() ? 1.0 : c.beta(j, k.n2);
-                W[i] += 7.5 * G / m[i] * bi * k.influence * ei * ei * k.weight * body.volume[j];
-                W[j] += 7.5 * G / m[j] * bj * k.influence * ej * ej * k.weight * body.volume[i];
-            });
-        return W;
     }
 };
 

@@ -27,7 +27,7 @@ import subprocess
 import sys
 import time
 
-# The study's material and discretization (shared/spec/model.md).
+# The study's material and discretization (docs/model.md, "Material and discretization").
 E_PA = 227e6
 DENSITY_KG_PER_M3 = 200.0
 SIGMA_MAX_PA = 5.36e6

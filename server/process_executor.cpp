@@ -73,13 +73,32 @@ struct Child {
     bool exited = false;
 };
 
+// The child's environment: the server's, and OpenBLAS (under CHOLMOD) held to the job's
+// threads unless the server's environment says otherwise. Left alone, OpenBLAS starts a
+// thread per core when the library loads, each with a 128 MiB buffer of its own: a
+// child under --child-memory-mb then failed to start its threads, or hung at exit in
+// OpenBLAS's shutdown retrying that buffer's allocation.
+std::vector<std::string> child_environment(int threads) {
+    std::vector<std::string> env;
+    bool blas = false;
+    for (char** e = environ; e && *e; ++e) {
+        env.emplace_back(*e);
+        blas = blas || env.back().rfind("OPENBLAS_NUM_THREADS=", 0) == 0;
+    }
+    if (!blas) env.push_back("OPENBLAS_NUM_THREADS=" + std::to_string(std::max(1, threads)));
+    return env;
+}
+
 // fork + exec with everything prepared before the fork: between the two only
 // async-signal-safe calls.
-Child spawn(const std::vector<std::string>& argv, const fs::path& folder, int nice, bool idle,
-            std::int64_t memory_mb) {
+Child spawn(const std::vector<std::string>& argv, const std::vector<std::string>& environment,
+            const fs::path& folder, int nice, bool idle, std::int64_t memory_mb) {
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
+    std::vector<char*> envp;
+    for (const auto& e : environment) envp.push_back(const_cast<char*>(e.c_str()));
+    envp.push_back(nullptr);
     const std::string log = (folder / kStderrFile).string();
     const std::string dir = folder.string();
     rlimit limit{};
@@ -117,7 +136,7 @@ Child spawn(const std::vector<std::string>& argv, const fs::path& folder, int ni
         if (syscall(SYS_close_range, 3u, ~0u, 0u) != 0)
 #endif
             for (int fd = 3; fd < 65536; ++fd) close(fd);
-        execv(args[0], args.data());
+        execve(args[0], args.data(), envp.data());
         _exit(127);
     }
     setpgid(pid, pid);  // both sides, whichever runs first
@@ -266,7 +285,8 @@ JobOutcome ProcessExecutor::attempt(const JobRecord& job, RunningJob& running,
     const auto argv = child_command(config, peridyn_, mpirun_, job, folder, resume);
     Child child;
     try {
-        child = spawn(argv, folder, config.solver_nice, config.solver_idle, config.child_memory_mb);
+        child = spawn(argv, child_environment(job.threads.value_or(solver_threads(config))),
+                      folder, config.solver_nice, config.solver_idle, config.child_memory_mb);
     } catch (const std::exception& e) {
         return JobOutcome::failed(std::string("the solver process could not be started: ") +
                                   e.what());

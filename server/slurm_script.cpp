@@ -68,6 +68,8 @@ std::vector<std::string> sbatch_arguments(const SbatchRequest& r, const fs::path
 
 std::string sbatch_script(const SbatchRequest& r) {
     std::ostringstream run;
+    // OpenBLAS (under CHOLMOD) otherwise starts a thread per core of the node at load.
+    run << "export OPENBLAS_NUM_THREADS=\"${OPENBLAS_NUM_THREADS:-" << r.threads << "}\"\n";
     run << "exec srun --ntasks=" << r.ranks << " --cpus-per-task=" << r.threads;
     for (const auto& a : r.srun_args) run << " " << shell_quote(a);
     run << " " << shell_quote(r.peridyn) << " run \"$job_folder/case.json\" --out \"$run_folder\""

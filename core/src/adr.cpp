@@ -233,7 +233,8 @@ void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary) {
                 si, last_fraction, std::chrono::duration<double>(Clock::now() - start).count());
             pr.iterations_in_increment = iterations;
             observer.on_progress(pr);
-            if (comm.any(observer.cancel_requested())) {
+            // A stop on the increment that ends the stage lets the stage end (as explicit).
+            if (!done && comm.any(observer.cancel_requested())) {
                 summary.status = RunSummary::Status::cancelled;
                 return;
             }

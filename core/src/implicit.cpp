@@ -518,7 +518,7 @@ public:
                     sp.load_increment % s_.cs.outputs.snapshot_every == 0)
                     obs_.on_snapshot(s_.snapshot(si));
                 last_fraction_ = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
-                if (!report(si, true)) return;
+                if (!report(si, true, done)) return;
                 std::int64_t checkpoint_due =
                     s_.options.checkpoint_interval_s > 0 && !done &&
                     seconds_since(last_checkpoint_) >= s_.options.checkpoint_interval_s;
@@ -905,7 +905,8 @@ private:
     }
 
     // Progress after an increment (always) or a bond-breaking round (at most every interval).
-    bool report(int si, bool increment_done) {
+    // A stop asked for on the increment that ends the stage lets the stage end (as explicit).
+    bool report(int si, bool increment_done, bool stage_done = false) {
         std::int64_t due =
             increment_done || seconds_since(last_report_) >= s_.options.progress_interval_s;
         if (!increment_done) comm().broadcast(&due, 1);  // rank 0's clock decides for all
@@ -914,7 +915,7 @@ private:
         Progress p = s_.progress_report(si, last_fraction_, seconds_since(start_));
         p.iterations_in_increment = newton_in_increment_;
         obs_.on_progress(p);
-        if (comm().any(obs_.cancel_requested())) {
+        if (!stage_done && comm().any(obs_.cancel_requested())) {
             sum_.status = RunSummary::Status::cancelled;
             return false;
         }

@@ -622,7 +622,10 @@ public:
                         obs_.on_progress(s_.progress_report(
                             si, (si + std::min(stage_fraction, 1.0)) / stages.size(),
                             std::chrono::duration<double>(now - start).count()));
-                        if (s_.domain.comm.any(obs_.cancel_requested())) {
+                        // A stop asked for on the step that ends the stage does not undo that
+                        // step: the stage ends, and the next report (if any) stops the run.
+                        // Stopping here would leave a checkpoint whose resume steps once more.
+                        if (!done && s_.domain.comm.any(obs_.cancel_requested())) {
                             sum_.status = RunSummary::Status::cancelled;
                             return;
                         }

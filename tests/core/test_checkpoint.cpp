@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "bar_specimen.hpp"
 #include "case_builder.hpp"
 #include "peridyn/simulation.hpp"
 
@@ -62,6 +63,63 @@ TEST(Checkpoint, ResumedRunMatchesUninterruptedRunThroughFracture) {
     }
     EXPECT_LT(worst, 1e-9);
     EXPECT_GT(reference.back().broken_bonds, 1000) << "the run must reach fracture for the check to mean much";
+}
+
+// A stop asked for on the step (or increment) that ends the last stage lets the run end:
+// stopping there instead wrote a checkpoint at the end step whose resume stepped once
+// more (a Slurm job stopped by a server shutdown at that moment ended with 60,001 steps
+// of 60,000). A stop asked for at any earlier report still stops the run.
+class StopAt : public RunObserver {
+public:
+    explicit StopAt(bool at_end) : at_end_(at_end) {}
+    void on_progress(const Progress& p) override {
+        reports += 1;
+        if (!at_end_ || p.fraction >= 1.0) stop_ = true;
+    }
+    bool cancel_requested() override { return stop_; }
+    int reports = 0;
+
+private:
+    bool at_end_;
+    bool stop_ = false;
+};
+
+void expect_stop_at_the_end_finishes(const json& solver, std::int64_t steps) {
+    auto doc = bar_document(4);
+    doc["stages"] = json::array(
+        {{{"name", "pull"},
+          {"drives", json::array({{{"region", "left"}, {"component", "x"}, {"mode", "hold"}},
+                                  {{"region", "right"},
+                                   {"component", "x"},
+                                   {"mode", "velocity"},
+                                   {"velocity", 1e-3}}})},
+          {"end", {{"type", "steps"}, {"steps", steps}}}}});
+    doc["solver"] = solver;
+    const Case cs = load_valid(doc);
+    {
+        Simulation sim(cs, RunOptions{1, 1e9});
+        StopAt stop(true);
+        const auto summary = sim.run(stop);
+        EXPECT_EQ(summary.status, RunSummary::Status::succeeded) << solver.dump();
+        if (solver["type"] == "explicit")
+            EXPECT_EQ(summary.steps, steps);
+        else  // a curve point per load increment
+            EXPECT_EQ(std::int64_t(sim.curve().size()), steps) << solver.dump();
+        EXPECT_GE(stop.reports, 1);
+    }
+    {
+        Simulation sim(cs, RunOptions{1, 0.0});  // a report at every chance: the first stops
+        StopAt stop(false);
+        EXPECT_EQ(sim.run(stop).status, RunSummary::Status::cancelled) << solver.dump();
+    }
+}
+
+TEST(Checkpoint, AStopOnTheStepThatEndsTheRunLetsTheRunEnd) {
+    expect_stop_at_the_end_finishes({{"type", "explicit"}, {"safety_factor", 0.8}}, 400);
+    expect_stop_at_the_end_finishes(
+        {{"type", "adr"}, {"increment", 2e-6}, {"tolerance", 1e-4}, {"max_iterations", 50000}}, 3);
+    expect_stop_at_the_end_finishes(
+        {{"type", "implicit"}, {"increment", 2e-6}, {"tolerance", 1e-8}}, 3);
 }
 
 TEST(Checkpoint, RefusesACheckpointOfAnotherBody) {

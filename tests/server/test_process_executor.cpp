@@ -171,6 +171,13 @@ TEST_F(ProcessExecutor, AChildKilledBySigsegvFailsItsJobAndTheOtherJobCarriesOn)
     auto other = submit(alice(), long_case(30000));
     pid_t pid = wait_for_child(alice(), victim, 500);
     ASSERT_GT(pid, 0);
+    {
+        // OpenBLAS in the child is held to the job's one thread (it starts one per core).
+        std::ifstream in("/proc/" + std::to_string(pid) + "/environ");
+        const std::string environment((std::istreambuf_iterator<char>(in)), {});
+        EXPECT_NE(environment.find(std::string("OPENBLAS_NUM_THREADS=1") + '\0'),
+                  std::string::npos);
+    }
     ASSERT_EQ(kill(pid, SIGSEGV), 0);
     auto job = wait_for_state(alice(), victim, {"failed", "succeeded", "cancelled"});
     EXPECT_EQ(job["state"], "failed");
@@ -274,10 +281,11 @@ TEST(ProcessExecutorMemory, AChildOutOfMemoryFailsItsJobWithTheReason) {
     ServerProcess server(scratch.db, args);
     server.start();
     Client client(server.port(), scratch.alice_token);
-    // 144,000 particles and some 17 million bonds: far more than 200 MiB (a run of the quick
-    // case peaks at 140 MiB of address space, most of it the libraries').
+    // 1,152,000 particles and 67 million bonds: a run of it peaks at 555 MiB resident, and it
+    // fails its allocation some 5 s into the set-up. (At 144,000 particles the run peaks at
+    // 81 MiB, and fits.) The quick case runs in 80 MiB of address space.
     auto document = long_case(1000);
-    document["discretization"]["spacing"] = 0.0001;
+    document["discretization"]["spacing"] = 0.00005;
     auto id = submit(client, document);
     auto job = wait_for_state(client, id, {"failed", "succeeded", "cancelled"}, 120);
     EXPECT_EQ(job["state"], "failed") << job.dump();
@@ -286,8 +294,8 @@ TEST(ProcessExecutorMemory, AChildOutOfMemoryFailsItsJobWithTheReason) {
     EXPECT_NE(error.find("bad_alloc"), std::string::npos) << error;
     EXPECT_EQ(Client(server.port()).get("/api/v1/health").status, 200);
     auto ok = submit(client, test_case("quick"));
-    EXPECT_EQ(wait_for_state(client, ok, {"failed", "succeeded", "cancelled"})["state"],
-              "succeeded");
+    const auto after = wait_for_state(client, ok, {"failed", "succeeded", "cancelled"});
+    EXPECT_EQ(after["state"], "succeeded") << after.dump();
     EXPECT_EQ(server.terminate(), 0) << server.log();
 }
 

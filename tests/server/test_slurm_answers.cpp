@@ -250,6 +250,7 @@ TEST(SlurmScript, TheScriptStartsTheRanksWithSrunAndResumes) {
         "\"$job_folder/case.json\" --out \"$run_folder\" --events \"$run_folder/events.jsonl\" "
         "--quiet --threads 2 --max-particles 2000000 --checkpoint-interval 30 \"${resume[@]}\""))
         << s;
+    EXPECT_TRUE(contains(s, "export OPENBLAS_NUM_THREADS=\"${OPENBLAS_NUM_THREADS:-2}\"\n")) << s;
     EXPECT_TRUE(contains(s, "resume=(--resume \"$job_folder/resume.pdckpt\")"));
     EXPECT_TRUE(contains(s, "checkpoint_[0-9]*\\.pdckpt"));
     EXPECT_TRUE(contains(s, "shared with the server"));

@@ -60,6 +60,7 @@ Body build_body(const Case& c) {
         body.reference[3 * k + 2] = z[order[k]];
     }
     body.owned = n;
+    body.pencil_axis = along;
     return body;
 }
 

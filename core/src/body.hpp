@@ -24,6 +24,7 @@ struct Body {
     // The layout is ready for a split into owned particles [0, owned) and
     // ghost copies [owned, size) of a neighbouring domain's particles.
     std::int64_t owned = 0;
+    int pencil_axis = 0;  // the axis the pencils run along (0 x, 1 y, 2 z)
 };
 
 // Builds the particles of the case (lattice sites inside the shape), in pencil order.

@@ -13,8 +13,12 @@ namespace peridyn::detail {
 namespace {
 
 // Recursive coordinate bisection of idx[b, e) over ranks [rank_lo, rank_lo + ranks).
+// Each cut is across the longest extent among the two axes across the pencils, so that a
+// rank keeps whole pencils and its bond slots are as full as one process's; it cuts the
+// pencils only where their own axis is more than twice as long. (Cutting the pencils of a
+// 60^3 block in half took its 2 ranks from 1.31 to 1.48 bytes per bond.)
 void bisect(const std::vector<double>& X, std::vector<std::int64_t>& idx, std::int64_t b,
-            std::int64_t e, int rank_lo, int ranks, double plane_tolerance,
+            std::int64_t e, int rank_lo, int ranks, double plane_tolerance, int pencil_axis,
             std::vector<int>& owner) {
     if (ranks == 1) {
         for (std::int64_t k = b; k < e; ++k) owner[idx[k]] = rank_lo;
@@ -27,9 +31,10 @@ void bisect(const std::vector<double>& X, std::vector<std::int64_t>& idx, std::i
             lo[a] = std::min(lo[a], X[3 * idx[k] + a]);
             hi[a] = std::max(hi[a], X[3 * idx[k] + a]);
         }
-    int axis = 0;
-    for (int a = 1; a < 3; ++a)
-        if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
+    int axis = (pencil_axis + 1) % 3;
+    if (const int other = (pencil_axis + 2) % 3; hi[other] - lo[other] > hi[axis] - lo[axis])
+        axis = other;
+    if (hi[pencil_axis] - lo[pencil_axis] > 2 * (hi[axis] - lo[axis])) axis = pencil_axis;
     std::sort(idx.begin() + b, idx.begin() + e, [&](std::int64_t p, std::int64_t q) {
         const double xp = X[3 * p + axis], xq = X[3 * q + axis];
         return xp != xq ? xp < xq : p < q;
@@ -49,8 +54,8 @@ void bisect(const std::vector<double>& X, std::vector<std::int64_t>& idx, std::i
             cut = target + step;
     }
     if (cut < 0) cut = std::clamp<std::int64_t>(target, 1, n - 1);
-    bisect(X, idx, b, b + cut, rank_lo, left, plane_tolerance, owner);
-    bisect(X, idx, b + cut, e, rank_lo + left, ranks - left, plane_tolerance, owner);
+    bisect(X, idx, b, b + cut, rank_lo, left, plane_tolerance, pencil_axis, owner);
+    bisect(X, idx, b + cut, e, rank_lo + left, ranks - left, plane_tolerance, pencil_axis, owner);
 }
 
 }  // namespace
@@ -74,7 +79,7 @@ Domain decompose(const Case& c) {
     {
         std::vector<std::int64_t> idx(n);
         std::iota(idx.begin(), idx.end(), 0);
-        bisect(g.reference, idx, 0, n, 0, ranks, 1e-6 * h, owner);
+        bisect(g.reference, idx, 0, n, 0, ranks, 1e-6 * h, g.pencil_axis, owner);
     }
 
     // Ghosts: particles of other ranks within R of an owned one, found with cells of edge >= R.

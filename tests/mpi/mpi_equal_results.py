@@ -12,7 +12,10 @@ and compares with a plain `peridyn run CASE`:
   - adr: the peak within 1 % (adr stops each increment at its residual tolerance,
     so round-off moves where it stops: on one process, 1 and 2 threads differ by
     0.5 % on cylinder-x-energy-adr);
-  - summary.json carries "ranks": N and the same particle and bond counts.
+  - summary.json carries "ranks": N and the same particle and bond counts;
+  - layout: a free 24^3 cube whose ranks keep whole pencils (the decomposition cuts across
+    them), so rank 0's bonds take the bytes one process's do, to 1 % (cut through its
+    pencils, as the decomposition once did, they took 38 % more).
 (The implicit solver on ranks is mpi_implicit_equal.py's.)
 """
 import argparse
@@ -42,7 +45,10 @@ def compare(name, kind, serial, parallel, nranks):
         check(prebreak > 0 or ca[0][3] > 0, f"{label}: curve has points before the first break ({prebreak})")
         worst = rel_columns(ca, cb, range(4, len(ha)), prebreak)
         check(worst <= 1e-10, f"{label}: curve before the first broken bond, {prebreak} points, worst relative {worst:.2e}")
-    if kind == "elastic":
+    if kind == "layout":
+        ra, rb = sa["bytes_per_bond"], sb["bytes_per_bond"]
+        check(abs(rb - ra) <= 0.01 * ra, f"{label}: rank 0 stores {rb:.4f} bytes per bond, one process {ra:.4f}")
+    if kind in ("elastic", "layout"):
         check(sa["broken_bonds"] == 0 and sb["broken_bonds"] == 0, f"{label}: no bond broke")
         pa, pb = read_particles(serial), read_particles(parallel)
         check(len(pa) == len(pb), f"{label}: {len(pa)} / {len(pb)} particles in particles.csv")
@@ -50,7 +56,8 @@ def compare(name, kind, serial, parallel, nranks):
         worst = rel_columns(pa, pb, (4, 5, 6), len(pa))
         check(worst <= 1e-10, f"{label}: final displacements, worst relative {worst:.2e}")
     tol = 0.01 if kind == "adr" else 0.005
-    for oa, ob in zip(sa["observables"], sb["observables"]):
+    # (A free body's net force is round-off: the layout case compares displacements only.)
+    for oa, ob in zip(sa["observables"] if kind != "layout" else [], sb["observables"]):
         r = abs(oa["max_force_N"] - ob["max_force_N"]) / abs(oa["max_force_N"])
         check(r <= tol, f"{label}: {oa['name']} peak {oa['max_force_N']:.6g} / {ob['max_force_N']:.6g} N, {r:.2e} <= {tol}")
     if kind == "fracture":
@@ -103,7 +110,29 @@ def main():
     lps_sc_path = os.path.join(work, "box-lps-surface-corrected.json")
     json.dump(lps_sc, open(lps_sc_path, "w"))
 
+    # A free cube, stretched a little by its initial velocity, for a few steps: no bond breaks.
+    h = 0.001
+    cube = {
+        "schema_version": 1, "name": "cube-layout",
+        "description": "A free 24^3 cube: the ranks' bond layout against one process's.",
+        "material": {"model": "pmb", "E": 227e6, "density": 200.0,
+                     "critical_stretch": {"rule": "strength", "sigma_max": 5.36e6}},
+        "geometry": {"shape": "box", "min": [0.0, 0.0, 0.0], "max": [24 * h, 24 * h, 24 * h]},
+        "discretization": {"spacing": h, "horizon_factor": 3.0001, "thickness": {"mode": "lattice"},
+                           "volume_correction": "partial", "surface_correction": "none"},
+        "initial_velocity": {"type": "linear", "origin": [12 * h] * 3, "value": [0.0, 0.0, 0.0],
+                             "gradient": [[200.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]},
+        "stages": [{"name": "free", "end": {"type": "steps", "steps": 20}, "max_steps": 21}],
+        "solver": {"type": "explicit", "dt": 1.5e-7, "on_unstable": "error"},
+        "outputs": {"observables": [{"name": "block_x", "force": {"region": "all", "component": "x"},
+                                     "displacement": {"region": "all", "component": "x"}}],
+                    "curve_every": 5, "snapshot_every": 0},
+    }
+    cube_path = os.path.join(work, "cube-layout.json")
+    json.dump(cube, open(cube_path, "w"))
+
     cases = [
+        ("cube-layout", cube_path, "layout"),
         ("box-lattice-explicit", os.path.join(valid, "box-lattice-explicit.json"), "fracture"),
         ("box-lps-explicit", os.path.join(valid, "box-lps-explicit.json"), "fracture"),
         ("box-lps-surface-corrected", lps_sc_path, "fracture"),
@@ -129,7 +158,7 @@ def main():
         # Every case on 2 ranks; the smoke and study cases on 4 ranks too (oversubscribed
         # here, so the slowest part of the test).
         counts = [int(x) for x in a.ranks.split(",")]
-        if name not in ("smoke", "scb-mode1-coarse"):
+        if name not in ("smoke", "scb-mode1-coarse", "cube-layout"):
             counts = [n for n in counts if n <= 2]
         for n in counts:
             par = os.path.join(work, f"{name}-{n}")

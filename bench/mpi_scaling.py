@@ -11,6 +11,10 @@ one-step runs. The last line reads
   mpi_speedup_2=S ratio_2rank=R
 S = peridyn's bond evaluations per second on 2 ranks over 1 rank; R = peridyn
 over LAMMPS on 2 ranks. Every figure is measured in this run.
+
+With --repeat N the 1-rank and 2-rank runs alternate N times (1, 2, 1, 2, ...), so that
+a slow spell of a shared host falls on both; S and R use each configuration's fastest
+run, and the ratios of the N adjacent pairs are printed beside them (min, median, max).
 """
 import argparse
 import json
@@ -58,6 +62,7 @@ def main():
     ap.add_argument("--target-s", type=float, default=5.0, help="peridyn's 1-rank loop time to aim for")
     ap.add_argument("--lammps-steps", type=int, default=3)
     ap.add_argument("--decomposition-ranks", default="2,4,8")
+    ap.add_argument("--repeat", type=int, default=1, help="alternate the 1- and 2-rank runs N times")
     ap.add_argument("--work", required=True)
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
@@ -68,14 +73,23 @@ def main():
     # Steps for about target_s on one rank, from a short calibration run.
     cal = peridyn_on_ranks(a.peridyn, a.mpirun, problem, 1, 5, os.path.join(a.work, "calibrate"))
     steps = max(cwl.MIN_STEPS, min(cwl.MAX_STEPS, int(a.target_s * cal["bond_evals_per_s"] / problem.bonds)))
-    results = []
-    for ranks in (1, 2):
-        r = peridyn_on_ranks(a.peridyn, a.mpirun, problem, ranks, steps, os.path.join(a.work, f"peridyn-{ranks}"))
-        results.append(r)
-        print(f"peridyn {ranks} rank(s): {r['steps']} steps, loop {r['loop_s']:.3f} s, "
-              f"{r['bond_evals_per_s']:.4g} bond evaluations/s, bond kernel {r['bond_kernel']} "
-              f"(other load {r['other_load_cores']:.2f} cores)",
-              flush=True)
+    if a.repeat < 1:
+        ap.error("--repeat: must be at least 1")
+    runs = {1: [], 2: []}
+    for rep in range(a.repeat):
+        for ranks in (1, 2):
+            r = peridyn_on_ranks(a.peridyn, a.mpirun, problem, ranks, steps, os.path.join(a.work, f"peridyn-{ranks}"))
+            runs[ranks].append(r)
+            print(f"peridyn {ranks} rank(s): {r['steps']} steps, loop {r['loop_s']:.3f} s, "
+                  f"{r['bond_evals_per_s']:.4g} bond evaluations/s, bond kernel {r['bond_kernel']} "
+                  f"(other load {r['other_load_cores']:.2f} cores)" + (f", run {rep + 1} of {a.repeat}" if a.repeat > 1 else ""),
+                  flush=True)
+    results = [max(runs[n], key=lambda r: r["bond_evals_per_s"]) for n in (1, 2)]
+    if a.repeat > 1:
+        pairs = sorted(b["bond_evals_per_s"] / o["bond_evals_per_s"] for o, b in zip(runs[1], runs[2]))
+        print(f"2-rank over 1-rank rate of the {len(pairs)} adjacent pairs: min {pairs[0]:.3f}, "
+              f"median {pairs[len(pairs) // 2]:.3f}, max {pairs[-1]:.3f}; fastest runs: "
+              f"{results[0]['bond_evals_per_s']:.4g} (1 rank), {results[1]['bond_evals_per_s']:.4g} (2 ranks)", flush=True)
     lammps = cwl.Lammps(a.lmp, a.mpirun)
     lr = cwl.rates(lammps.run(problem, 2, a.lammps_steps, os.path.join(a.work, "lammps-2")))
     print(f"LAMMPS {lammps.version} peri/pmb 2 ranks: {lr['steps']} steps, loop {lr['loop_s']:.3f} s, "

@@ -156,7 +156,10 @@ Domain decompose(const Case& c) {
             local[i] = static_cast<std::int32_t>(d.global_id.size());
             d.global_id.push_back(i);
             d.level.push_back(owner[i] == me ? 0 : level[i]);
-            if (owner[i] == me) ++d.owned;
+            if (owner[i] == me)
+                ++d.owned;
+            else
+                d.ghosts.push_back(local[i]);
         }
     if (d.global_id.size() > std::size_t(1) << 31)
         throw std::length_error("a rank's local body exceeds 2^31 particles");
@@ -190,7 +193,10 @@ Domain decompose(const Case& c) {
 void Domain::exchange(double* data, int width) const {
     if (!distributed()) return;
     std::vector<int> peers;
-    std::vector<std::vector<double>> out(neighbours.size()), in(neighbours.size());
+    auto& out = exchange_out;
+    auto& in = exchange_in;
+    out.resize(neighbours.size());
+    in.resize(neighbours.size());
     for (std::size_t k = 0; k < neighbours.size(); ++k) {
         const auto& nb = neighbours[k];
         peers.push_back(nb.rank);

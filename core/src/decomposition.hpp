@@ -39,6 +39,7 @@ struct Domain {
     std::vector<std::int64_t> global_id;   // per local particle (empty on one rank)
     std::vector<std::int64_t> root_order;  // rank 0: the global id of each gathered owned particle
     bool owns(std::int64_t i) const { return level.empty() || level[i] == 0; }
+    std::vector<std::int32_t> ghosts;  // the local ghosts, ascending (empty on one rank)
     struct Neighbour {
         int rank;
         std::vector<std::int32_t>
@@ -47,6 +48,8 @@ struct Domain {
     };
     std::vector<Neighbour> neighbours;
     Body local_body;  // moved out by the simulation
+    // exchange's buffers, kept between steps (a step's exchange allocated and zeroed them).
+    mutable std::vector<std::vector<double>> exchange_out, exchange_in;
 
     bool distributed() const { return comm.distributed(); }
     // Ghost entries of a per-particle array (width values each) from their owners.

@@ -203,9 +203,9 @@ void SimulationState::compute_forces(bool breaking) {
             lps ? lps->compute(bonds, position, body.volume, force_density, breaking)
                 : force.compute(bonds, position, body.volume, force_density, breaking);
         // A ghost's force misses bonds held elsewhere: its owner integrates it.
-        for (std::int64_t i = 0; i < body.size(); ++i)
-            if (!domain.owns(i))
-                force_density[3 * i] = force_density[3 * i + 1] = force_density[3 * i + 2] = 0.0;
+        for (const std::int32_t i : domain.ghosts)
+            force_density[3 * std::int64_t(i)] = force_density[3 * std::int64_t(i) + 1] =
+                force_density[3 * std::int64_t(i) + 2] = 0.0;
         if (newly > 0) account_breaks();
         ++force_evaluations;
         return;

@@ -55,14 +55,7 @@ inline BarResult pull_bar(bool surface_correction, int width = 10, double tolera
     const double L = kBarLength * kBarSpacing;
     auto doc = bar_document(width);
     doc["discretization"]["surface_correction"] = surface_correction ? "energy" : "none";
-    doc["stages"] = json::array(
-        {{{"name", "pull"},
-          {"drives", json::array({{{"region", "left"}, {"component", "x"}, {"mode", "hold"}},
-                                  {{"region", "right"},
-                                   {"component", "x"},
-                                   {"mode", "velocity"},
-                                   {"velocity", 1e-3}}})},
-          {"end", {{"type", "steps"}, {"steps", 4}}}}});
+    doc["stages"] = pull_stages(1e-3, {{"type", "steps"}, {"steps", 4}});
     doc["solver"] = solver.is_null() ? json{{"type", "adr"},
                                             {"increment", 2e-6},
                                             {"tolerance", tolerance},

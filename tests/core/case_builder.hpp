@@ -45,6 +45,19 @@ inline double lattice_partial_fraction(double m, double factor) {
     return std::fmin(1.0, std::fmax(0.0, factor + 0.5 - m));
 }
 
+// One stage "pull": the region "left" held in x, "right" moved in x at `velocity` (m/s),
+// until `end` (the stage's end condition).
+inline json pull_stages(double velocity, const json& end) {
+    return json::array(
+        {{{"name", "pull"},
+          {"drives", json::array({{{"region", "left"}, {"component", "x"}, {"mode", "hold"}},
+                                  {{"region", "right"},
+                                   {"component", "x"},
+                                   {"mode", "velocity"},
+                                   {"velocity", velocity}}})},
+          {"end", end}}});
+}
+
 // A small notched block pulled apart in x until it splits (like proto/cases/smoke.json,
 // a quarter of its size): 24h x 12h x 4h at h = 1 mm, the study's foam and
 // strength, a pre-crack at x = 12h from y = 0 to 6h, grips of 3 layers at both

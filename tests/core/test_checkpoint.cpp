@@ -86,14 +86,7 @@ private:
 
 void expect_stop_at_the_end_finishes(const json& solver, std::int64_t steps) {
     auto doc = bar_document(4);
-    doc["stages"] = json::array(
-        {{{"name", "pull"},
-          {"drives", json::array({{{"region", "left"}, {"component", "x"}, {"mode", "hold"}},
-                                  {{"region", "right"},
-                                   {"component", "x"},
-                                   {"mode", "velocity"},
-                                   {"velocity", 1e-3}}})},
-          {"end", {{"type", "steps"}, {"steps", steps}}}}});
+    doc["stages"] = pull_stages(1e-3, {{"type", "steps"}, {"steps", steps}});
     doc["solver"] = solver;
     const Case cs = load_valid(doc);
     {

@@ -46,7 +46,9 @@ nlohmann::json RunSummary::to_json() const {
             {"ghost_fraction", ghost_fraction},
             {"duplicated_bond_fraction", duplicated_bond_fraction},
             {"exchange_bytes_per_step", exchange_bytes_per_step},
-            {"max_rank_exchange_bytes_per_step", max_rank_exchange_bytes_per_step}};
+            {"max_rank_exchange_bytes_per_step", max_rank_exchange_bytes_per_step},
+            {"rank_force_s", rank_force_s},
+            {"rank_exchange_s", rank_exchange_s}};
     j["integrator"] = integrator;
     j["solver"] = solver;
     j["contact"] = false;  // no short-range contact pass: bonds only
@@ -198,10 +200,15 @@ void SimulationState::sync_broken_bonds() {
 
 void SimulationState::compute_forces(bool breaking) {
     if (domain.distributed()) {
+        using Clock = std::chrono::steady_clock;
+        const auto t0 = Clock::now();
         domain.exchange(position.data(), 3);
+        const auto t1 = Clock::now();
         const std::int64_t newly =
             lps ? lps->compute(bonds, position, body.volume, force_density, breaking)
                 : force.compute(bonds, position, body.volume, force_density, breaking);
+        rank_exchange_s += std::chrono::duration<double>(t1 - t0).count();
+        rank_force_s += std::chrono::duration<double>(Clock::now() - t1).count();
         // A ghost's force misses bonds held elsewhere: its owner integrates it.
         for (const std::int32_t i : domain.ghosts)
             force_density[3 * std::int64_t(i)] = force_density[3 * std::int64_t(i) + 1] =
@@ -880,6 +887,13 @@ RunSummary Simulation::run(RunObserver& observer) {
     const double kernel_s =
         s.domain.comm.max(std::chrono::duration<double>(Clock::now() - t0).count());
     s.sync_broken_bonds();
+    if (s.domain.distributed()) {
+        const auto all = s.domain.comm.all_gather(std::vector<double>{s.rank_force_s, s.rank_exchange_s});
+        for (std::size_t r = 0; r + 1 < all.size(); r += 2) {
+            summary.rank_force_s.push_back(all[r]);
+            summary.rank_exchange_s.push_back(all[r + 1]);
+        }
+    }
     summary.kernel_s = kernel_s;
     summary.iterations_per_increment = s.iterations_per_increment;
     summary.newton_iterations = s.newton_iterations;

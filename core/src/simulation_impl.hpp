@@ -36,6 +36,9 @@ struct SimulationState {
     std::int64_t step = 0;
     std::int64_t broken_bonds = 0;
     std::int64_t force_evaluations = 0;
+    // On several ranks: this rank's seconds in the bond kernels and in the ghost exchange
+    // (with its wait for the neighbours) over the run's force evaluations.
+    double rank_force_s = 0, rank_exchange_s = 0;
     std::vector<CurvePoint> curve;
     StageProgress progress;
     std::vector<std::int64_t>

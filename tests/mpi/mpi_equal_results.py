@@ -12,7 +12,8 @@ and compares with a plain `peridyn run CASE`:
   - adr: the peak within 1 % (adr stops each increment at its residual tolerance,
     so round-off moves where it stops: on one process, 1 and 2 threads differ by
     0.5 % on cylinder-x-energy-adr);
-  - summary.json carries "ranks": N and the same particle and bond counts;
+  - summary.json carries "ranks": N, the same particle and bond counts, and each rank's
+    seconds in the bond kernels and the exchange (N of each, within the loop's time);
   - layout: a free 24^3 cube whose ranks keep whole pencils (the decomposition cuts across
     them), so rank 0's bonds take the bytes one process's do, to 1 % (cut through its
     pencils, as the decomposition once did, they took 38 % more).
@@ -36,6 +37,11 @@ def compare(name, kind, serial, parallel, nranks):
     check(sb["status"] == sa["status"] == "succeeded", f"{label}: status {sa['status']} / {sb['status']}")
     check(sa["particles"] == sb["particles"] and sa["bonds"] == sb["bonds"],
           f"{label}: particles {sa['particles']}/{sb['particles']}, bonds {sa['bonds']}/{sb['bonds']}")
+    dec = sb.get("decomposition") or {}
+    force_s, exchange_s = dec.get("rank_force_s") or [], dec.get("rank_exchange_s") or []
+    check(len(force_s) == len(exchange_s) == nranks and all(0 < f and 0 <= e for f, e in zip(force_s, exchange_s))
+          and max(f + e for f, e in zip(force_s, exchange_s)) <= sb["kernel_s"] * 1.0001 + 1e-6,
+          f"{label}: per-rank kernel {force_s} s and exchange {exchange_s} s, within the loop's {sb['kernel_s']:.3f} s")
     ha, ca = read_curve(serial)
     hb, cb = read_curve(parallel)
     prebreak = 0

@@ -102,6 +102,9 @@ struct RunSummary {
     int ranks = 1;
     double ghost_fraction = 0, duplicated_bond_fraction = 0;
     double exchange_bytes_per_step = 0, max_rank_exchange_bytes_per_step = 0;
+    // Per rank (rank order): seconds in the bond kernels, and in the ghost exchange with its
+    // wait for the neighbours. A rank whose kernel time is below the others' waits for them.
+    std::vector<double> rank_force_s, rank_exchange_s;
     nlohmann::json to_json() const;
 };
 

@@ -191,6 +191,11 @@ std::string find_peridyn(const ServerConfig& config) {
     return find_program("peridyn");
 }
 
+// The threads of each of the job's processes: the case's, else the server's default.
+int job_threads(const ServerConfig& config, const JobRecord& job) {
+    return job.threads.value_or(solver_threads(config));
+}
+
 std::vector<std::string> child_command(const ServerConfig& config, const std::string& peridyn,
                                        const std::string& mpirun, const JobRecord& job,
                                        const fs::path& folder, bool resume) {
@@ -208,7 +213,7 @@ std::vector<std::string> child_command(const ServerConfig& config, const std::st
           std::string("--events"), dir + "/" + kEventsFile, std::string("--quiet")})
         argv.push_back(a);
     argv.push_back("--threads");
-    argv.push_back(std::to_string(job.threads.value_or(solver_threads(config))));
+    argv.push_back(std::to_string(job_threads(config, job)));
     argv.push_back("--max-particles");
     argv.push_back(std::to_string(config.max_particles));
     if (config.checkpoint_interval_s > 0) {
@@ -285,7 +290,7 @@ JobOutcome ProcessExecutor::attempt(const JobRecord& job, RunningJob& running,
     const auto argv = child_command(config, peridyn_, mpirun_, job, folder, resume);
     Child child;
     try {
-        child = spawn(argv, child_environment(job.threads.value_or(solver_threads(config))),
+        child = spawn(argv, child_environment(job_threads(config, job)),
                       folder, config.solver_nice, config.solver_idle, config.child_memory_mb);
     } catch (const std::exception& e) {
         return JobOutcome::failed(std::string("the solver process could not be started: ") +

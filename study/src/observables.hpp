@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "peridyn/case.hpp"
+#include "peridyn/crack_path.hpp"
 #include "peridyn/simulation.hpp"
 
 namespace peridyn::study::detail {
@@ -28,6 +29,13 @@ inline constexpr double kStudyRateScale = 516;
 inline constexpr double kStudyDt = 0.15e-6;
 // Where the mixed-mode sweep puts the left support, mm (the case's own is -15).
 inline constexpr double kSweepLeftSupportMm[] = {-45, -30, -15, -7.5, -3.75};
+// A crack's angle at the notch tip is fitted over its first six spacings above
+// the tip; a path that stops short of that is too short to have a direction.
+inline double crack_fit_length(const Case& c) { return 6 * c.discretization.spacing; }
+// How far the traced crack runs above the notch tip (0 with no path).
+inline double crack_length(const Case& c, const CrackPath& path) {
+    return path.points.empty() ? 0.0 : std::max(0.0, path.top_y_m - c.geometry.notch_length);
+}
 // The apex travel of the literal variant's time-step check.
 inline constexpr double kDtCheckTravelM = 0.00025;
 

@@ -398,7 +398,7 @@ MemberResult observe(const Member& m, RunSummary summary, std::vector<CurvePoint
     const Case& c = *m.loaded;
     const double a = c.geometry.notch_length, h = c.discretization.spacing;
     if (needs_final_state(m) && m.role != Role::mixity) {
-        r.crack = trace_crack(final_state, a, h, 0.25, 6 * h);
+        r.crack = trace_crack(final_state, a, h, 0.25, crack_fit_length(c));
         r.has_crack = true;
     }
     if (m.role == Role::mixity) {

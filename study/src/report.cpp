@@ -74,10 +74,18 @@ std::vector<Verdict> compute_verdicts(const std::vector<VariantView>& variants) 
         {"the mixed-mode crack leaves the notch tip at an angle (10 degrees or more)",
          [&](const VariantView& v) {
              Verdict::Cell r;
-             const double angle = number(v.validation, "mixed", "crack_angle_deg");
+             const double angle = number(v.validation, "mixed", "crack_angle_deg"),
+                          length = number(v.validation, "mixed", "crack_length_mm"),
+                          fit = number(v.validation, "mixed", "crack_fit_length_mm");
              if (!std::isfinite(angle)) return r;
              r.shown = fixed(angle, 1) + " deg";
              r.holds = std::fabs(angle) >= 10;
+             // A path shorter than the length its angle is fitted over has no direction.
+             if (length < fit) {
+                 r.shown = "the crack runs " + fixed(length, 1) + " mm above the notch tip, short of the " +
+                           fixed(fit, 1) + " mm its angle is fitted over";
+                 r.holds = false;
+             }
              return r;
          }},
         {"the mode-I crack runs straight from the notch tip to the apex",

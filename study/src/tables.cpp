@@ -91,6 +91,8 @@ void analyse_variant(Analysis& a, VariantView& var) {
         validation[key]["displacement_at_peak_mm"] = std::fabs(p.displacement_m) * 1e3;
         validation[key]["crack_angle_deg"] = path.angle_at_start_deg;
         validation[key]["crack_top_y_mm"] = path.top_y_m * 1e3;
+        validation[key]["crack_length_mm"] = crack_length(r->c(), path) * 1e3;
+        validation[key]["crack_fit_length_mm"] = crack_fit_length(r->c()) * 1e3;
         validation[key]["crack_max_abs_x_mm"] = path.max_abs_x_m * 1e3;
         json pts = json::array();
         for (const auto& q : path.points) pts.push_back({q.x_m * 1e3, q.y_m * 1e3});
@@ -283,23 +285,30 @@ void analyse_variant(Analysis& a, VariantView& var) {
 
 // The mixed-mode sweep's table: scb-mixed with its left support at each of
 // kSweepLeftSupportMm, for every variant that runs scb-mixed. The case's own
-// position (-15 mm) is the variant's scb-mixed run itself.
+// position (-15 mm) is the variant's scb-mixed run itself. A crack angle counts
+// toward the verdict only where the crack runs at least the length the angle is
+// fitted over; a shorter path's slope is a few particles, not a direction.
 void mixed_sweep(Analysis& a) {
     std::ostringstream md;
     md << "| variant | left support x (mm) | peak (N) | sliding / opening | MTS kink angle "
           "(deg) | crack angle "
           "(deg from +y) | crack reaches y (mm) |\n|---|---|---|---|---|---|---|\n";
-    std::map<std::string, double> largest;  // variant -> largest |crack angle|
+    struct SweepVerdict {
+        double largest = 0;  // largest |crack angle| over the positions whose crack runs
+        std::vector<std::string> counted, shorter;  // positions; shorter: with how far they run
+        double fit_m = 0;
+    };
+    std::vector<std::pair<std::string, SweepVerdict>> verdicts;
     Table table;
     table.name = "mixed-sweep";
     table.columns = split(
         "variant,left_support_x_mm,peak_N,sliding_over_opening,mts_kink_angle_deg,"
-        "crack_angle_deg");
+        "crack_angle_deg,crack_length_mm,crack_fit_length_mm");
     for (auto& var : a.variants) {
         const Run* base = var.find("scb-mixed");
         if (!base) continue;
         const double own_x = base->c().regions.at("left_support").a[0] * 1e3;
-        largest[var.name] = 0;
+        SweepVerdict& v = verdicts.emplace_back(var.name, SweepVerdict{}).second;
         for (const double x : kSweepLeftSupportMm) {
             const bool own = std::fabs(x - own_x) < 1e-9;
             const std::string key = own ? base->member->key : base->member->key + "/x=" + num(x, 3);
@@ -314,25 +323,57 @@ void mixed_sweep(Analysis& a) {
             const Mixity mx = mixity_of(a, *m);
             const Peak p = peak_of(r->curve, observable_index(*m->loaded, "apex_Fy"), -1);
             const CrackPath& path = r->crack;
+            const double length = crack_length(*m->loaded, path),
+                         fit = crack_fit_length(*m->loaded);
             const double ratio = mx.measured ? mx.m.ratio() : std::nan(""),
                          kink = mx.measured ? mx.kink_deg : std::nan("");
-            largest[var.name] = std::max(largest[var.name], std::fabs(path.angle_at_start_deg));
-            table.rows.push_back(
-                cells(var.name, x, std::fabs(p.force_N), ratio, kink, path.angle_at_start_deg));
+            const bool runs = length >= fit;
+            v.fit_m = fit;
+            if (runs) {
+                v.largest = std::max(v.largest, std::fabs(path.angle_at_start_deg));
+                v.counted.push_back(num(x, 3));
+            } else {
+                v.shorter.push_back(path.points.empty()
+                                        ? num(x, 3) + " mm (no crack path)"
+                                        : num(x, 3) + " mm (the crack runs " + fixed(length * 1e3, 1) + " mm)");
+            }
+            table.rows.push_back(cells(var.name, x, std::fabs(p.force_N), ratio, kink,
+                                       path.angle_at_start_deg, length * 1e3, fit * 1e3));
             md << "| " << var.name << " | " << num(x, 3) << " | " << fixed(std::fabs(p.force_N), 0)
                << " | " << fixed(ratio, 2) << " | " << fixed(kink, 1) << " | "
-               << fixed(path.angle_at_start_deg, 1) << " | " << fixed(path.top_y_m * 1e3, 1)
+               << (path.points.empty() ? std::string("no path")
+                                       : fixed(path.angle_at_start_deg, 1) +
+                                             (runs ? "" : " (path shorter than the fit)"))
+               << " | " << (path.points.empty() ? std::string("no path") : fixed(path.top_y_m * 1e3, 1))
                << " |\n";
         }
     }
-    if (largest.empty()) return;
+    if (verdicts.empty()) return;
     md << "\n";
-    for (const auto& [name, angle] : largest)
-        md << "- " << name << ": the largest crack angle over the sweep is " << fixed(angle, 1)
-           << " degrees: "
-           << (angle >= 10 ? "the crack turns by 10 degrees or more at some position."
-                           : "no support position turns the crack by 10 degrees or more.")
-           << "\n";
+    auto list = [](const std::vector<std::string>& xs) {
+        std::string out;
+        for (std::size_t k = 0; k < xs.size(); ++k)
+            out += (k == 0 ? "" : k + 1 == xs.size() ? " and " : ", ") + xs[k];
+        return out;
+    };
+    for (const auto& [name, v] : verdicts) {
+        if (v.counted.empty() && v.shorter.empty()) continue;
+        md << "- " << name << ": ";
+        if (v.counted.empty())
+            md << "at no position does the crack run the " << fixed(v.fit_m * 1e3, 1)
+               << " mm above the notch tip that its angle is fitted over, so the sweep "
+                  "cannot say whether it turns.";
+        else
+            md << "where the crack runs at least the " << fixed(v.fit_m * 1e3, 1)
+               << " mm above the notch tip that its angle is fitted over (left support at "
+               << list(v.counted) << " mm), the largest crack angle is " << fixed(v.largest, 1)
+               << " degrees: "
+               << (v.largest >= 10 ? "the crack turns by 10 degrees or more at some position."
+                                   : "no support position turns the crack by 10 degrees or more.");
+        if (!v.shorter.empty())
+            md << " Shorter paths, not counted: " << list(v.shorter) << ".";
+        md << "\n";
+    }
     a.sweep_md = md.str();
     table.markdown = a.sweep_md;
     a.tables.push_back(std::move(table));

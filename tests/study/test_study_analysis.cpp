@@ -2,8 +2,10 @@
 // pending rows for the rest, and results kept as JSON read back unchanged.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <fstream>
+#include <map>
 
 #include "peridyn/study/study.hpp"
 #include "study_cases.hpp"
@@ -90,6 +92,103 @@ TEST(StudyAnalysis, SweepTableFillsInFromFinishedMembers) {
     EXPECT_DOUBLE_EQ(j["rows"][0][1].get<double>(), 2.27e8);
     EXPECT_EQ(j["pending"], (json{"sweep/1"}));
     EXPECT_NE(report(*a, {}).find("1 of 2 finished"), std::string::npos);
+}
+
+// A bending member's result with a straight crack path from the notch tip
+// (y = 40 mm) at `angle_deg` up to `top_mm`, or no path (top_mm = 0).
+MemberResult bent(const Member& m, double peak_N, double angle_deg, double top_mm) {
+    MemberResult r;
+    r.summary.status = RunSummary::Status::succeeded;
+    const std::size_t n = m.loaded->outputs.observables.size();
+    for (int k = 0; k <= 2; ++k) {
+        CurvePoint p;
+        p.displacement_m.assign(n, -0.001 * k);
+        p.force_N.assign(n, -peak_N * (k == 1 ? 1.0 : 0.5 * k));
+        r.curve.push_back(p);
+    }
+    r.has_crack = true;
+    const double slope = std::tan(angle_deg * 3.141592653589793 / 180);
+    for (double y = 40.5; y <= top_mm; y += 1.0)
+        r.crack.points.push_back({slope * (y - 40) * 1e-3, y * 1e-3, 3});
+    if (!r.crack.points.empty()) r.crack.top_y_m = r.crack.points.back().y_m;
+    r.crack.angle_at_start_deg = r.crack.points.empty() ? 0.0 : angle_deg;
+    return r;
+}
+
+std::map<std::string, MemberResult> sweep_results(const Plan& plan,
+                                                  const std::map<std::string, std::array<double, 2>>& paths) {
+    std::map<std::string, MemberResult> results;
+    for (const auto& [key, angle_top] : paths) {
+        const Member* m = plan.find(key);
+        EXPECT_NE(m, nullptr) << key;
+        if (m) results[key] = bent(*m, 1000, angle_top[0], angle_top[1]);
+    }
+    return results;
+}
+
+// At the quick spacing (h = 2.5 mm) the angle is fitted over 15 mm above the tip.
+TEST(StudyAnalysis, TheSweepsVerdictCountsOnlyCracksThatRunTheFitLength) {
+    ReproduceOptions o;
+    o.cases_dir = cases;
+    o.quick = true;
+    o.only = {"scb-mixed"};
+    const Plan plan = plan_reproduce(o);
+    // A 16-degree slope over a 4 mm path, and no path at all, beside long straight cracks.
+    const auto a = analyse(plan, sweep_results(plan, {{"main/scb-mixed/x=-45", {5.5, 75}},
+                                                      {"main/scb-mixed/x=-30", {6.7, 77}},
+                                                      {"main/scb-mixed", {0.0, 79}},
+                                                      {"main/scb-mixed/x=-7.5", {16.2, 44.5}},
+                                                      {"main/scb-mixed/x=-3.75", {0.0, 0}}}));
+    const Table* t = find_table(*a, "mixed-sweep");
+    ASSERT_NE(t, nullptr);
+    ASSERT_EQ(t->rows.size(), 5u);
+    EXPECT_EQ(t->columns.back(), "crack_fit_length_mm");
+    EXPECT_NEAR(std::stod(t->rows[3][6]), 4.5, 1e-9) << "crack length of x = -7.5";
+    EXPECT_NEAR(std::stod(t->rows[3][7]), 15.0, 1e-9);
+    EXPECT_NEAR(std::stod(t->rows[4][6]), 0.0, 1e-12);
+    EXPECT_NE(t->markdown.find("the largest crack angle is 6.7 degrees: no support position turns"),
+              std::string::npos)
+        << t->markdown;
+    EXPECT_NE(t->markdown.find("-7.5 mm (the crack runs 4.5 mm) and -3.75 mm (no crack path)"),
+              std::string::npos)
+        << t->markdown;
+    EXPECT_NE(t->markdown.find("| 16.2 (path shorter than the fit) | 44.5 |"), std::string::npos);
+    EXPECT_NE(t->markdown.find("| no path | no path |"), std::string::npos);
+
+    // A long crack at 12 degrees turns it.
+    const auto b = analyse(plan, sweep_results(plan, {{"main/scb-mixed/x=-45", {5.5, 75}},
+                                                      {"main/scb-mixed/x=-30", {12.0, 77}}}));
+    const Table* u = find_table(*b, "mixed-sweep");
+    ASSERT_NE(u, nullptr);
+    EXPECT_NE(u->markdown.find("the largest crack angle is 12.0 degrees: the crack turns"),
+              std::string::npos)
+        << u->markdown;
+    EXPECT_EQ(u->pending.size(), 3u);
+}
+
+// The study's mixed-mode verdict does not read a direction into a short path.
+TEST(StudyAnalysis, AShortMixedModeCrackIsNotAnAngle) {
+    ReproduceOptions o;
+    o.cases_dir = cases;
+    o.quick = true;
+    o.only = {"scb-mixed"};
+    const Plan plan = plan_reproduce(o);
+    auto verdict_of = [&](double angle, double top_mm) {
+        const auto a = analyse(plan, sweep_results(plan, {{"main/scb-mixed", {angle, top_mm}}}));
+        for (const auto& v : verdicts(*a))
+            if (v.conclusion.find("mixed-mode crack leaves the notch tip") != std::string::npos)
+                return v.per_variant.at(0);
+        ADD_FAILURE() << "no mixed-mode verdict";
+        return Verdict::Cell{};
+    };
+    const auto short_path = verdict_of(16.2, 44.5);
+    EXPECT_FALSE(short_path.holds);
+    EXPECT_EQ(short_path.shown,
+              "the crack runs 4.5 mm above the notch tip, short of the 15.0 mm its angle is "
+              "fitted over");
+    const auto long_path = verdict_of(16.2, 79);
+    EXPECT_TRUE(long_path.holds);
+    EXPECT_EQ(long_path.shown, "16.2 deg");
 }
 
 TEST(StudyResults, ObservablesAndSummaryReadBackAsTheAnalysisUsesThem) {

@@ -367,7 +367,9 @@ std::string plot_script(const study::Plan& plan, const study::Analysis& analysis
         for (const auto& name : plan.variants) {
             if (!study::validation(analysis, name).contains("mixed")) continue;
             const std::string sel = "(strcol(1) eq '" + name + "' ? column(";
-            gp << (first ? "" : ", ") << "'mixed-sweep.csv' using 2:" << sel
+            // The crack angle where the crack runs its fit length (columns 7 and 8).
+            gp << (first ? "" : ", ") << "'mixed-sweep.csv' using 2:(strcol(1) eq '" << name
+               << "' && column(7) >= column(8) ? column("
                << "6) : NaN) with linespoints lw 2 pt 7 title 'crack angle, " << name
                << "', 'mixed-sweep.csv' using 2:" << sel
                << "5) : NaN) with linespoints lw 2 dt 2 pt 6 title 'MTS kink angle, " << name

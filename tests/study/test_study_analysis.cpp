@@ -126,13 +126,18 @@ std::map<std::string, MemberResult> sweep_results(const Plan& plan,
     return results;
 }
 
-// At the quick spacing (h = 2.5 mm) the angle is fitted over 15 mm above the tip.
-TEST(StudyAnalysis, TheSweepsVerdictCountsOnlyCracksThatRunTheFitLength) {
+// The reproduction of scb-mixed alone (its sweep and mixity members) at --quick.
+Plan quick_mixed_plan() {
     ReproduceOptions o;
     o.cases_dir = cases;
     o.quick = true;
     o.only = {"scb-mixed"};
-    const Plan plan = plan_reproduce(o);
+    return plan_reproduce(o);
+}
+
+// At the quick spacing (h = 2.5 mm) the angle is fitted over 15 mm above the tip.
+TEST(StudyAnalysis, TheSweepsVerdictCountsOnlyCracksThatRunTheFitLength) {
+    const Plan plan = quick_mixed_plan();
     // A 16-degree slope over a 4 mm path, and no path at all, beside long straight cracks.
     const auto a = analyse(plan, sweep_results(plan, {{"main/scb-mixed/x=-45", {5.5, 75}},
                                                       {"main/scb-mixed/x=-30", {6.7, 77}},
@@ -168,11 +173,7 @@ TEST(StudyAnalysis, TheSweepsVerdictCountsOnlyCracksThatRunTheFitLength) {
 
 // The study's mixed-mode verdict does not read a direction into a short path.
 TEST(StudyAnalysis, AShortMixedModeCrackIsNotAnAngle) {
-    ReproduceOptions o;
-    o.cases_dir = cases;
-    o.quick = true;
-    o.only = {"scb-mixed"};
-    const Plan plan = plan_reproduce(o);
+    const Plan plan = quick_mixed_plan();
     auto verdict_of = [&](double angle, double top_mm) {
         const auto a = analyse(plan, sweep_results(plan, {{"main/scb-mixed", {angle, top_mm}}}));
         for (const auto& v : verdicts(*a))

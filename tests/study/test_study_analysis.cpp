@@ -147,7 +147,11 @@ TEST(StudyAnalysis, TheSweepsVerdictCountsOnlyCracksThatRunTheFitLength) {
     const Table* t = find_table(*a, "mixed-sweep");
     ASSERT_NE(t, nullptr);
     ASSERT_EQ(t->rows.size(), 5u);
-    EXPECT_EQ(t->columns.back(), "crack_fit_length_mm");
+    ASSERT_EQ(t->columns.size(), 8u);
+    EXPECT_EQ(t->columns[6], "crack_length_mm");
+    EXPECT_EQ(t->columns[7], "crack_fit_length_mm");
+    ASSERT_EQ(t->rows[3].size(), 8u);
+    ASSERT_EQ(t->rows[4].size(), 8u);
     EXPECT_NEAR(std::stod(t->rows[3][6]), 4.5, 1e-9) << "crack length of x = -7.5";
     EXPECT_NEAR(std::stod(t->rows[3][7]), 15.0, 1e-9);
     EXPECT_NEAR(std::stod(t->rows[4][6]), 0.0, 1e-12);

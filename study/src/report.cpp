@@ -136,6 +136,17 @@ std::string comparison_with_study(const Analysis& a) {
     return md.str();
 }
 
+// How a variant's tear-z-dy0 discretizes the thickness: layers bond to each
+// other only when they lie within the horizon.
+std::string through_thickness(const VariantView& var) {
+    const Run* r = var.find("tear-z-dy0");
+    if (!r) return "layers";
+    const Discretization& d = r->c().discretization;
+    if (!d.layered) return "lattice through the thickness";
+    return std::string(d.layers > 1 && d.layer_spacing > d.horizon ? "unbonded" : "bonded") +
+           " layers";
+}
+
 // What the runs in this report show about where the model and the study part:
 // only statements backed by a number printed here.
 std::string likely_reasons(const Analysis& a) {
@@ -175,14 +186,14 @@ std::string likely_reasons(const Analysis& a) {
     }
     const auto z0 = main.tear_z.find("tear-z-dy0");
     if (z0 != main.tear_z.end()) {
-        md << "- **Thickness.** With the main runs' bonded layers the first bond of the z tearing "
-              "stage breaks at Delta_z = "
+        md << "- **Thickness.** With the main runs' " << through_thickness(main)
+           << " the first bond of the z tearing stage breaks at Delta_z = "
            << fixed(z0->second.no_crack_until_m * 1e3, 2) << " mm (tear-z-dy0)";
         for (const auto& var : variants) {
             if (&var == &main) continue;
             const auto z = var.tear_z.find("tear-z-dy0");
             if (z == var.tear_z.end()) continue;
-            md << "; with the " << var.name << " variant's unbonded layers at "
+            md << "; with the " << var.name << " variant's " << through_thickness(var) << " at "
                << fixed(z->second.no_crack_until_m * 1e3, 2) << " mm, and the supports separate "
                << (z->second.separated
                        ? "at " + fixed(z->second.separation_m * 1e3, 1) + " mm"
@@ -193,12 +204,19 @@ std::string likely_reasons(const Analysis& a) {
                                            : " The thickness study above: " + a.thickness_summary)
            << "\n";
     }
-    if (!a.sweep_md.empty())
+    if (!a.sweep_md.empty()) {
         md << "- **Shear in a bond-based model.** PMB bonds fail by stretch alone. The mixed-mode "
               "sweep above gives the "
               "crack angle beside the angle the maximum tangential stress criterion expects from "
               "the measured "
-              "sliding / opening at each support position.\n";
+              "sliding / opening at each support position.";
+        for (const auto& var : variants)
+            if (var.find("scb-mixed") && var.find("scb-mixed")->c().material.model == Material::Model::lps)
+                md << " The " << var.name
+                   << " variant's state-based forces carry shear, but its bonds too fail by "
+                      "stretch alone; its rows are in the same table.";
+        md << "\n";
+    }
     md << "\n";
     return md.str();
 }

@@ -196,6 +196,46 @@ TEST(StudyAnalysis, AShortMixedModeCrackIsNotAnAngle) {
     EXPECT_EQ(long_path.shown, "16.2 deg");
 }
 
+// A through-thickness tearing result: F_z rising to 80 N at Delta_z = 10 mm in the
+// tearing stage, then falling; first bond broken at 5 mm; separated at 40 mm.
+MemberResult torn(const Member& m) {
+    MemberResult r;
+    r.summary.status = RunSummary::Status::succeeded;
+    const int stage = int(m.loaded->stages.size()) - 1;
+    r.summary.separated_stages = {stage};
+    const std::size_t n = m.loaded->outputs.observables.size();
+    for (int k = 0; k <= 8; ++k) {
+        CurvePoint p;
+        p.stage_index = stage;
+        p.broken_bonds = k >= 1 ? 10 * k : 0;
+        p.displacement_m.assign(n, 0.005 * k);
+        p.force_N.assign(n, k <= 2 ? 40.0 * k : 80.0 - 10 * (k - 2));
+        r.curve.push_back(p);
+    }
+    return r;
+}
+
+// The report says how each variant treats the thickness from its own cases: the
+// lps variant keeps the main runs' bonded layers, the literal one's are unbonded.
+TEST(StudyAnalysis, TheThicknessReasonNamesEachVariantsOwnLayers) {
+    ReproduceOptions o;
+    o.cases_dir = cases;
+    o.quick = true;
+    o.only = {"tear-z-dy0"};
+    o.variants = {"lps", "literal"};
+    const Plan plan = plan_reproduce(o);
+    std::map<std::string, MemberResult> results;
+    for (const std::string key : {"main/tear-z-dy0", "lps/tear-z-dy0", "literal/tear-z-dy0"}) {
+        const Member* m = plan.find(key);
+        ASSERT_NE(m, nullptr) << key;
+        results[key] = torn(*m);
+    }
+    const std::string md = report(*analyse(plan, results), {});
+    EXPECT_NE(md.find("With the main runs' bonded layers the first bond"), std::string::npos) << md;
+    EXPECT_NE(md.find("with the lps variant's bonded layers at"), std::string::npos) << md;
+    EXPECT_NE(md.find("with the literal variant's unbonded layers at"), std::string::npos) << md;
+}
+
 TEST(StudyResults, ObservablesAndSummaryReadBackAsTheAnalysisUsesThem) {
     std::vector<SweepIssue> issues;
     const Plan plan = plan_sweep(smoke(), {{"/material/E", {json(2.27e8)}}}, {}, issues);

@@ -639,6 +639,9 @@ public:
                     }
                     if (checkpoint_due) {
                         last_checkpoint = now;
+                        // On ranks the broken-bond count is summed at curve points only;
+                        // a checkpoint between two of them records it as of now.
+                        s_.sync_broken_bonds();
                         obs_.on_checkpoint(s_.checkpoint());
                     }
                 }

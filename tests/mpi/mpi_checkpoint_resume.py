@@ -4,6 +4,7 @@ and ends with the same curve.csv and particles.csv, byte for byte, as the run th
 was never stopped; resuming it on 4 ranks is refused with an error naming the count."""
 import argparse
 import filecmp
+import csv
 import json
 import os
 import signal
@@ -40,15 +41,30 @@ def main():
     rc = subprocess.call(mpi + ["-np", "2", a.peridyn, "run", path, "--out", ref, "--quiet"], env=env)
     check(rc == 0, f"uninterrupted 2-rank run, exit {rc}")
 
+    # Kill it at a checkpoint taken while bonds break: the first bond breaks at
+    # first_break in the reference run, and curve points come every curve_every
+    # steps, so a checkpoint between two of them must record bonds broken since
+    # the last one (on ranks the count is summed at curve points).
+    first_break = None
+    with open(os.path.join(ref, "curve.csv")) as f:
+        for row in csv.DictReader(f):
+            if int(row["broken_bonds"]) > 0:
+                first_break = int(row["step"])
+                break
+    check(first_break is not None, f"bonds break in the reference run (first at step {first_break})")
     out = os.path.join(work, "stopped")
-    p = subprocess.Popen(mpi + ["-np", "2", a.peridyn, "run", path, "--out", out, "--quiet", "--checkpoint-interval", "0.5"],
+    p = subprocess.Popen(mpi + ["-np", "2", a.peridyn, "run", path, "--out", out, "--quiet", "--checkpoint-interval", "0.05"],
                          env=env)
     manifest = os.path.join(out, "checkpoint", "manifest.json")
     deadline = time.time() + 300
     while time.time() < deadline and p.poll() is None:
-        if os.path.exists(manifest) and json.load(open(manifest))["step"] > 0:
+        try:
+            at = json.load(open(manifest))["step"]
+        except (OSError, ValueError, KeyError):
+            at = 0
+        if first_break is not None and at > first_break and at % case["outputs"]["curve_every"] != 0:
             break
-        time.sleep(0.2)
+        time.sleep(0.02)
     if p.poll() is not None:
         check(False, f"the run ended (exit {p.returncode}) before a checkpoint could be interrupted")
         return 1

@@ -891,7 +891,8 @@ RunSummary Simulation::run(RunObserver& observer) {
         s.domain.comm.max(std::chrono::duration<double>(Clock::now() - t0).count());
     s.sync_broken_bonds();
     if (s.domain.distributed()) {
-        const auto all = s.domain.comm.all_gather(std::vector<double>{s.rank_force_s, s.rank_exchange_s});
+        const auto all =
+            s.domain.comm.all_gather(std::vector<double>{s.rank_force_s, s.rank_exchange_s});
         for (std::size_t r = 0; r + 1 < all.size(); r += 2) {
             summary.rank_force_s.push_back(all[r]);
             summary.rank_exchange_s.push_back(all[r + 1]);

@@ -82,8 +82,9 @@ std::vector<Verdict> compute_verdicts(const std::vector<VariantView>& variants) 
              r.holds = std::fabs(angle) >= 10;
              // A path shorter than the length its angle is fitted over has no direction.
              if (length < fit) {
-                 r.shown = "the crack runs " + fixed(length, 1) + " mm above the notch tip, short of the " +
-                           fixed(fit, 1) + " mm its angle is fitted over";
+                 r.shown = "the crack runs " + fixed(length, 1) +
+                           " mm above the notch tip, short of the " + fixed(fit, 1) +
+                           " mm its angle is fitted over";
                  r.holds = false;
              }
              return r;
@@ -211,7 +212,8 @@ std::string likely_reasons(const Analysis& a) {
               "the measured "
               "sliding / opening at each support position.";
         for (const auto& var : variants)
-            if (var.find("scb-mixed") && var.find("scb-mixed")->c().material.model == Material::Model::lps)
+            if (var.find("scb-mixed") &&
+                var.find("scb-mixed")->c().material.model == Material::Model::lps)
                 md << " The " << var.name
                    << " variant's state-based forces carry shear, but its bonds too fail by "
                       "stretch alone; its rows are in the same table.";

@@ -333,9 +333,9 @@ void mixed_sweep(Analysis& a) {
                 v.largest = std::max(v.largest, std::fabs(path.angle_at_start_deg));
                 v.counted.push_back(num(x, 3));
             } else {
-                v.shorter.push_back(path.points.empty()
-                                        ? num(x, 3) + " mm (no crack path)"
-                                        : num(x, 3) + " mm (the crack runs " + fixed(length * 1e3, 1) + " mm)");
+                v.shorter.push_back(path.points.empty() ? num(x, 3) + " mm (no crack path)"
+                                                        : num(x, 3) + " mm (the crack runs " +
+                                                              fixed(length * 1e3, 1) + " mm)");
             }
             table.rows.push_back(cells(var.name, x, std::fabs(p.force_N), ratio, kink,
                                        path.angle_at_start_deg, length * 1e3, fit * 1e3));
@@ -344,7 +344,8 @@ void mixed_sweep(Analysis& a) {
                << (path.points.empty() ? std::string("no path")
                                        : fixed(path.angle_at_start_deg, 1) +
                                              (runs ? "" : " (path shorter than the fit)"))
-               << " | " << (path.points.empty() ? std::string("no path") : fixed(path.top_y_m * 1e3, 1))
+               << " | "
+               << (path.points.empty() ? std::string("no path") : fixed(path.top_y_m * 1e3, 1))
                << " |\n";
         }
     }

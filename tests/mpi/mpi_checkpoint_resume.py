@@ -3,8 +3,8 @@
 and ends with the same curve.csv and particles.csv, byte for byte, as the run that
 was never stopped; resuming it on 4 ranks is refused with an error naming the count."""
 import argparse
-import filecmp
 import csv
+import filecmp
 import json
 import os
 import signal

@@ -115,8 +115,8 @@ MemberResult bent(const Member& m, double peak_N, double angle_deg, double top_m
     return r;
 }
 
-std::map<std::string, MemberResult> sweep_results(const Plan& plan,
-                                                  const std::map<std::string, std::array<double, 2>>& paths) {
+std::map<std::string, MemberResult> sweep_results(
+    const Plan& plan, const std::map<std::string, std::array<double, 2>>& paths) {
     std::map<std::string, MemberResult> results;
     for (const auto& [key, angle_top] : paths) {
         const Member* m = plan.find(key);

@@ -483,7 +483,7 @@ def per_step_paragraph(results, lammps, model="pmb"):
             contact = r["contact"]
     if contact is None:
         peri_contact = ("summary.json carries no 'contact' field; the core's kernel "
-                        "(core/src/pmb_force.hpp) documents bond forces only, so peridyn runs no contact pass")
+                        "(core/src/force/pmb_force.hpp) documents bond forces only, so peridyn runs no contact pass")
     else:
         peri_contact = ("no contact pass (summary.json: contact = false)" if contact is False
                         else f"summary.json reports contact = {json.dumps(contact)}")

@@ -21,7 +21,7 @@
 #include "body.hpp"
 #include "box_case.hpp"
 #include "peridyn/case.hpp"
-#include "pmb_force.hpp"
+#include "force/pmb_force.hpp"
 #include "simulation_impl.hpp"
 
 using namespace peridyn;

@@ -16,15 +16,15 @@ add_library(peridyn_core
   src/geometry.cpp
   src/body.cpp
   src/bond_family.cpp
-  src/pmb_force.cpp
-  src/lps_force.cpp
+  src/force/pmb_force.cpp
+  src/force/lps_force.cpp
   src/simulation.cpp
-  src/adr.cpp
-  src/implicit.cpp
-  src/surface_correction.cpp
+  src/solver/adr.cpp
+  src/solver/implicit.cpp
+  src/force/surface_correction.cpp
   src/output.cpp
   src/crack_path.cpp
-  src/checkpoint.cpp
+  src/solver/checkpoint.cpp
   src/decomposition.cpp
   src/mpi_comm.cpp
   ${schema_cpp})
@@ -44,4 +44,4 @@ if(PERIDYN_HAVE_MPI)
 endif()
 # GCC 12 reports -Wmaybe-uninitialized inside its own avx512fintrin.h when it
 # inlines Eigen's AVX-512 packet code (a known false positive of that header).
-set_source_files_properties(src/implicit.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+set_source_files_properties(src/solver/implicit.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

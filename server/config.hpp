@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "slurm_config.hpp"
+#include "executors/slurm/slurm_config.hpp"
 
 namespace peridyn::server {
 

@@ -7,10 +7,10 @@
 #include <csignal>
 #include <iostream>
 
-#include "auth.hpp"
-#include "migrations.hpp"
+#include "http/auth.hpp"
+#include "store/migrations.hpp"
 #include "server.hpp"
-#include "store.hpp"
+#include "store/store.hpp"
 
 using namespace peridyn::server;
 

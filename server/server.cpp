@@ -7,13 +7,13 @@
 
 #include <boost/asio/signal_set.hpp>
 
-#include "api_cases.hpp"
-#include "api_jobs.hpp"
-#include "api_results.hpp"
-#include "api_studies.hpp"
-#include "api_system.hpp"
-#include "http_listener.hpp"
-#include "job_worker.hpp"
+#include "api/api_cases.hpp"
+#include "api/api_jobs.hpp"
+#include "api/api_results.hpp"
+#include "api/api_studies.hpp"
+#include "api/api_system.hpp"
+#include "http/http_listener.hpp"
+#include "jobs/job_worker.hpp"
 
 namespace peridyn::server {
 

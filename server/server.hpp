@@ -10,17 +10,17 @@
 #include <memory>
 #include <string>
 
-#include "auth.hpp"
+#include "http/auth.hpp"
 #include "config.hpp"
-#include "event_hub.hpp"
-#include "executor.hpp"
-#include "job_queue.hpp"
+#include "jobs/event_hub.hpp"
+#include "executors/executor.hpp"
+#include "jobs/job_queue.hpp"
 #include "metrics.hpp"
-#include "response_cache.hpp"
-#include "router.hpp"
-#include "static_files.hpp"
-#include "store.hpp"
-#include "study_service.hpp"
+#include "http/response_cache.hpp"
+#include "http/router.hpp"
+#include "http/static_files.hpp"
+#include "store/store.hpp"
+#include "jobs/study_service.hpp"
 
 namespace peridyn::server {
 

@@ -8,7 +8,7 @@
 #include <unordered_map>
 
 #include "body.hpp"
-#include "lps_force.hpp"
+#include "force/lps_force.hpp"
 
 namespace peridyn::detail {
 

@@ -12,7 +12,7 @@
 
 #include "body.hpp"
 #include "geometry.hpp"
-#include "pmb_force.hpp"
+#include "force/pmb_force.hpp"
 #include "simulation_impl.hpp"
 
 namespace peridyn {

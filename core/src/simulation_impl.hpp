@@ -9,9 +9,9 @@
 
 #include "body.hpp"
 #include "decomposition.hpp"
-#include "lps_force.hpp"
+#include "force/lps_force.hpp"
 #include "peridyn/simulation.hpp"
-#include "pmb_force.hpp"
+#include "force/pmb_force.hpp"
 
 namespace peridyn::detail {
 

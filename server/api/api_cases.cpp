@@ -1,6 +1,6 @@
-#include "api_cases.hpp"
+#include "api/api_cases.hpp"
 
-#include "api_common.hpp"
+#include "api/api_common.hpp"
 #include "server.hpp"
 
 namespace peridyn::server {

@@ -1,4 +1,4 @@
-#include "api_common.hpp"
+#include "api/api_common.hpp"
 
 namespace peridyn::server {
 

@@ -9,8 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include "peridyn/case.hpp"
-#include "router.hpp"
-#include "store.hpp"
+#include "http/router.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

@@ -1,9 +1,9 @@
-#include "api_jobs.hpp"
+#include "api/api_jobs.hpp"
 
 #include <algorithm>
 
-#include "api_common.hpp"
-#include "auth.hpp"
+#include "api/api_common.hpp"
+#include "http/auth.hpp"
 #include "server.hpp"
 
 namespace peridyn::server {

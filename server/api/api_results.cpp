@@ -1,11 +1,11 @@
-#include "api_results.hpp"
+#include "api/api_results.hpp"
 
 #include <sstream>
 
-#include "api_common.hpp"
+#include "api/api_common.hpp"
 #include "peridyn/output.hpp"
 #include "server.hpp"
-#include "snapshot_codec.hpp"
+#include "store/snapshot_codec.hpp"
 
 namespace peridyn::server {
 

@@ -1,6 +1,6 @@
-#include "api_studies.hpp"
+#include "api/api_studies.hpp"
 
-#include "api_common.hpp"
+#include "api/api_common.hpp"
 #include "server.hpp"
 
 namespace peridyn::server {

@@ -1,6 +1,6 @@
-#include "api_system.hpp"
+#include "api/api_system.hpp"
 
-#include "api_common.hpp"
+#include "api/api_common.hpp"
 #include "server.hpp"
 
 namespace peridyn::server {

@@ -1,10 +1,10 @@
-#include "executor.hpp"
+#include "executors/executor.hpp"
 
 #include <stdexcept>
 
-#include "process_executor.hpp"
-#include "slurm_executor.hpp"
-#include "thread_executor.hpp"
+#include "executors/process_executor.hpp"
+#include "executors/slurm/slurm_executor.hpp"
+#include "executors/thread_executor.hpp"
 
 namespace peridyn::server {
 

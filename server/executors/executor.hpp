@@ -20,11 +20,11 @@
 #include <string>
 
 #include "config.hpp"
-#include "event_hub.hpp"
-#include "job_queue.hpp"
-#include "job_reporter.hpp"
+#include "jobs/event_hub.hpp"
+#include "jobs/job_queue.hpp"
+#include "jobs/job_reporter.hpp"
 #include "metrics.hpp"
-#include "store.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

@@ -1,4 +1,4 @@
-#include "process_executor.hpp"
+#include "executors/process_executor.hpp"
 
 #include <fcntl.h>
 #include <sched.h>
@@ -19,8 +19,8 @@
 #include <sstream>
 #include <thread>
 
-#include "job_folder.hpp"
-#include "job_worker.hpp"
+#include "jobs/job_folder.hpp"
+#include "jobs/job_worker.hpp"
 
 namespace peridyn::server {
 

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "executor.hpp"
+#include "executors/executor.hpp"
 
 namespace peridyn::server {
 

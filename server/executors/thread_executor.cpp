@@ -1,4 +1,4 @@
-#include "thread_executor.hpp"
+#include "executors/thread_executor.hpp"
 
 #include <pthread.h>
 #include <sched.h>
@@ -14,10 +14,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "job_worker.hpp"
+#include "jobs/job_worker.hpp"
 #include "peridyn/case.hpp"
 #include "peridyn/simulation.hpp"
-#include "snapshot_codec.hpp"
+#include "store/snapshot_codec.hpp"
 
 namespace peridyn::server {
 

@@ -3,7 +3,7 @@
 // thread and inherited by the threads a thread creates).
 #pragma once
 
-#include "executor.hpp"
+#include "executors/executor.hpp"
 
 namespace peridyn::server {
 

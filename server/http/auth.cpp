@@ -1,4 +1,4 @@
-#include "auth.hpp"
+#include "http/auth.hpp"
 
 #include <array>
 #include <stdexcept>

@@ -5,7 +5,7 @@
 #include <string>
 #include <string_view>
 
-#include "store.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

@@ -1,4 +1,4 @@
-#include "http_listener.hpp"
+#include "http/http_listener.hpp"
 
 #include <charconv>
 #include <iostream>
@@ -6,7 +6,7 @@
 
 #include <boost/asio/strand.hpp>
 
-#include "http_session.hpp"
+#include "http/http_session.hpp"
 #include "server.hpp"
 
 namespace peridyn::server {

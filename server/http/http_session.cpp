@@ -1,4 +1,4 @@
-#include "http_session.hpp"
+#include "http/http_session.hpp"
 
 #include <chrono>
 #include <iostream>
@@ -7,7 +7,7 @@
 #include <boost/asio/post.hpp>
 
 #include "server.hpp"
-#include "sse_stream.hpp"
+#include "http/sse_stream.hpp"
 
 namespace peridyn::server {
 

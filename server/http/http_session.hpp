@@ -12,8 +12,8 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 
-#include "problem.hpp"
-#include "router.hpp"
+#include "http/problem.hpp"
+#include "http/router.hpp"
 
 namespace peridyn::server {
 

@@ -1,4 +1,4 @@
-#include "problem.hpp"
+#include "http/problem.hpp"
 
 namespace peridyn::server {
 

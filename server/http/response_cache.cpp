@@ -1,10 +1,10 @@
-#include "response_cache.hpp"
+#include "http/response_cache.hpp"
 
 #include <chrono>
 #include <cstdio>
 #include <random>
 
-#include "store.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

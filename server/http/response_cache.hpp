@@ -15,8 +15,8 @@
 #include <mutex>
 #include <string>
 
-#include "problem.hpp"
-#include "router.hpp"
+#include "http/problem.hpp"
+#include "http/router.hpp"
 
 namespace peridyn::server {
 

@@ -11,8 +11,8 @@
 #include <variant>
 #include <vector>
 
-#include "problem.hpp"
-#include "store.hpp"
+#include "http/problem.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

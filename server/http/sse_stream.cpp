@@ -1,4 +1,4 @@
-#include "sse_stream.hpp"
+#include "http/sse_stream.hpp"
 
 #include <boost/asio/post.hpp>
 #include <boost/asio/write.hpp>

@@ -16,8 +16,8 @@
 #include <set>
 #include <string>
 
-#include "event_hub.hpp"
-#include "router.hpp"
+#include "jobs/event_hub.hpp"
+#include "http/router.hpp"
 
 namespace peridyn::server {
 

@@ -1,11 +1,11 @@
-#include "static_files.hpp"
+#include "http/static_files.hpp"
 
 #include <algorithm>
 #include <fstream>
 #include <map>
 #include <sstream>
 
-#include "router.hpp"
+#include "http/router.hpp"
 
 namespace peridyn::server {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "problem.hpp"
+#include "http/problem.hpp"
 
 namespace peridyn::server {
 

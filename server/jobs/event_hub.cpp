@@ -1,4 +1,4 @@
-#include "event_hub.hpp"
+#include "jobs/event_hub.hpp"
 
 #include <nlohmann/json.hpp>
 

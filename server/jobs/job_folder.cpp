@@ -1,4 +1,4 @@
-#include "job_folder.hpp"
+#include "jobs/job_folder.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "peridyn/simulation.hpp"
-#include "snapshot_codec.hpp"
+#include "store/snapshot_codec.hpp"
 
 namespace peridyn::server {
 

@@ -20,9 +20,9 @@
 #include <stdexcept>
 #include <string>
 
-#include "event_hub.hpp"
-#include "job_reporter.hpp"
-#include "store.hpp"
+#include "jobs/event_hub.hpp"
+#include "jobs/job_reporter.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

@@ -1,4 +1,4 @@
-#include "job_queue.hpp"
+#include "jobs/job_queue.hpp"
 
 #include <chrono>
 

@@ -12,8 +12,8 @@
 #include <optional>
 #include <string>
 
-#include "event_hub.hpp"
-#include "store.hpp"
+#include "jobs/event_hub.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

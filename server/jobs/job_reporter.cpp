@@ -1,4 +1,4 @@
-#include "job_reporter.hpp"
+#include "jobs/job_reporter.hpp"
 
 #include <nlohmann/json.hpp>
 

@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
-#include "event_hub.hpp"
-#include "job_queue.hpp"
+#include "jobs/event_hub.hpp"
+#include "jobs/job_queue.hpp"
 #include "metrics.hpp"
 #include "peridyn/run_observer.hpp"
-#include "store.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

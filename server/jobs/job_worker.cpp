@@ -1,4 +1,4 @@
-#include "job_worker.hpp"
+#include "jobs/job_worker.hpp"
 
 #include <omp.h>
 

@@ -8,11 +8,11 @@
 #include <vector>
 
 #include "config.hpp"
-#include "event_hub.hpp"
-#include "executor.hpp"
-#include "job_queue.hpp"
+#include "jobs/event_hub.hpp"
+#include "executors/executor.hpp"
+#include "jobs/job_queue.hpp"
 #include "metrics.hpp"
-#include "store.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

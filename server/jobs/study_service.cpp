@@ -1,10 +1,10 @@
-#include "study_service.hpp"
+#include "jobs/study_service.hpp"
 
 #include <algorithm>
 #include <iostream>
 
-#include "api_common.hpp"
-#include "snapshot_codec.hpp"
+#include "api/api_common.hpp"
+#include "store/snapshot_codec.hpp"
 
 namespace peridyn::server {
 

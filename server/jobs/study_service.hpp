@@ -15,11 +15,11 @@
 #include <thread>
 
 #include "config.hpp"
-#include "event_hub.hpp"
-#include "job_queue.hpp"
+#include "jobs/event_hub.hpp"
+#include "jobs/job_queue.hpp"
 #include "peridyn/study/study.hpp"
-#include "problem.hpp"
-#include "store.hpp"
+#include "http/problem.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 

@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "sqlite.hpp"
+#include "store/sqlite.hpp"
 
 namespace peridyn::server {
 

@@ -1,4 +1,4 @@
-#include "snapshot_codec.hpp"
+#include "store/snapshot_codec.hpp"
 
 #include <bit>
 #include <cstdint>

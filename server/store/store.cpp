@@ -1,11 +1,11 @@
-#include "store.hpp"
+#include "store/store.hpp"
 
 #include <chrono>
 #include <ctime>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "migrations.hpp"
+#include "store/migrations.hpp"
 
 namespace peridyn::server {
 

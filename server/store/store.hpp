@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "peridyn/run_observer.hpp"
-#include "sqlite.hpp"
+#include "store/sqlite.hpp"
 
 namespace peridyn::server {
 

@@ -8,7 +8,7 @@
 
 #include "body.hpp"
 #include "case_builder.hpp"
-#include "lps_force.hpp"
+#include "force/lps_force.hpp"
 #include "peridyn/simulation.hpp"
 #include "simulation_impl.hpp"
 

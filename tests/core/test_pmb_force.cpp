@@ -11,7 +11,7 @@
 #include "case_builder.hpp"
 #include "peridyn/pmb.hpp"
 #include "peridyn/simulation.hpp"
-#include "pmb_force.hpp"
+#include "force/pmb_force.hpp"
 #include "simulation_impl.hpp"
 
 namespace peridyn {

@@ -19,8 +19,8 @@
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/http.hpp>
 
-#include "router.hpp"
-#include "static_files.hpp"
+#include "http/router.hpp"
+#include "http/static_files.hpp"
 
 namespace fs = std::filesystem;
 namespace http = boost::beast::http;

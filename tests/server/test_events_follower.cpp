@@ -7,11 +7,11 @@
 #include <fstream>
 #include <sstream>
 
-#include "job_folder.hpp"
-#include "job_reporter.hpp"
+#include "jobs/job_folder.hpp"
+#include "jobs/job_reporter.hpp"
 #include "metrics.hpp"
 #include "server_process.hpp"
-#include "store.hpp"
+#include "store/store.hpp"
 
 using namespace peridyn::server;
 using nlohmann::json;

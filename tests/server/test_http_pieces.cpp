@@ -7,12 +7,12 @@
 #include <regex>
 #include <set>
 
-#include "api_common.hpp"
+#include "api/api_common.hpp"
 #include "openapi_routes.hpp"
-#include "router.hpp"
+#include "http/router.hpp"
 #include "server.hpp"
 #include "server_process.hpp"
-#include "static_files.hpp"
+#include "http/static_files.hpp"
 
 using namespace peridyn::server;
 namespace fs = std::filesystem;

@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "live_server.hpp"
-#include "process_executor.hpp"
+#include "executors/process_executor.hpp"
 
 using namespace peridyn::test;
 using nlohmann::json;

@@ -10,7 +10,7 @@
 
 #include "live_server.hpp"
 #include "openapi_routes.hpp"
-#include "router.hpp"
+#include "http/router.hpp"
 #include "server.hpp"
 
 using namespace peridyn::test;

@@ -10,9 +10,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "slurm_answers.hpp"
-#include "slurm_commands.hpp"
-#include "slurm_script.hpp"
+#include "executors/slurm/slurm_answers.hpp"
+#include "executors/slurm/slurm_commands.hpp"
+#include "executors/slurm/slurm_script.hpp"
 
 using namespace peridyn::server;
 

@@ -10,11 +10,11 @@
 #include <sstream>
 #include <thread>
 
-#include "auth.hpp"
-#include "migrations.hpp"
+#include "http/auth.hpp"
+#include "store/migrations.hpp"
 #include "server_process.hpp"
-#include "snapshot_codec.hpp"
-#include "store.hpp"
+#include "store/snapshot_codec.hpp"
+#include "store/store.hpp"
 
 using namespace peridyn::server;
 namespace fs = std::filesystem;

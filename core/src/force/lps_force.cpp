@@ -1,11 +1,11 @@
-#include "lps_force.hpp"
+#include "force/lps_force.hpp"
 
 #include <omp.h>
 
 #include <algorithm>
 #include <cmath>
 
-#include "simd_kernel.hpp"
+#include "force/simd_kernel.hpp"
 
 namespace peridyn::detail {
 

@@ -36,7 +36,7 @@
 #include <vector>
 
 #include "body.hpp"
-#include "pmb_force.hpp"
+#include "force/pmb_force.hpp"
 
 namespace peridyn::detail {
 

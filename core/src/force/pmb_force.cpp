@@ -1,4 +1,4 @@
-#include "pmb_force.hpp"
+#include "force/pmb_force.hpp"
 
 #include <omp.h>
 
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <type_traits>
 
-#include "simd_kernel.hpp"
+#include "force/simd_kernel.hpp"
 
 namespace peridyn::detail {
 

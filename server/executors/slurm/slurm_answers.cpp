@@ -1,4 +1,4 @@
-#include "slurm_answers.hpp"
+#include "executors/slurm/slurm_answers.hpp"
 
 #include <array>
 #include <charconv>

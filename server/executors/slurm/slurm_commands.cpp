@@ -1,4 +1,4 @@
-#include "slurm_commands.hpp"
+#include "executors/slurm/slurm_commands.hpp"
 
 #include <fcntl.h>
 #include <poll.h>

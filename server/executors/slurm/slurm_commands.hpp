@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "slurm_answers.hpp"
-#include "slurm_config.hpp"
+#include "executors/slurm/slurm_answers.hpp"
+#include "executors/slurm/slurm_config.hpp"
 
 namespace peridyn::server {
 

@@ -1,4 +1,4 @@
-#include "slurm_config.hpp"
+#include "executors/slurm/slurm_config.hpp"
 
 #include <CLI/CLI.hpp>
 #include <cctype>

@@ -1,4 +1,4 @@
-#include "slurm_executor.hpp"
+#include "executors/slurm/slurm_executor.hpp"
 
 #include <chrono>
 #include <fstream>
@@ -7,11 +7,11 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "job_folder.hpp"
-#include "job_worker.hpp"
+#include "jobs/job_folder.hpp"
+#include "jobs/job_worker.hpp"
 #include "peridyn/case.hpp"
-#include "process_executor.hpp"
-#include "slurm_script.hpp"
+#include "executors/process_executor.hpp"
+#include "executors/slurm/slurm_script.hpp"
 
 namespace peridyn::server {
 

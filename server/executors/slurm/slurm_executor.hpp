@@ -18,8 +18,8 @@
 #include <memory>
 #include <string>
 
-#include "executor.hpp"
-#include "slurm_commands.hpp"
+#include "executors/executor.hpp"
+#include "executors/slurm/slurm_commands.hpp"
 
 namespace peridyn::server {
 

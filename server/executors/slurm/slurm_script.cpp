@@ -1,4 +1,4 @@
-#include "slurm_script.hpp"
+#include "executors/slurm/slurm_script.hpp"
 
 #include <cmath>
 #include <sstream>

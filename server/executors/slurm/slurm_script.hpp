@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "slurm_config.hpp"
+#include "executors/slurm/slurm_config.hpp"
 
 namespace peridyn::server {
 

@@ -2,7 +2,9 @@
 import { api, auth, ApiError, ResumableStream, wholeCurve } from './api.js';
 import { CurvePlot } from './curve.js';
 import { StudyView } from './study.js';
-import { parseVtuPositions, parseSnapshot, latticeOf, projectDamage, drawDamage, drawCracks, DAMAGE_GRADIENT_CSS } from './damage.js';
+import { parseVtuPositions, parseSnapshot, latticeOf, projectDamage, drawDamage, drawCracks, drawRegionOutlines, DAMAGE_GRADIENT_CSS } from './damage.js';
+import { View3D } from './view3d.js';
+import { drivenRegions, driveSummary } from './regions.js';
 import { jsonValueRanges, nearestExisting, lineOf, renderForm, setByPointer, showFormErrors } from './case-editor.js';
 
 const $ = (id) => document.getElementById(id);
@@ -267,7 +269,7 @@ function progressCell(job) {
 function jobCells(j) {
   return [
     `${j.id}`,
-    escapeHtml(j.case_name),
+    `<span title="${escapeHtml(j.case_name)}">${escapeHtml(j.case_name)}</span>`,
     escapeHtml(j.owner),
     `<span class="badge state-${j.state}">${escapeHtml(j.cancel_requested && !TERMINAL.has(j.state) ? 'cancelling' : j.state)}</span>`,
     progressCell(j),
@@ -456,9 +458,8 @@ function paintBackdrop() {
   const marks = [];
   if (ranges) {
     for (const err of state.errors) {
-      const path = nearestExisting(err.path, (p) => ranges.has(p));
-      const r = ranges.get(path);
-      if (r && path !== '') marks.push(r);
+      const r = errorRange(ranges, err);
+      if (r) marks.push(r);
     }
   }
   marks.sort((a, b) => a[0] - b[0]);
@@ -471,10 +472,26 @@ function paintBackdrop() {
   }
   backdrop.innerHTML = html + escapeHtml(text.slice(at)) + '\n';
   backdrop.scrollTop = $('case-text').scrollTop;
+  const lines = text.split('\n').length;
+  const gutter = $('editor-gutter');
+  if (Number(gutter.dataset.lines) !== lines) {
+    gutter.textContent = Array.from({ length: lines }, (_, k) => k + 1).join('\n');
+    gutter.dataset.lines = String(lines);
+  }
+  gutter.scrollTop = $('case-text').scrollTop;
+}
+
+// The text an error points to: an unknown field's "key" itself, else the value at the
+// error's path (or at its nearest existing parent); null for the whole document.
+function errorRange(ranges, err) {
+  if (/not a known field|unknown (key|field)/i.test(err.message) && ranges.keys.has(err.path)) return ranges.keys.get(err.path);
+  const path = nearestExisting(err.path, (p) => ranges.has(p));
+  return path === '' ? null : ranges.get(path) ?? null;
 }
 
 $('case-text').addEventListener('input', onEditorInput);
 $('case-text').addEventListener('scroll', () => {
+  $('editor-gutter').scrollTop = $('case-text').scrollTop;
   $('editor-backdrop').scrollTop = $('case-text').scrollTop;
   $('editor-backdrop').scrollLeft = $('case-text').scrollLeft;
 });
@@ -562,7 +579,7 @@ $('submit-error-list').addEventListener('click', (e) => {
   const textarea = $('case-text');
   try {
     const ranges = jsonValueRanges(textarea.value);
-    const r = ranges.get(nearestExisting(err.path, (p) => ranges.has(p)));
+    const r = errorRange(ranges, err) ?? [0, 0];
     textarea.focus();
     textarea.setSelectionRange(r[0], r[1]);
     const lineHeight = parseFloat(getComputedStyle(textarea).lineHeight) || 18;
@@ -611,6 +628,7 @@ function routeFromHash() {
     state.study?.close();
     state.study = new StudyView($('study-card'), studyId, { onStatus: (s) => setStreamStatus('study', s) });
     state.study.open();
+    bringIntoView($('study-card'));
     return;
   }
   const id = Number(/job=(\d+)/.exec(location.hash)?.[1]);
@@ -620,6 +638,16 @@ function routeFromHash() {
   state.view = new JobView(id);
   state.view.open();
   renderJobs();
+  bringIntoView($('job-card'));
+}
+
+// A view opened from a link or a list starts with its title on screen (the study card sits
+// below both columns, the job card beside a long list).
+function bringIntoView(card) {
+  requestAnimationFrame(() => {
+    const top = card.getBoundingClientRect().top;
+    if (top < 0 || top > window.innerHeight * 0.6) card.scrollIntoView({ block: 'start' });
+  });
 }
 
 class JobView {
@@ -630,6 +658,8 @@ class JobView {
     this.stream = null;
     this.snapshots = new Map(); // index -> SnapshotInfo
     this.damage = new Map(); // index -> Float32Array
+    this.displacement = new Map(); // index -> Float32Array (3 per particle)
+    this.regions = [];
     this.lattice = null;
     this.positionsFor = null; // attempt the positions belong to
     this.shown = -1;
@@ -655,7 +685,7 @@ class JobView {
       this.job = await api('GET', `/api/v1/jobs/${this.id}`);
       this.caseDoc = await api('GET', `/api/v1/jobs/${this.id}/case`);
       const curve = await wholeCurve(this.id);
-      this.curve.reset(curve.observables);
+      this.curve.reset(curve.observables, this.caseDoc?.outputs?.observables ?? []);
       this.curve.add(curve.points);
       this.drawCurve();
       const snaps = await api('GET', `/api/v1/jobs/${this.id}/snapshots`);
@@ -676,11 +706,17 @@ class JobView {
     this.positionsFor = this.job.attempt;
     this.render();
     this.updateSnapshots();
+    // The stream starts from the job's first event, so the Events list shows its history;
+    // events up to the job as fetched above only add to the list (the curve, the snapshots and
+    // the state already include them).
+    const loadedUpTo = this.job.last_event_id ?? 0;
+    const past = (e) => Number.parseInt(e?.lastEventId, 10) <= loadedUpTo;
     this.stream = new ResumableStream(
       `/api/v1/jobs/${this.id}/events`,
       {
-        state: (e) => this.onState(e),
-        progress: (p) => {
+        state: (s, e) => (past(e) ? this.logState(s) : this.onState(s)),
+        progress: (p, e) => {
+          if (past(e)) return;
           this.job.progress = p;
           if (this.job.state !== 'running') {
             this.job.state = 'running';
@@ -690,15 +726,17 @@ class JobView {
           if (listed) listed._detail = { eta_s: p.eta_s, at: performance.now() };
           this.renderProgress();
         },
-        curve: (c) => {
+        curve: (c, e) => {
+          if (past(e)) return;
           this.curve.add(c.points);
           this.scheduleCurve();
         },
-        snapshot: (s) => {
+        snapshot: (s, e) => {
+          if (past(e)) return;
           this.snapshots.set(s.index, s);
           this.updateSnapshots();
         },
-        message: (m) => this.addLog(m.message),
+        message: (m) => this.addLog(m.message, m.at),
         placement: (p) => {
           this.job.placement = { ...(this.job.placement ?? {}), ...p };
           this.renderHeader();
@@ -710,7 +748,6 @@ class JobView {
         end: () => this.refresh(),
       },
       {
-        lastEventId: this.job.last_event_id,
         onStatus: (s) => setStreamStatus('job', s),
         onReopen: () => {
           this.addLog('reconnected to the server');
@@ -742,6 +779,7 @@ class JobView {
       this.curve.reset(this.curve.observables);
       this.snapshots.clear();
       this.damage.clear();
+      this.displacement.clear();
       this.lattice = null;
       this.positionsFor = e.attempt;
       this.shown = -1;
@@ -750,8 +788,7 @@ class JobView {
       this.updateSnapshots();
       this.drawCurve();
     }
-    const words = { queued: 'queued', running: 'started', succeeded: 'finished', failed: 'failed', cancelled: 'cancelled' };
-    this.addLog(`${words[e.state] ?? e.state}${e.attempt > 1 && e.state === 'running' ? ` (attempt ${e.attempt})` : ''}${e.reason ? ` — ${e.reason}` : ''}${e.error ? ` — ${e.error}` : ''}`, e.at);
+    this.logState(e);
     Object.assign(this.job, { state: e.state, attempt: e.attempt, cancel_requested: e.cancel_requested ?? false });
     this.render();
     if (TERMINAL.has(e.state)) {
@@ -763,6 +800,11 @@ class JobView {
         })
         .catch(() => {});
     }
+  }
+
+  logState(e) {
+    const words = { queued: 'queued', running: 'started', succeeded: 'finished', failed: 'failed', cancelled: 'cancelled' };
+    this.addLog(`${words[e.state] ?? e.state}${e.attempt > 1 && e.state === 'running' ? ` (attempt ${e.attempt})` : ''}${e.reason ? ` — ${e.reason}` : ''}${e.error ? ` — ${e.error}` : ''}`, e.at);
   }
 
   // The list may know more recent state (e.g. a cancel from the row's button).
@@ -863,7 +905,9 @@ class JobView {
   drawCurve() {
     if (this.closed) return;
     this.curve.draw();
-    $('curve-count').textContent = `(${fmtInt(this.curve.size)} points${this.curve.flip ? '; signs flipped: the load pushes in −' + (this.caseDoc?.outputs?.observables?.[0]?.displacement?.component ?? '') : ''})`;
+    const flipped = this.curve.flipped;
+    const each = this.curve.groups.length > 1 ? '; each observable against its own drive' : '';
+    $('curve-count').textContent = `(${fmtInt(this.curve.size)} points${each}${flipped.length ? `; drawn with signs flipped, as the drive moves in −: ${flipped.join(', ')}` : ''})`;
     $('curve').dataset.points = String(this.curve.size);
   }
 
@@ -874,6 +918,7 @@ class JobView {
     const n = this.snapshots.size;
     slider.disabled = n === 0;
     slider.max = String(Math.max(0, n - 1));
+    $('snapshot-play').disabled = n < 2;
     $('damage').dataset.snapshots = String(n);
     if (n === 0) {
       $('damage-empty').hidden = false;
@@ -904,6 +949,14 @@ class JobView {
     const buffer = await api('GET', `/api/v1/jobs/${this.id}/snapshots/${index}/vtu`, { as: 'buffer' });
     const { xyz } = parseVtuPositions(buffer);
     this.lattice = latticeOf(xyz, this.caseDoc?.discretization?.spacing);
+    this.regions = drivenRegions(this.caseDoc, xyz);
+    const names = this.regions.map((r) => `${r.name} (${driveSummary(this.caseDoc, r.name)})`).join(' · ');
+    for (const [key, list] of [['region-key', 'region-names'], ['v3d-region-key', 'v3d-region-names']]) {
+      $(key).hidden = this.regions.length === 0;
+      $(list).textContent = names;
+    }
+    view3d().setBody(xyz, this.lattice.h, this.regions);
+    $('view3d-empty').hidden = true;
     const mode = $('damage-mode');
     const keep = mode.value;
     mode.innerHTML =
@@ -924,9 +977,11 @@ class JobView {
       const lattice = await this.ensureLattice(s.index);
       let damage = this.damage.get(s.index);
       if (!damage) {
+        // Each snapshot is fetched once, as damage and displacement only (PDSNAP01).
         const snap = parseSnapshot(await api('GET', `/api/v1/jobs/${this.id}/snapshots/${s.index}`, { as: 'buffer' }));
         damage = snap.damage;
         this.damage.set(s.index, damage);
+        this.displacement.set(s.index, snap.displacement);
       }
       if (token !== this.drawToken || this.closed) return;
       if (damage.length !== lattice.n) throw new Error('the snapshot and the positions disagree on the particle count');
@@ -934,8 +989,12 @@ class JobView {
       const canvas = $('damage');
       canvas.hidden = false;
       $('damage-empty').hidden = true;
-      this.scale = drawDamage(canvas, lattice, this.cells);
+      this.scale = drawDamage(canvas, lattice, this.cells, damageScale());
       const cracks = drawCracks(canvas, lattice, this.caseDoc);
+      drawRegionOutlines(canvas, lattice, this.regions);
+      view3d().setState(damage, this.displacement.get(s.index));
+      $('view3d').dataset.index = String(s.index);
+      updateView3dLegend();
       $('crack-key').hidden = cracks === 0;
       this.shown = k;
       let max = 0, broken = 0;
@@ -944,6 +1003,7 @@ class JobView {
         if (d >= 0.5) ++broken;
       }
       canvas.dataset.index = String(s.index);
+      canvas.dataset.scale = String(damageScale());
       canvas.dataset.maxDamage = max.toFixed(4);
       $('damage-readout').textContent = `max damage ${max.toFixed(2)} · ${fmtInt(broken)} particles ≥ 0.5`;
     } catch (e) {
@@ -970,15 +1030,17 @@ class JobView {
     const targets = {
       'curve-csv': [`${base}/curve?format=csv`, `job-${this.id}-curve.csv`],
       'curve-json': [`${base}/curve`, `job-${this.id}-curve.json`],
-      'snapshot-vtu': shown ? [`${base}/snapshots/${shown.index}/vtu`, `job-${this.id}-${shown.index}.vtu`] : null,
-      'final-vtu': [`${base}/vtu`, `job-${this.id}-latest.vtu`],
+      // Named here, not by the server's Content-Disposition (job-<id>-<index>.vtu for both),
+      // so the shown snapshot and the latest state never download under one name.
+      'snapshot-vtu': shown ? [`${base}/snapshots/${shown.index}/vtu`, `job-${this.id}-snapshot-${shown.index}.vtu`] : null,
+      'final-vtu': [`${base}/vtu`, `job-${this.id}-latest-state.vtu`],
       case: [`${base}/case`, `${this.job.case_name}.json`],
     };
     const target = targets[kind];
     if (!target) return showBanner('No snapshot is shown yet.');
     try {
       const { blob, disposition } = await api('GET', target[0], { as: 'blob' });
-      const name = /filename="([^"]+)"/.exec(disposition ?? '')?.[1] ?? target[1];
+      const name = kind.endsWith('vtu') ? target[1] : /filename="([^"]+)"/.exec(disposition ?? '')?.[1] ?? target[1];
       const a = document.createElement('a');
       a.href = URL.createObjectURL(blob);
       a.download = name;
@@ -995,7 +1057,107 @@ class JobView {
 $('snapshot-slider').addEventListener('input', (e) => {
   const k = Number(e.target.value);
   $('follow-latest').checked = k === Number(e.target.max);
+  stopPlaying();
   state.view?.show(k);
+});
+
+// ---------- the 3D view ----------
+
+// One WebGL view for the page, made when a job first shows a body (a browser allows only
+// a few WebGL contexts, so views of successive jobs share it).
+let theView3d = null;
+function view3d() {
+  if (!theView3d) {
+    theView3d = new View3D($('view3d'));
+    window.peridynView3d = theView3d; // for the browser tests and the console
+    theView3d.setOptions(view3dOptions());
+  }
+  return theView3d;
+}
+
+const damageScale = () => Number($('damage-scale').value);
+
+function view3dOptions() {
+  const axis = $('v3d-section-axis').value;
+  $('v3d-section').disabled = !axis;
+  const threshold = Number($('v3d-threshold').value);
+  $('v3d-threshold-value').textContent = threshold > 0 ? threshold.toFixed(2) : '0 (all particles)';
+  return {
+    warp: $('v3d-warp').value === 'auto' ? 'auto' : Number($('v3d-warp').value),
+    colourBy: $('v3d-colour').value,
+    damageMax: damageScale(),
+    threshold,
+    section: axis ? { axis, at: Number($('v3d-section').value) / 1000 } : null,
+    markRegions: $('v3d-regions').checked,
+  };
+}
+
+function updateView3dLegend() {
+  if (!theView3d?.body) return;
+  const range = theView3d.colourRange();
+  const byU = theView3d.options.colourBy === 'displacement';
+  $('v3d-legend-min').textContent = byU ? '|u| = 0' : '0 intact';
+  $('v3d-legend-max').textContent = byU ? `${fmtMm(range.max)} (largest in this snapshot)` : range.max < 1 ? `≥ ${range.max} crack face` : '1 all bonds broken';
+  $('v3d-warp-used').textContent = theView3d.state ? `displacements drawn × ${fmtNum(theView3d.warpFactor(), 3)}` : '';
+  const sec = theView3d.options.section;
+  if (sec) {
+    // The plane keeps -x_axis + constant >= 0, i.e. x_axis <= constant.
+    $('v3d-section-at').textContent = `${sec.axis} ≤ ${fmtNum(theView3d.section.constant * 1e3, 3)} mm shown`;
+  } else $('v3d-section-at').textContent = '';
+  $('v3d-readout').textContent = `${fmtInt(theView3d.shown)} of ${fmtInt(theView3d.body.n)} particles shown` + (theView3d.body.n > 200_000 ? ' · while the view moves, a share of them sized to keep frames coming' : '');
+}
+
+function onView3dControl() {
+  if (theView3d) {
+    theView3d.setOptions(view3dOptions());
+    updateView3dLegend();
+  } else view3dOptions();
+}
+for (const id of ['v3d-colour', 'v3d-warp', 'v3d-section-axis', 'v3d-section', 'v3d-threshold', 'v3d-regions']) {
+  $(id).addEventListener('input', onView3dControl);
+}
+$('damage-scale').addEventListener('change', () => {
+  $('colour-bar-top').textContent = damageScale() < 1 ? `≥ ${damageScale()} crack face` : '1 all bonds broken';
+  onView3dControl();
+  if (state.view && state.view.shown >= 0) state.view.show(state.view.shown);
+});
+document.querySelector('.view3d-bar').addEventListener('click', (e) => {
+  const button = e.target.closest('[data-view3d]');
+  if (!button || !theView3d?.body) return;
+  const name = button.dataset.view3d;
+  if (name === 'reset') {
+    $('v3d-section-axis').value = '';
+    $('v3d-threshold').value = '0';
+    $('v3d-warp').value = '1';
+    onView3dControl();
+  }
+  theView3d.view(name === 'reset' ? 'front' : name);
+  for (const b of document.querySelectorAll('[data-view3d]')) b.setAttribute('aria-pressed', String(b.dataset.view3d === theView3d.viewName && name !== 'reset'));
+});
+
+// Play: one snapshot after another, each once drawn, from the first (or the one shown).
+let playTimer = null;
+function stopPlaying() {
+  clearTimeout(playTimer);
+  playTimer = null;
+  $('snapshot-play').textContent = '▶ play';
+}
+async function playFrom(k) {
+  const slider = $('snapshot-slider');
+  if (!playTimer || !state.view) return;
+  slider.value = String(k);
+  $('follow-latest').checked = false;
+  await state.view.show(k);
+  if (!playTimer) return;
+  if (k >= Number(slider.max)) return stopPlaying();
+  playTimer = setTimeout(() => playFrom(k + 1), 400);
+}
+$('snapshot-play').addEventListener('click', () => {
+  if (playTimer) return stopPlaying();
+  const slider = $('snapshot-slider');
+  $('snapshot-play').textContent = '❚❚ pause';
+  playTimer = -1; // playing, before the first timer is set
+  playFrom(Number(slider.value) >= Number(slider.max) ? 0 : Number(slider.value));
 });
 $('damage-mode').addEventListener('change', () => state.view && state.view.shown >= 0 && state.view.show(state.view.shown));
 $('follow-latest').addEventListener('change', (e) => e.target.checked && state.view?.updateSnapshots());
@@ -1014,5 +1176,6 @@ setInterval(() => {
 }, 1000);
 
 $('colour-bar').style.background = DAMAGE_GRADIENT_CSS;
+$('v3d-colour-bar').style.background = DAMAGE_GRADIENT_CSS;
 loadPresets();
 signIn();

@@ -1,10 +1,12 @@
 // The case editor: raw JSON text, or a form of every value in the document.
 // Server errors name a JSON Pointer; both views show them where they point.
 
-// Where each value of a JSON text starts and ends, by JSON Pointer.
+// Where each value of a JSON text starts and ends, by JSON Pointer; `ranges.keys` holds
+// where each member's "key" is (so an unknown key can be marked rather than its value).
 // Throws SyntaxError with the line and column of the first problem.
 export function jsonValueRanges(text) {
   const ranges = new Map();
+  ranges.keys = new Map();
   let i = 0;
   const fail = (what) => {
     const before = text.slice(0, i);
@@ -35,7 +37,9 @@ export function jsonValueRanges(text) {
         for (;;) {
           ws();
           if (text[i] !== '"') fail('expected a "key"');
+          const keyStart = i;
           const key = string();
+          ranges.keys.set(`${pointer}/${escape(key)}`, [keyStart, i]);
           ws();
           if (text[i] !== ':') fail('expected ":"');
           ++i;
@@ -88,7 +92,7 @@ export function lineOf(text, offset) {
 }
 
 // Units of the values a case holds, by key (SI, as proto/schemas/case.schema.json says).
-const UNITS = {
+export const UNITS = {
   E: 'Pa', nu: '–', sigma_max: 'Pa', G0: 'J/m²', density: 'kg/m³', s0: '–',
   spacing: 'm', horizon: 'm', horizon_factor: '× spacing', layer_spacing: 'm', thickness: 'm',
   radius: 'm', length: 'm', width: 'm', min: 'm', max: 'm', corner: 'm', edge_a: 'm', edge_b: 'm',
@@ -202,7 +206,8 @@ function addRows(parent, pointer, key, value, trail, onChange) {
     row.querySelectorAll('input').forEach((input) =>
       input.addEventListener('change', () => {
         const next = [...row.querySelectorAll('input')].map((el) => parseNumber(el.value));
-        onChange(pointer, next);
+        if (next.every((x) => typeof x === 'number') && markNotNumber(row, null)) onChange(pointer, next);
+        else markNotNumber(row, `${key}: each of x, y, z must be a number${unit ? ` (${unit})` : ''}; the document keeps ${JSON.stringify(value)}`);
       }),
     );
   } else if (CHOICES[pointer] && typeof value === 'string') {
@@ -220,13 +225,32 @@ function addRows(parent, pointer, key, value, trail, onChange) {
       ? `${label}<textarea id="${id}" rows="2">${escapeHtml(value)}</textarea>${unitHtml}`
       : `${label}<input id="${id}" value="${escapeHtml(value ?? '')}">${unitHtml}`;
     const input = row.querySelector('input, textarea');
-    input.addEventListener('change', () => onChange(pointer, typeof value === 'number' ? parseNumber(input.value) : input.value));
+    input.addEventListener('change', () => {
+      if (typeof value !== 'number') return onChange(pointer, input.value);
+      // A number field takes numbers only: "abc" is refused here, beside the field, and the
+      // document keeps its number rather than turning it into a string.
+      const next = parseNumber(input.value);
+      if (typeof next === 'number' && markNotNumber(row, null)) onChange(pointer, (value = next));
+      else markNotNumber(row, `${key} must be a number${unit && unit !== '–' ? ` in ${unit}` : ''}, not ${JSON.stringify(input.value)}; the document keeps ${value}`);
+    });
   }
   row.insertAdjacentHTML('beforeend', '<div class="field-error" hidden></div>');
   parent.append(row);
 }
 
-// A number when the text is one; otherwise the text itself, so the server names the field.
+// Shows (message) or clears (null) a form row's own "not a number" note; true when cleared.
+function markNotNumber(row, message) {
+  const box = row.querySelector(':scope > .field-error');
+  row.classList.toggle('has-error', Boolean(message));
+  row.classList.toggle('not-number', Boolean(message));
+  if (box) {
+    box.hidden = !message;
+    box.textContent = message ?? '';
+  }
+  return !message;
+}
+
+// A number when the text is one; otherwise the text itself.
 function parseNumber(text) {
   const t = text.trim();
   return t !== '' && Number.isFinite(Number(t)) ? Number(t) : t;

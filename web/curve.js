@@ -3,23 +3,43 @@ import uPlot from './node_modules/uplot/dist/uPlot.esm.js';
 
 const COLOURS = ['#c0392b', '#2167c7', '#1e8449', '#8e44ad', '#d68910', '#17202a'];
 
+// One plot per drive: observables whose displacement is the same region and component share
+// a plot, drawn against that displacement and labelled with it (a tearing test's z force
+// against the supports' z, its x force against their x).
 export class CurvePlot {
   constructor(container) {
     this.container = container;
-    this.plot = null;
+    this.groups = []; // [{key, label, members: [observable index], plot, flip, el}]
     this.observables = [];
     this.points = new Map(); // index -> CurvePoint (a restart overwrites from index 0)
-    this.flip = false;
     this.resizeObserver = new ResizeObserver(() => this.resize());
     this.resizeObserver.observe(container);
   }
 
-  reset(observables) {
+  // observables: names, in the curve's order; definitions: the case's outputs.observables
+  // (for each, its displacement's region and component), when known.
+  reset(observables, definitions = this.definitions ?? []) {
     this.observables = observables.length ? observables : ['force'];
+    this.definitions = definitions;
     this.points.clear();
-    this.plot?.destroy();
-    this.plot = null;
+    for (const g of this.groups) g.plot?.destroy();
     this.container.innerHTML = '';
+    const byKey = new Map();
+    this.groups = [];
+    this.observables.forEach((name, k) => {
+      const d = definitions[k]?.displacement;
+      const key = d ? `${d.region} u_${d.component}` : 'displacement';
+      let g = byKey.get(key);
+      if (!g) {
+        g = { key, label: d ? `${d.region} u${d.component}` : 'displacement', members: [], plot: null, flip: false, el: document.createElement('div') };
+        g.el.className = 'curve-group';
+        g.el.dataset.drive = key;
+        this.container.appendChild(g.el);
+        byKey.set(key, g);
+        this.groups.push(g);
+      }
+      g.members.push(k);
+    });
   }
 
   add(points) {
@@ -30,39 +50,50 @@ export class CurvePlot {
     return this.points.size;
   }
 
-  // Rows in index order; loads pushing in -u are drawn as -u, -F so the curve rises.
-  series() {
-    const rows = [...this.points.values()].sort((a, b) => a.index - b.index);
+  // The groups whose signs are flipped, as "right_support uz" names.
+  get flipped() {
+    return this.groups.filter((g) => g.flip).map((g) => g.label);
+  }
+
+  // One group's rows in index order; a load pushing in -u is drawn as -u, -F so it rises.
+  series(rows, g) {
+    const driver = g.members[0];
     const last = rows[rows.length - 1];
-    this.flip = last ? (last.displacement_m[0] ?? 0) < 0 : false;
-    const s = this.flip ? -1 : 1;
-    const x = rows.map((p) => s * (p.displacement_m[0] ?? NaN) * 1e3);
-    const ys = this.observables.map((_, k) => rows.map((p) => s * (p.force_N[k] ?? NaN)));
+    g.flip = last ? (last.displacement_m[driver] ?? 0) < 0 : false;
+    const s = g.flip ? -1 : 1;
+    const x = rows.map((p) => s * (p.displacement_m[driver] ?? NaN) * 1e3);
+    const ys = g.members.map((k) => rows.map((p) => s * (p.force_N[k] ?? NaN)));
     return [x, ...ys];
   }
 
   draw() {
-    const data = this.series();
+    const rows = [...this.points.values()].sort((a, b) => a.index - b.index);
     const width = Math.max(280, this.container.clientWidth);
-    if (!this.plot || this.plotFlip !== this.flip) {
-      this.plot?.destroy();
-      this.plotFlip = this.flip;
-      const sign = this.flip ? '−' : '';
+    const height = this.groups.length > 1 ? 220 : 300;
+    for (const g of this.groups) {
+      const data = this.series(rows, g);
+      if (g.plot && g.plotFlip === g.flip) {
+        g.plot.setData(data);
+        continue;
+      }
+      g.plot?.destroy();
+      g.plotFlip = g.flip;
+      const sign = g.flip ? '−' : '';
       const opts = {
         width,
-        height: 300,
+        height,
         scales: {
           x: { time: false, range: (u) => rangeOf(u.data[0]) },
           y: { range: (u) => rangeOf(u.data.slice(1).flat(), true) },
         },
         axes: [
-          { label: `${sign}displacement (mm)`, stroke: '#333', grid: { stroke: '#e5e5e5' }, values: tickLabels },
+          { label: `${sign}${g.label} (mm), the drive of ${g.members.map((k) => this.observables[k]).join(', ')}`, stroke: '#333', grid: { stroke: '#e5e5e5' }, values: tickLabels },
           { label: `${sign}force (N)`, stroke: '#333', grid: { stroke: '#e5e5e5' }, size: 70, values: tickLabels },
         ],
         series: [
-          { label: `${sign}u (mm)`, value: (u, v) => (v == null ? '–' : v.toPrecision(4)) },
-          ...this.observables.map((name, k) => ({
-            label: `${sign}${name} (N)`,
+          { label: `${sign}${g.label} (mm)`, value: (u, v) => (v == null ? '–' : v.toPrecision(4)) },
+          ...g.members.map((k) => ({
+            label: `${sign}${this.observables[k]} (N)`,
             stroke: COLOURS[k % COLOURS.length],
             width: 2,
             points: { show: false },
@@ -71,22 +102,32 @@ export class CurvePlot {
         ],
         legend: { live: true },
       };
-      this.container.innerHTML = '';
-      this.plot = new uPlot(opts, data, this.container);
-    } else {
-      this.plot.setData(data);
+      g.el.innerHTML = '';
+      g.plot = new uPlot(opts, data, g.el);
     }
   }
 
   resize() {
-    if (this.plot) this.plot.setSize({ width: Math.max(280, this.container.clientWidth), height: 300 });
+    const height = this.groups.length > 1 ? 220 : 300;
+    for (const g of this.groups) g.plot?.setSize({ width: Math.max(280, this.container.clientWidth), height });
   }
 }
 
-// As many decimals as the tick spacing needs (uPlot's default rounds small spans to 0).
-function tickLabels(u, values) {
+// The decimals that write a tick step exactly (0.25 -> 2, 0.1 -> 1, 5 -> 0), at most 12.
+export function stepDecimals(step) {
+  if (!(step > 0)) return 0;
+  for (let d = 0; d < 12; ++d) {
+    const scaled = step * 10 ** d;
+    if (Math.abs(scaled - Math.round(scaled)) < 1e-6 * Math.max(1, scaled)) return d;
+  }
+  return 12;
+}
+
+// As many decimals as the tick step needs to be written exactly: ticks every 0.25 read
+// 0.00, 0.25, 0.50, 0.75 (uPlot's default, and one decimal per decade, round them).
+export function tickLabels(u, values) {
   const step = values.length > 1 ? Math.abs(values[1] - values[0]) : 1;
-  const decimals = step > 0 ? Math.min(12, Math.max(0, -Math.floor(Math.log10(step) + 1e-9))) : 0;
+  const decimals = stepDecimals(step);
   const big = values.some((v) => Math.abs(v) >= 1e5) || (step > 0 && step < 1e-4);
   return values.map((v) => (big ? v.toExponential(2) : v.toFixed(decimals)));
 }

@@ -21,7 +21,7 @@ export function parseVtuPositions(buffer) {
 }
 
 // PDSNAP01 (proto/openapi.yaml): magic, u64 n, i64 step, f64 time_s, i32 stage, u32 0,
-// f32 damage[n], f32 displacement[3n].
+// f32 damage[n], f32 displacement[3n] (x y z per particle).
 export function parseSnapshot(buffer) {
   const magic = new TextDecoder('latin1').decode(new Uint8Array(buffer, 0, 8));
   if (magic !== 'PDSNAP01') throw new Error(`unknown snapshot format ${JSON.stringify(magic)}`);
@@ -33,6 +33,7 @@ export function parseSnapshot(buffer) {
     time_s: view.getFloat64(24, true),
     stage_index: view.getInt32(32, true),
     damage: new Float32Array(buffer, 40, n),
+    displacement: new Float32Array(buffer, 40 + 4 * n, 3 * n),
   };
 }
 
@@ -121,7 +122,9 @@ export function projectDamage(lattice, damage, mode) {
   return value;
 }
 
-export function drawDamage(canvas, lattice, cells) {
+// scaleMax: the damage drawn red (1, or 0.5 so that a crack face, which keeps about half of
+// its bonds, shows red rather than half-damaged).
+export function drawDamage(canvas, lattice, cells, scaleMax = 1) {
   const { nx, ny } = lattice;
   const cssWidth = canvas.parentElement.clientWidth || 600;
   const scale = Math.max(1, Math.min(cssWidth / nx, 420 / ny));
@@ -134,7 +137,7 @@ export function drawDamage(canvas, lattice, cells) {
   for (let c = 0; c < cells.length; ++c) {
     const d = cells[c];
     if (Number.isNaN(d)) continue; // outside the specimen: transparent
-    const [r, g, b] = damageColour(d);
+    const [r, g, b] = damageColour(d / scaleMax);
     image.data.set([r, g, b, 255], 4 * c);
   }
   const tile = new OffscreenCanvas(nx, ny);
@@ -174,4 +177,30 @@ export function drawCracks(canvas, lattice, caseDoc) {
   }
   ctx.restore();
   return segments.length;
+}
+
+// The driven regions (grips, supports) outlined over the picture: each cell holding one of
+// their particles gets a border where its neighbour holds none.
+export function drawRegionOutlines(canvas, lattice, regions) {
+  if (!regions.length) return;
+  const { nx, ny, n, cell } = lattice;
+  const inside = new Uint8Array(nx * ny);
+  for (const r of regions) for (let p = 0; p < n; ++p) if (r.mask[p]) inside[cell[p]] = 1;
+  const sx = canvas.width / nx, sy = canvas.height / ny;
+  const ctx = canvas.getContext('2d');
+  ctx.save();
+  ctx.strokeStyle = '#b000c8';
+  ctx.lineWidth = Math.max(2, sx / 4);
+  ctx.beginPath();
+  const at = (i, j) => i >= 0 && j >= 0 && i < nx && j < ny && inside[j * nx + i];
+  for (let j = 0; j < ny; ++j)
+    for (let i = 0; i < nx; ++i) {
+      if (!inside[j * nx + i]) continue;
+      if (!at(i - 1, j)) (ctx.moveTo(i * sx, j * sy), ctx.lineTo(i * sx, (j + 1) * sy));
+      if (!at(i + 1, j)) (ctx.moveTo((i + 1) * sx, j * sy), ctx.lineTo((i + 1) * sx, (j + 1) * sy));
+      if (!at(i, j - 1)) (ctx.moveTo(i * sx, j * sy), ctx.lineTo((i + 1) * sx, j * sy));
+      if (!at(i, j + 1)) (ctx.moveTo(i * sx, (j + 1) * sy), ctx.lineTo((i + 1) * sx, (j + 1) * sy));
+    }
+  ctx.stroke();
+  ctx.restore();
 }

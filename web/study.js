@@ -3,6 +3,7 @@
 // overlaid, the verdicts, and downloads of the tables and the report.
 import { api, auth, wholeCurve } from './api.js';
 import uPlot from './node_modules/uplot/dist/uPlot.esm.js';
+import { UNITS } from './case-editor.js';
 
 const COLOURS = ['#c0392b', '#2167c7', '#1e8449', '#8e44ad', '#d68910', '#17202a', '#16a085', '#7f8c8d'];
 const TERMINAL = new Set(['succeeded', 'failed', 'cancelled', 'skipped', 'deleted']);
@@ -170,7 +171,8 @@ export class StudyView {
   renderTables(items) {
     this.el('tables').innerHTML = items
       .map((t) => {
-        const head = t.columns.map((c) => `<th>${escapeHtml(c)}</th>`).join('');
+        // A swept parameter's column is its pointer (/material/E): give it the case's unit.
+        const head = t.columns.map((c) => `<th>${escapeHtml(c)}${c.startsWith('/') && UNITS[c.slice(c.lastIndexOf('/') + 1)] ? ` <span class="unit">(${UNITS[c.slice(c.lastIndexOf('/') + 1)]})</span>` : ''}</th>`).join('');
         const rows = t.rows.map((r) => `<tr>${r.map((v) => `<td>${escapeHtml(typeof v === 'number' ? Number(v.toPrecision(6)) : v ?? 'n/a')}</td>`).join('')}</tr>`).join('');
         const pending = t.pending.map((k) => `<tr class="pending"><td colspan="${t.columns.length}">${escapeHtml(k)}: pending</td></tr>`).join('');
         return `<div class="study-table" data-table="${escapeHtml(t.name)}" data-rows="${t.rows.length}" data-pending="${t.pending.length}">

@@ -5,6 +5,7 @@ import { StudyView } from './study.js';
 import { parseVtuPositions, parseSnapshot, latticeOf, projectDamage, drawDamage, drawCracks, drawRegionOutlines, DAMAGE_GRADIENT_CSS } from './damage.js';
 import { View3D } from './view3d.js';
 import { drivenRegions, driveSummary } from './regions.js';
+import { particleCount } from './estimate.js';
 import { jsonValueRanges, nearestExisting, lineOf, renderForm, setByPointer, showFormErrors } from './case-editor.js';
 
 const $ = (id) => document.getElementById(id);
@@ -83,6 +84,7 @@ async function signIn() {
   $('who').textContent = `signed in as ${state.me.name}${state.me.admin ? ' (admin)' : ''}`;
   $('sign-out').hidden = false;
   await startJobList();
+  scheduleCaseSize(); // the job list knows the earlier runs now
   startStudyList();
   routeFromHash();
 }
@@ -445,6 +447,37 @@ function onEditorInput() {
     }
   }
   paintBackdrop();
+  scheduleCaseSize();
+}
+
+// The case's size before it runs: its particles (the lattice the core will build), its
+// stages' step limits, and how long the same case took when it last ran on this server.
+let caseSizeTimer = null;
+function scheduleCaseSize() {
+  clearTimeout(caseSizeTimer);
+  caseSizeTimer = setTimeout(showCaseSize, 200);
+}
+async function showCaseSize() {
+  const out = $('case-size');
+  let doc;
+  try {
+    doc = JSON.parse($('case-text').value);
+  } catch {
+    out.textContent = '';
+    return;
+  }
+  const n = particleCount(doc);
+  const stages = (doc.stages ?? []).length;
+  const parts = [n == null ? 'particles: – (geometry incomplete)' : `${fmtInt(n)} particles`];
+  if (stages) parts.push(`${stages} stage${stages > 1 ? 's' : ''} (${(doc.stages ?? []).map((s) => escapeHtml(s.name)).join(', ')})`);
+  const last = [...state.jobs.values()].filter((j) => j.state === 'succeeded' && j.case_name === doc.name && j.particles === n).sort((a, b) => b.id - a.id)[0];
+  let run = 'not run on this server yet (the run time grows with particles × steps)';
+  if (last) {
+    const summary = last.summary ?? (await api('GET', `/api/v1/jobs/${last.id}`).catch(() => null))?.summary;
+    if (summary) run = `the last run here (job ${last.id}) took ${fmtInt(summary.steps)} steps in ${fmtDuration(summary.wall_s)}`;
+  }
+  out.innerHTML = `${parts.join(' · ')} · ${escapeHtml(run)}`;
+  out.dataset.particles = n == null ? '' : String(n);
 }
 
 // Error highlights behind the (transparent) textarea, at the values the errors point to.
@@ -659,6 +692,7 @@ class JobView {
     this.snapshots = new Map(); // index -> SnapshotInfo
     this.damage = new Map(); // index -> Float32Array
     this.displacement = new Map(); // index -> Float32Array (3 per particle)
+    this.loading = new Map(); // index -> Promise of its damage, while it is fetched
     this.regions = [];
     this.lattice = null;
     this.positionsFor = null; // attempt the positions belong to
@@ -678,6 +712,11 @@ class JobView {
     $('summary').innerHTML = '<p class="hint">Available when the run has finished.</p>';
     $('damage-empty').hidden = false;
     $('damage').hidden = true;
+    // Not the previous job's picture (nor its marks, which tests and scripts wait on).
+    delete $('damage').dataset.index;
+    delete $('view3d').dataset.index;
+    theView3d?.clear();
+    $('view3d-empty').hidden = false;
     $('snapshot-label').textContent = '';
     $('damage-axes').textContent = '';
     $('damage-readout').textContent = '';
@@ -944,9 +983,20 @@ class JobView {
     $('snapshot-label').textContent = `${k + 1} of ${list.length} · step ${fmtInt(s.step)} · t = ${fmtNum(s.time_s * 1e3)} ms${final}`;
   }
 
-  async ensureLattice(index) {
-    if (this.lattice) return this.lattice;
+  // The reference positions, fetched once however many snapshots ask for them meanwhile.
+  ensureLattice(index) {
+    if (this.lattice) return Promise.resolve(this.lattice);
+    if (!this.latticeLoading) {
+      this.latticeLoading = this.loadLattice(index).finally(() => {
+        this.latticeLoading = null;
+      });
+    }
+    return this.latticeLoading;
+  }
+
+  async loadLattice(index) {
     const buffer = await api('GET', `/api/v1/jobs/${this.id}/snapshots/${index}/vtu`, { as: 'buffer' });
+    if (this.closed) throw new Error('the view was closed');
     const { xyz } = parseVtuPositions(buffer);
     this.lattice = latticeOf(xyz, this.caseDoc?.discretization?.spacing);
     this.regions = drivenRegions(this.caseDoc, xyz);
@@ -968,6 +1018,27 @@ class JobView {
     return this.lattice;
   }
 
+  // A snapshot's damage (its displacement into this.displacement), fetched once as damage and
+  // displacement only (PDSNAP01), however many draws ask for it meanwhile.
+  snapshotData(index) {
+    if (this.damage.has(index)) return Promise.resolve(this.damage.get(index));
+    if (!this.loading.has(index)) {
+      const attempt = this.positionsFor;
+      const load = api('GET', `/api/v1/jobs/${this.id}/snapshots/${index}`, { as: 'buffer' })
+        .then((buffer) => {
+          const snap = parseSnapshot(buffer);
+          if (attempt === this.positionsFor) {
+            this.damage.set(index, snap.damage);
+            this.displacement.set(index, snap.displacement);
+          }
+          return snap.damage;
+        })
+        .finally(() => this.loading.delete(index));
+      this.loading.set(index, load);
+    }
+    return this.loading.get(index);
+  }
+
   async show(k) {
     const s = this.sortedSnapshots()[k];
     if (!s) return;
@@ -975,14 +1046,7 @@ class JobView {
     this.labelSnapshot(k);
     try {
       const lattice = await this.ensureLattice(s.index);
-      let damage = this.damage.get(s.index);
-      if (!damage) {
-        // Each snapshot is fetched once, as damage and displacement only (PDSNAP01).
-        const snap = parseSnapshot(await api('GET', `/api/v1/jobs/${this.id}/snapshots/${s.index}`, { as: 'buffer' }));
-        damage = snap.damage;
-        this.damage.set(s.index, damage);
-        this.displacement.set(s.index, snap.displacement);
-      }
+      const damage = await this.snapshotData(s.index);
       if (token !== this.drawToken || this.closed) return;
       if (damage.length !== lattice.n) throw new Error('the snapshot and the positions disagree on the particle count');
       this.cells = projectDamage(lattice, damage, $('damage-mode').value);
@@ -992,7 +1056,8 @@ class JobView {
       this.scale = drawDamage(canvas, lattice, this.cells, damageScale());
       const cracks = drawCracks(canvas, lattice, this.caseDoc);
       drawRegionOutlines(canvas, lattice, this.regions);
-      view3d().setState(damage, this.displacement.get(s.index));
+      const displacement = this.displacement.get(s.index);
+      if (displacement) view3d().setState(damage, displacement);
       $('view3d').dataset.index = String(s.index);
       updateView3dLegend();
       $('crack-key').hidden = cracks === 0;

@@ -49,6 +49,9 @@ export class View3D {
     this.renderer.setPixelRatio(1);
     this.renderer.setClearColor(0xffffff, 1);
     this.renderer.localClippingEnabled = true;
+    // The colour bytes are the colour map's sRGB values: pass them through unconverted, so
+    // the 3D view's colours are the face-on picture's and the legend's.
+    this.renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
     this.host.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();
     this.camera = new THREE.PerspectiveCamera(30, 1, 1e-4, 10);
@@ -103,10 +106,16 @@ export class View3D {
     this.colours = new THREE.BufferAttribute(new Uint8Array(3 * n), 3, true);
     this.geometry.setAttribute('position', this.positions);
     this.geometry.setAttribute('color', this.colours);
-    this.material.size = spacing_m * 1.15;
     this.state = null;
     this.rebuild();
     this.view('front');
+  }
+
+  // No body: an empty view until the next setBody.
+  clear() {
+    this.body = null;
+    this.state = null;
+    this.renderer.clear();
   }
 
   // One snapshot: damage[n] and displacement[3n] (Float32).
@@ -262,8 +271,11 @@ export class View3D {
     const k = this.moving ? this.k : 1;
     const drawn = k > 1 ? Math.ceil(this.shown / k) : this.shown;
     this.geometry.setDrawRange(0, drawn);
-    // Fewer points drawn larger, so the body stays closed while it turns.
-    this.material.size = this.body.h * 1.15 * Math.cbrt(k);
+    // A point as wide as the lattice spacing: three.js attenuates a point's size by
+    // (canvas height / 2) / depth, which leaves out the projection's 1 / tan(fov / 2).
+    // Fewer points are drawn larger, so the body stays closed while it turns.
+    const perspective = 1 / Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2));
+    this.material.size = this.body.h * 1.1 * perspective * Math.cbrt(k);
     this.renderer.render(this.scene, this.camera);
     ++this.frames;
     this.host.dataset.frames = String(this.frames);

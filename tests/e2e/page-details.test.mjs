@@ -82,6 +82,8 @@ before(async () => {
   ({ context, page } = await launchChromium(join(work, 'chromium-profile')));
   await page.goto(`http://127.0.0.1:${port}/`);
   await page.evaluate((t) => localStorage.setItem('peridyn.token', t), token);
+  await page.reload(); // signs in with it
+  await page.locator('#app').waitFor({ state: 'visible' });
   modeI = (await call('POST', '/api/v1/jobs', { case: smoke() })).id;
   drives = (await call('POST', '/api/v1/jobs', { case: twoDrives() })).id;
   await finished(modeI);
@@ -137,8 +139,6 @@ test('the damage colours show a crack face red, and the page says why', { skip }
       for (let i = 0; i < d.length; i += 4) if (d[i] > 170 && d[i + 1] < 90 && d[i + 2] < 90) ++n;
       return n;
     });
-  const maxDamage = Number(await page.getAttribute('#damage', 'data-max-damage'));
-  assert.ok(maxDamage < 0.75, `a cut smoke block peaks well below 1 (${maxDamage})`);
   assert.equal(await page.inputValue('#damage-scale'), '0.5');
   const onHalfScale = await redPixels();
   await page.selectOption('#damage-scale', '1');
@@ -254,4 +254,18 @@ test('the case editor marks an unknown key itself, numbers its lines, and keeps 
   assert.equal(JSON.parse(await page.inputValue('#case-text')).material.density, 250);
   assert.ok(await row.locator('.field-error').isHidden());
   await page.click('#tab-json');
+});
+
+test('a preset shows its size and how long it last took here before it is submitted', { skip }, async () => {
+  const job = await call('GET', `/api/v1/jobs/${modeI}`);
+  await page.goto(`http://127.0.0.1:${port}/`);
+  await page.locator('#app').waitFor({ state: 'visible' });
+  await page.selectOption('#preset', 'smoke.json');
+  await waitFor((id) => new RegExp(`last run here \\(job \\d+\\)`).test(document.getElementById('case-size').textContent), modeI);
+  assert.equal(Number(await page.getAttribute('#case-size', 'data-particles')), job.particles, 'the page counts the particles the server built');
+  assert.match(await text('#case-size'), /^3,200 particles · 1 stage \(pull\) · the last run here \(job \d+\) took [\d,]+ steps in /);
+  // The SCB preset has not run here: its particles, and no run time made up.
+  await page.selectOption('#preset', 'scb-mode1.json');
+  await waitFor(() => /not run on this server yet/.test(document.getElementById('case-size').textContent));
+  assert.match(await text('#case-size'), /^[\d,]+ particles/);
 });

@@ -89,7 +89,7 @@ async function setView(name) {
 }
 
 // The canvas's pixels, classified: for each, 'w' (background), 'r' (red: damage at the top of
-// the scale), 'b' (blue: intact) or 'o' (other colours), with a function to count a class in
+// the scale), 'm' (magenta: a grip or support), 'b' (blue: intact) or 'o' (other colours), with a function to count a class in
 // a rectangle of CSS pixels.
 async function pixels() {
   return page.evaluate(() => {
@@ -103,6 +103,7 @@ async function pixels() {
       const [r, g, b] = [data[4 * i], data[4 * i + 1], data[4 * i + 2]];
       if (r > 245 && g > 245 && b > 245) classes += 'w';
       else if (r > 170 && g < 90 && b < 90) classes += 'r';
+      else if (r > 140 && g < 60 && b > 150) classes += 'm';
       else if (b > 150 && r < 110 && g < 140) classes += 'b';
       else classes += 'o';
     }
@@ -146,6 +147,8 @@ before(async () => {
   ({ context, page } = await launchChromium(join(work, 'chromium-profile')));
   await page.goto(`http://127.0.0.1:${port}/`);
   await page.evaluate((t) => localStorage.setItem('peridyn.token', t), token);
+  await page.reload(); // signs in with it
+  await page.locator('#app').waitFor({ state: 'visible' });
   modeI = await submit(smoke());
   tearZ = await submit(smallTearZ());
   await finished(modeI);
@@ -172,6 +175,10 @@ test('from the front, the mode-I crack shows in the damage colour and the intact
   assert.ok(redOnCrack > 20, `damage-coloured pixels on the crack (${redOnCrack})`);
   assert.equal(redAway, 0, 'no damage colour in the intact part');
   assert.ok(blueAway > 0.5 * (intact.x1 - intact.x0) * (intact.y1 - intact.y0), `the intact part drawn blue (${blueAway} px)`);
+  // The grips (|x| > 17.5 mm) are marked; the middle of the block is not.
+  const grip = await screenBox([[-0.0198, 0.002, 0.004], [-0.018, 0.018, 0.004]]);
+  assert.ok(count(px, 'm', grip.x0, grip.y0, grip.x1, grip.y1) > 0.5 * (grip.x1 - grip.x0) * (grip.y1 - grip.y0), 'the left grip marked');
+  assert.equal(count(px, 'm', intact.x0, intact.y0, intact.x1, intact.y1), 0, 'no mark away from the grips');
   await docsShot('view3d-mode1-front');
   await setView('iso');
   await docsShot('view3d-mode1-iso');
@@ -255,6 +262,7 @@ test('a running job adds its snapshots to the open view, each fetched once', { s
   page.on('request', (r) => requests.push(new URL(r.url()).pathname));
   const id = await submit(slow);
   await page.goto(`http://127.0.0.1:${port}/#job=${id}`);
+  await page.check('#follow-latest'); // the time slider test left it off
   await waitFor(() => Number(document.getElementById('view3d').dataset.frames) > 0 && document.getElementById('view3d').dataset.index !== undefined);
   const first = Number(await page.getAttribute('#damage', 'data-snapshots'));
   await waitFor((n) => Number(document.getElementById('damage').dataset.snapshots) >= n + 2, first);

@@ -5,8 +5,8 @@
 //
 // Large bodies: the particles are stored in a shuffled order (fixed seed), so the first n/k
 // of them are an even sample of one particle in k, for any k. While the camera moves only
-// such a share is drawn, sized so that frames keep coming about every FRAME_TARGET_MS (the
-// share grows while frames are quicker, shrinks while slower); at rest, every particle.
+// such a share is drawn, sized from the last moving frame's measured cost so that a frame
+// takes about FRAME_TARGET_MS; at rest, every particle.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { damageColour } from './damage.js';
@@ -65,6 +65,7 @@ export class View3D {
     this.points.frustumCulled = false;
     this.scene.add(this.points);
     this.frames = 0;
+    this.probe = new Uint8Array(4);
     this.moving = false;
     this.pending = false;
     this.body = null;
@@ -72,7 +73,6 @@ export class View3D {
     this.options = { warp: 1, colourBy: 'damage', damageMax: 0.5, threshold: 0, section: null, markRegions: true };
     this.controls.addEventListener('start', () => {
       this.moving = true;
-      this.lastMovingFrame = 0;
     });
     this.controls.addEventListener('end', () => {
       this.moving = false;
@@ -267,7 +267,6 @@ export class View3D {
 
   render() {
     if (!this.body) return;
-    if (this.moving) this.adaptBudget();
     const k = this.moving ? this.k : 1;
     const drawn = k > 1 ? Math.ceil(this.shown / k) : this.shown;
     this.geometry.setDrawRange(0, drawn);
@@ -276,23 +275,26 @@ export class View3D {
     // Fewer points are drawn larger, so the body stays closed while it turns.
     const perspective = 1 / Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2));
     this.material.size = this.body.h * 1.1 * perspective * Math.cbrt(k);
+    const start = performance.now();
     this.renderer.render(this.scene, this.camera);
+    if (this.moving) {
+      // While moving, each frame is timed to its end (a one-pixel read waits for it), and
+      // the next one sized to fit FRAME_TARGET_MS.
+      const gl = this.renderer.getContext();
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, this.probe);
+      this.adaptBudget(performance.now() - start, drawn);
+    }
     ++this.frames;
     this.host.dataset.frames = String(this.frames);
     this.host.dataset.drawn = String(drawn);
   }
 
-  // From the time between frames while the camera moves (a drag asks for a frame with every
-  // pointer event, so back-to-back frames come as fast as they can be drawn): halve the share
-  // when they come slower than FRAME_TARGET_MS, grow it when in less than half of it. A
-  // longer gap is the pointer at rest, not the drawing, and is not counted.
-  adaptBudget() {
-    const now = performance.now();
-    const dt = this.lastMovingFrame ? now - this.lastMovingFrame : 0;
-    this.lastMovingFrame = now;
-    if (!dt || dt > 10 * FRAME_TARGET_MS) return;
-    if (dt > FRAME_TARGET_MS) this.movingBudget = Math.max(MOVING_MIN, Math.floor(this.movingBudget / 2));
-    else if (dt < FRAME_TARGET_MS / 2) this.movingBudget = Math.min(this.body.n, Math.ceil(this.movingBudget * 1.5));
+  // The share drawn while moving, from the last moving frame's cost: scaled to the target
+  // when slower, grown by half when it took less than half of it.
+  adaptBudget(ms, drawn) {
+    if (!(ms > 0) || !drawn) return;
+    if (ms > FRAME_TARGET_MS) this.movingBudget = Math.max(MOVING_MIN, Math.floor((drawn * FRAME_TARGET_MS) / ms));
+    else if (ms < FRAME_TARGET_MS / 2) this.movingBudget = Math.min(this.body.n, Math.ceil(this.movingBudget * 1.5));
   }
 
   // Where a point of the scene lands on the canvas, in CSS pixels from its top left.

@@ -1,8 +1,9 @@
 // What the browser tests share: where things are (ctest sets the environment;
 // the defaults suit a checkout built in ./build), the prerequisites, a peridynd
 // child process on a free or given port, and a headless Chromium.
-import { spawn } from 'node:child_process';
-import { existsSync } from 'node:fs';
+import { execFileSync, spawn } from 'node:child_process';
+import { existsSync, mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
 import { createRequire } from 'node:module';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -88,4 +89,48 @@ export async function launchChromium(profileDir) {
   const page = context.pages()[0] ?? (await context.newPage());
   page.on('pageerror', (e) => console.error('page error:', e.message));
   return { context, page };
+}
+
+// A signed-in page on a fresh peridynd of its own: a store in a new temporary folder, a token
+// for alice, one worker, Chromium with the token in its storage. `call` is the REST API as
+// alice (JSON in, JSON out; a refusal fails with the server's answer) and `finished(id)`
+// resolves with the job once it has succeeded (a failure fails).
+export async function signedInSession(prefix) {
+  const work = mkdtempSync(join(tmpdir(), prefix));
+  const dbPath = join(work, 'peridyn.db');
+  const token = execFileSync(PERIDYND, ['token', 'add', 'alice', '--db', dbPath], { encoding: 'utf8' }).trim().split('\n').pop().trim();
+  const server = new Peridynd(dbPath, ['--workers', '1', '--threads', '1', '--progress-interval', '0.1', '--heartbeat', '2']);
+  const port = await server.start('127.0.0.1:0');
+  const { context, page } = await launchChromium(join(work, 'chromium-profile'));
+  await page.goto(`http://127.0.0.1:${port}/`);
+  await page.evaluate((t) => localStorage.setItem('peridyn.token', t), token);
+  await page.reload(); // signs in with it
+  await page.locator('#app').waitFor({ state: 'visible' });
+  const call = async (method, path, body) => {
+    const r = await fetch(`http://127.0.0.1:${port}${path}`, {
+      method,
+      headers: { Authorization: `Bearer ${token}`, 'Content-Type': 'application/json', 'Idempotency-Key': String(Math.random()) },
+      body: body === undefined ? undefined : JSON.stringify(body),
+    });
+    const text = await r.text();
+    if (!r.ok) throw new Error(`${method} ${path}: ${r.status} ${text}`);
+    return JSON.parse(text);
+  };
+  const finished = async (id) => {
+    for (;;) {
+      const job = await call('GET', `/api/v1/jobs/${id}`);
+      if (['succeeded', 'failed', 'cancelled'].includes(job.state)) {
+        if (job.state !== 'succeeded') throw new Error(`job ${id} ${job.state}: ${job.error}`);
+        return job;
+      }
+      // Polls the state the job's event stream also reports; the state is all this needs.
+      await new Promise((done) => setTimeout(done, 200));
+    }
+  };
+  const close = async () => {
+    await context.close();
+    await server.stop();
+    rmSync(work, { recursive: true, force: true });
+  };
+  return { port, token, page, call, finished, close };
 }

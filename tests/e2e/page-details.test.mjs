@@ -10,40 +10,18 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
-import { mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync, readFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { ARTIFACTS, PERIDYND, PROTO, WEB, Peridynd, launchChromium, skipUnlessReady } from './harness.mjs';
+import { ARTIFACTS, PROTO, WEB, signedInSession, skipUnlessReady } from './harness.mjs';
 
 const skip = skipUnlessReady('e2e page details test');
 const TIMEOUT_MS = 60_000;
-let work, port, peridynd, context, page, token;
+let port, token, page, call, finished, close;
 const waitFor = (fn, arg, timeout = TIMEOUT_MS) => page.waitForFunction(fn, arg, { timeout, polling: 100 });
 const smoke = () => JSON.parse(readFileSync(join(PROTO, 'cases', 'smoke.json'), 'utf8'));
 const text = (selector) => page.locator(selector).innerText();
 
-async function call(method, path, body) {
-  const r = await fetch(`http://127.0.0.1:${port}${path}`, {
-    method,
-    headers: { Authorization: `Bearer ${token}`, 'Content-Type': 'application/json', 'Idempotency-Key': String(Math.random()) },
-    body: body === undefined ? undefined : JSON.stringify(body),
-  });
-  const answer = await r.text();
-  assert.ok(r.ok, `${method} ${path}: ${r.status} ${answer}`);
-  return JSON.parse(answer);
-}
 
-// Resolves once job `id` has ended (succeeded, else the assertion fails).
-async function finished(id) {
-  for (;;) {
-    const job = await call('GET', `/api/v1/jobs/${id}`);
-    if (['succeeded', 'failed', 'cancelled'].includes(job.state)) {
-      assert.equal(job.state, 'succeeded', `job ${id}: ${job.error}`);
-      return job;
-    }
-    await new Promise((done) => setTimeout(done, 200));
-  }
-}
 
 async function openJob(id) {
   await page.goto(`http://127.0.0.1:${port}/#job=${id}`);
@@ -73,28 +51,14 @@ before(async () => {
   if (skip) return;
   execFileSync(process.execPath, [join(WEB, 'tools', 'sync-proto.mjs')], { stdio: 'inherit' });
   mkdirSync(ARTIFACTS, { recursive: true });
-  work = mkdtempSync(join(tmpdir(), 'peridyn-e2e-details-'));
-  const dbPath = join(work, 'peridyn.db');
-  const out = execFileSync(PERIDYND, ['token', 'add', 'alice', '--db', dbPath], { encoding: 'utf8' });
-  token = out.trim().split('\n').pop().trim();
-  peridynd = new Peridynd(dbPath, ['--workers', '1', '--threads', '1', '--progress-interval', '0.1', '--heartbeat', '2']);
-  port = await peridynd.start('127.0.0.1:0');
-  ({ context, page } = await launchChromium(join(work, 'chromium-profile')));
-  await page.goto(`http://127.0.0.1:${port}/`);
-  await page.evaluate((t) => localStorage.setItem('peridyn.token', t), token);
-  await page.reload(); // signs in with it
-  await page.locator('#app').waitFor({ state: 'visible' });
+  ({ port, token, page, call, finished, close } = await signedInSession('peridyn-e2e-details-'));
   modeI = (await call('POST', '/api/v1/jobs', { case: smoke() })).id;
   drives = (await call('POST', '/api/v1/jobs', { case: twoDrives() })).id;
   await finished(modeI);
   await finished(drives);
 });
 
-after(async () => {
-  await context?.close();
-  await peridynd?.stop();
-  if (work) rmSync(work, { recursive: true, force: true });
-});
+after(() => close?.());
 
 test('the page loads without a missing file (the favicon included)', { skip }, async () => {
   const missing = [];

@@ -9,15 +9,13 @@
 // PERIDYN_ARTIFACTS, CHROMIUM). PERIDYN_DOCS_IMAGES: also write the view's screenshots there.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { execFileSync } from 'node:child_process';
-import { mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync, readFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { ARTIFACTS, PERIDYND, PROTO, Peridynd, launchChromium, skipUnlessReady } from './harness.mjs';
+import { ARTIFACTS, PROTO, signedInSession, skipUnlessReady } from './harness.mjs';
 
 const skip = skipUnlessReady('e2e 3D view test');
 const TIMEOUT_MS = 60_000;
-let work, port, peridynd, context, page, token;
+let port, token, page, call, finished, close;
 
 const waitFor = (fn, arg, timeout = TIMEOUT_MS) => page.waitForFunction(fn, arg, { timeout, polling: 100 });
 const smoke = () => JSON.parse(readFileSync(join(PROTO, 'cases', 'smoke.json'), 'utf8'));
@@ -38,32 +36,11 @@ function smallTearZ() {
   return c;
 }
 
-async function call(method, path, body) {
-  const r = await fetch(`http://127.0.0.1:${port}${path}`, {
-    method,
-    headers: { Authorization: `Bearer ${token}`, 'Content-Type': 'application/json', 'Idempotency-Key': String(Math.random()) },
-    body: body === undefined ? undefined : JSON.stringify(body),
-  });
-  const text = await r.text();
-  assert.ok(r.ok, `${method} ${path}: ${r.status} ${text}`);
-  return JSON.parse(text);
-}
 
 async function submit(doc) {
   return (await call('POST', '/api/v1/jobs', { case: doc })).id;
 }
 
-async function finished(id) {
-  for (;;) {
-    const job = await call('GET', `/api/v1/jobs/${id}`);
-    if (['succeeded', 'failed', 'cancelled'].includes(job.state)) {
-      assert.equal(job.state, 'succeeded', `job ${id}: ${job.error}`);
-      return job;
-    }
-    // The job's own event stream would do as well; the state is all this needs.
-    await new Promise((done) => setTimeout(done, 200));
-  }
-}
 
 // Opens a job and waits until the 3D view has drawn its latest snapshot.
 async function openJob(id) {
@@ -138,28 +115,14 @@ let modeI, tearZ;
 before(async () => {
   if (skip) return;
   mkdirSync(ARTIFACTS, { recursive: true });
-  work = mkdtempSync(join(tmpdir(), 'peridyn-e2e-3d-'));
-  const dbPath = join(work, 'peridyn.db');
-  const out = execFileSync(PERIDYND, ['token', 'add', 'alice', '--db', dbPath], { encoding: 'utf8' });
-  token = out.trim().split('\n').pop().trim();
-  peridynd = new Peridynd(dbPath, ['--workers', '1', '--threads', '1', '--progress-interval', '0.1', '--heartbeat', '2']);
-  port = await peridynd.start('127.0.0.1:0');
-  ({ context, page } = await launchChromium(join(work, 'chromium-profile')));
-  await page.goto(`http://127.0.0.1:${port}/`);
-  await page.evaluate((t) => localStorage.setItem('peridyn.token', t), token);
-  await page.reload(); // signs in with it
-  await page.locator('#app').waitFor({ state: 'visible' });
+  ({ port, token, page, call, finished, close } = await signedInSession('peridyn-e2e-3d-'));
   modeI = await submit(smoke());
   tearZ = await submit(smallTearZ());
   await finished(modeI);
   await finished(tearZ);
 });
 
-after(async () => {
-  await context?.close();
-  await peridynd?.stop();
-  if (work) rmSync(work, { recursive: true, force: true });
-});
+after(() => close?.());
 
 test('from the front, the mode-I crack shows in the damage colour and the intact body does not', { skip }, async () => {
   await openJob(modeI);

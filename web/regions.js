@@ -81,6 +81,3 @@ export function driveSummary(caseDoc, name) {
   }
   return parts.join(', ');
 }
-
-// One colour per region, apart from the damage and displacement colour maps.
-export const REGION_COLOURS = ['#b000c8', '#00a08a', '#ff7a00', '#5a3ec8', '#00897b', '#c2185b'];

@@ -33,6 +33,11 @@ std::optional<std::pair<JobRecord, std::shared_ptr<RunningJob>>> JobQueue::next(
                 }
                 auto running = std::make_shared<RunningJob>(job->id);
                 running_[job->id] = running;
+                lock.unlock();
+                // A cancel between the claim (the job is running in the store and its state
+                // event is out) and the line above found no running job to flag; the store has it.
+                if (auto now = store_.get_job(job->id); now && now->cancel_requested)
+                    running->cancel = true;
                 return std::make_pair(std::move(*job), running);
             }
         }

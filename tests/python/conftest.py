@@ -8,7 +8,6 @@ the copy pip installed instead.
 
 from __future__ import annotations
 
-import copy
 import json
 import os
 import selectors
@@ -62,17 +61,22 @@ def set_pointer(document: dict, pointer: str, value: object) -> None:
         node[parts[-1]] = value
 
 
+def coarse_smoke(name: str = "smoke") -> dict:
+    """The smoke case at twice its spacing: 400 particles, still split by the pull, a run of
+    about a second; for the tests that need many runs or only a short one."""
+    return smoke_case(**{"/name": name, "/discretization/spacing": 0.002})
+
+
 def endless_case(name: str) -> dict:
-    """The smoke case pulled a hundred times further, with few events: it runs for minutes, so
-    a test can act on it while it runs; the tests cancel it or stop the server under it."""
-    document = smoke_case()
-    document["name"] = name
+    """The coarse smoke case pulled a thousand times further (0.6 m), with few events: it runs
+    for minutes, so a test can act on it while it runs; the tests cancel it before it ends."""
+    document = coarse_smoke(name)
     stage = document["stages"][0]
-    stage["end"]["value"] = 0.06
+    stage["end"]["value"] = 0.6
     stage["max_steps"] = 100_000_000
     document["outputs"]["curve_every"] = 200
     document["outputs"]["snapshot_every"] = 100_000
-    return copy.deepcopy(document)
+    return document
 
 
 class Peridynd:

@@ -10,7 +10,7 @@ import math
 import xml.etree.ElementTree as ElementTree
 
 import pytest
-from conftest import RUN_TIMEOUT_S, endless_case, smoke_case
+from conftest import RUN_TIMEOUT_S, coarse_smoke, endless_case, smoke_case
 
 from peridyn_client import Client, ProblemError, WaitTimeout, cases
 
@@ -211,13 +211,14 @@ def test_another_users_job_is_refused(lab, alice):
     assert job.wait(progress=False, timeout=RUN_TIMEOUT_S).state == "cancelled"
 
 
-def test_rerun_computes_the_same_curve(smoke_job, alice):
-    again = smoke_job.rerun()
-    assert again.id != smoke_job.id and again["rerun_of"] == smoke_job.id
+def test_rerun_computes_the_same_curve(alice):
+    first = alice.submit(coarse_smoke("rerun")).wait(progress=False, timeout=RUN_TIMEOUT_S)
+    again = first.rerun()
+    assert again.id != first.id and again["rerun_of"] == first.id
     again.wait(progress=False, timeout=RUN_TIMEOUT_S)
-    assert again.state == "succeeded"
+    assert (first.state, again.state) == ("succeeded", "succeeded")
     # Same case, same solver threads: the run is deterministic.
-    assert dict(again.curve(format="lists")) == dict(smoke_job.curve(format="lists"))
+    assert dict(again.curve(format="lists")) == dict(first.curve(format="lists"))
 
 
 def test_job_list_pages(alice, smoke_job):

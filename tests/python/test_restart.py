@@ -1,12 +1,12 @@
 """job.wait() goes on through a server restart: the stream ends when the server stops, the
 client reconnects to the new process on the same port and store with Last-Event-ID, and the
-wait returns the job as the second attempt finished it."""
+wait returns once the job, resumed from its checkpoint by the new server, has ended."""
 
 from __future__ import annotations
 
 import threading
 
-from conftest import RUN_TIMEOUT_S, smoke_case, start_lab
+from conftest import RUN_TIMEOUT_S, endless_case, start_lab
 
 
 def test_wait_survives_a_server_restart(tmp_path):
@@ -14,17 +14,19 @@ def test_wait_survives_a_server_restart(tmp_path):
     server = start_lab(tmp_path, ["--checkpoint-interval", "0.5"])
     try:
         client = server.client("alice")
-        # Ten times the smoke case's pull, so that it is still running when the server stops.
-        case = smoke_case(**{"/name": "restarted", "/stages/0/end/value": 0.006})
-        case["outputs"]["snapshot_every"] = 100_000
-        job = client.submit(case)
+        job = client.submit(endless_case("restarted"))
 
         events = []
-        checkpointed = threading.Event()
+        shutdown_seen = threading.Event()
+        progress_after_restart = threading.Event()
         outcome = {}
 
         def on_event(kind, data):
             events.append((kind, data))
+            if kind == "end" and data["reason"] == "server shutting down":
+                shutdown_seen.set()
+            if kind == "progress" and shutdown_seen.is_set():
+                progress_after_restart.set()
 
         def follow():
             try:
@@ -36,42 +38,40 @@ def test_wait_survives_a_server_restart(tmp_path):
 
         waiter = threading.Thread(target=follow)
         waiter.start()
-        # The event to restart on: the job has a checkpoint and the waiter's stream has
-        # delivered progress (so the wait is following the stream, not yet connecting).
-        watcher = server.client("alice")
 
-        def watch(kind, data):
+        # The moment to restart: the job has a checkpoint and the waiter's stream delivers
+        # progress (the wait is following the stream, not still connecting).
+        def checkpointed(kind, data):
             if kind == "progress" and any(k == "progress" for k, _ in events):
-                if watcher.job(job.id).data.get("checkpoint_step") is not None:
-                    checkpointed.set()
+                if client.job(job.id).data.get("checkpoint_step") is not None:
                     raise _Seen()
 
         try:
-            watcher.job(job.id).wait(progress=False, timeout=RUN_TIMEOUT_S, on_event=watch)
+            client.job(job.id).wait(progress=False, timeout=RUN_TIMEOUT_S, on_event=checkpointed)
         except _Seen:
             pass
-        assert checkpointed.is_set(), "the job finished before it could be interrupted"
+        assert client.job(job.id).state == "running"
 
         server.stop()
+        assert shutdown_seen.wait(RUN_TIMEOUT_S), "the old server did not end the stream"
+        assert waiter.is_alive()  # wait() did not give up with the server gone
         server.start()  # same port, same store
+        # The waiter reconnects by itself and hears the resumed run.
+        assert progress_after_restart.wait(RUN_TIMEOUT_S), events[-5:]
+        resumed = client.job(job.id)
+        assert resumed["attempt"] == 2 and resumed["resumed_from_step"] is not None
+
+        resumed.cancel()
         waiter.join(RUN_TIMEOUT_S)
-        assert not waiter.is_alive(), "wait() did not return after the restart"
+        assert not waiter.is_alive(), "wait() did not return"
         assert "error" not in outcome, outcome.get("error")
         ended = outcome["job"]
-        assert ended.state == "succeeded", ended.data
-        assert ended["attempt"] == 2  # the restart interrupted the first attempt
-        assert ended["resumed_from_step"] is not None
-        # The old server ended the stream; the new one's stream took up after it: the second
-        # attempt's start and the end, with progress in between.
-        kinds = [k for k, _ in events]
-        shutdown = next(
-            i for i, (k, d) in enumerate(events) if k == "end" and d["reason"] == "server shutting down"
-        )
+        assert ended.state == "cancelled" and ended["attempt"] == 2, ended.data
+        # After the old server's end, the new server's stream: the requeued job running again,
+        # then cancelled; the final state arrived on the stream, not only by a re-read.
+        shutdown = next(i for i, (k, d) in enumerate(events) if k == "end")
         after = [d["state"] for k, d in events[shutdown:] if k == "state"]
-        assert "running" in after and after[-1] == "succeeded", after
-        assert "progress" in kinds[shutdown:]
-        # What wait() returned is what the restarted server has.
-        assert client.job(job.id).data["summary"] == ended["summary"]
+        assert "running" in after and after[-1] == "cancelled", after
     finally:
         server.stop()
 

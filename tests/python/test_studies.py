@@ -1,4 +1,4 @@
-"""Studies through the client: a 2x2 sweep of the smoke case read back as a table equal to the
+"""Studies through the client: a 2x2 sweep of the (coarse) smoke case read back as a table equal to the
 server's CSV, a sweep refused with the member and path named, the reproduction's shape."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import io
 import math
 
 import pytest
-from conftest import RUN_TIMEOUT_S, smoke_case
+from conftest import RUN_TIMEOUT_S, coarse_smoke, smoke_case
 
 from peridyn_client import ProblemError
 
@@ -19,7 +19,7 @@ SIGMA_VALUES = [4.5e6, 5.36e6]
 @pytest.fixture(scope="module")
 def sweep(alice):
     study = alice.sweep(
-        "smoke",
+        coarse_smoke(),
         {"/material/E": E_VALUES, "/material/critical_stretch/sigma_max": SIGMA_VALUES},
     )
     return study.wait(progress=False, timeout=RUN_TIMEOUT_S)
@@ -88,7 +88,8 @@ def test_a_bad_sweep_names_the_member_and_path(alice):
     assert bad.value.status == 422
     assert (1, "/material/E") in [(e.member, e.path) for e in bad.value.errors]
     assert all(e.member == 1 for e in bad.value.errors)  # member 0 is a valid case
-    assert "member 1: /material/E" in str(bad.value)
+    shown = str(bad.value).splitlines()[1]
+    assert "/material/E" in shown and shown.count("member 1") == 1
     with pytest.raises(ProblemError) as missing:
         alice.sweep(smoke_case(), {"/material/no_such_field": [1.0]})
     assert missing.value.status == 422 and "/material/no_such_field" in missing.value.paths

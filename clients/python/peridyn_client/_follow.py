@@ -99,10 +99,10 @@ def follow(
                         finished = True
                         break
                 if deadline.expired():
-                    raise timed_out()
+                    break
                 sock.settimeout(deadline.bound(idle_timeout_s))
         except (OSError, http.client.HTTPException):
-            pass  # dropped or silent: connect again
+            pass  # dropped, or silent past the idle time-out: connect again
         finally:
             response.close()
             sock.close()

@@ -135,7 +135,8 @@ class Peridynd:
         while time.monotonic() < deadline:
             if selector.select(timeout=deadline - time.monotonic()):
                 return self.process.stdout.readline().decode().strip()
-        raise AssertionError(f"peridynd did not start in {START_TIMEOUT_S} s: {self.log.read_text()}")
+        log = self.log.read_text()
+        raise AssertionError(f"peridynd did not start in {START_TIMEOUT_S} s: {log}")
 
     def stop(self) -> None:
         """SIGTERM by pid and wait for the exit (the server stops its solvers, puts their jobs

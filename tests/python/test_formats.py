@@ -38,11 +38,12 @@ def test_problem_document_and_plain_error_bodies():
         b'"detail":"the case is invalid: 1 error(s)",'
         b'"errors":[{"path":"/material/E","message":"must be > 0","member":2}]}'
     )
-    e = ProblemError.from_response(422, "", "application/problem+json", body, "POST", "/api/v1/jobs")
-    assert (e.status, e.detail, e.paths) == (422, "the case is invalid: 1 error(s)", ["/material/E"])
+    e = ProblemError.from_response(422, "", "application/problem+json", body, "POST", "/jobs")
+    assert (e.status, e.detail) == (422, "the case is invalid: 1 error(s)")
+    assert e.paths == ["/material/E"]
     assert e.errors[0].member == 2
     assert "member 2: /material/E: must be > 0" in str(e)
-    plain = ProblemError.from_response(502, "Bad Gateway", "text/html", b"<h1>down</h1>", "GET", "/x")
+    plain = ProblemError.from_response(502, "Bad Gateway", "text/html", b"<h1>down</h1>", "GET", "")
     assert (plain.status, plain.detail, plain.errors) == (502, "<h1>down</h1>", [])
 
 
@@ -74,9 +75,8 @@ def test_damaged_snapshot_blobs_raise_with_their_source():
 
 
 def test_units_from_column_names():
-    assert [unit_of(c) for c in ("pull_force_N", "time_s", "delta_y_mm", "broken_bonds", "step")] == [
-        "N", "s", "mm", "", ""
-    ]  # fmt: skip
+    names = ("pull_force_N", "time_s", "delta_y_mm", "broken_bonds", "step")
+    assert [unit_of(c) for c in names] == ["N", "s", "mm", "", ""]
     assert unit_of("rate_m_per_s") == "m/s" and unit_of("mts_kink_angle_deg") == "deg"
 
 

@@ -235,7 +235,8 @@ def test_table_formats_follow_the_installed_libraries(smoke_job):
     assert isinstance(arrays["pull_force_N"], numpy.ndarray)
     assert arrays["step"].dtype == numpy.int64
     final = smoke_job.final_state(format="numpy")
-    assert final.positions.shape == (final.particles, 3) and final.damage.shape == (final.particles,)
+    assert final.positions.shape == (final.particles, 3)
+    assert final.damage.shape == (final.particles,)
     lists = smoke_job.final_state(format="lists")
     assert numpy.array_equal(final.damage, numpy.asarray(lists.damage, dtype=numpy.float32))
     assert math.isclose(float(final.deformed[0][0]), lists.deformed[0][0])

@@ -1,5 +1,6 @@
-"""Studies through the client: a 2x2 sweep of the (coarse) smoke case read back as a table equal to the
-server's CSV, a sweep refused with the member and path named, the reproduction's shape."""
+"""Studies through the client: a 2x2 sweep of the (coarse) smoke case read back as a table
+equal to the server's CSV, a sweep refused with the member and path named, the reproduction's
+shape."""
 
 from __future__ import annotations
 

@@ -119,7 +119,9 @@ class Transport:
             conn.connect()
             sock = conn.sock
             conn.request(
-                "GET", self.target(path), headers=self.headers({"Accept": "text/event-stream", **headers})
+                "GET",
+                self.target(path),
+                headers=self.headers({"Accept": "text/event-stream", **headers}),
             )
             raw = conn.getresponse()
         except (OSError, http.client.HTTPException) as e:

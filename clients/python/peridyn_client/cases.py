@@ -56,7 +56,8 @@ def read_file(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]:
     except json.JSONDecodeError as e:
         raise ValueError(f"{p}: not JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     if not isinstance(document, dict):
-        raise ValueError(f"{p}: a case is a JSON object, this file holds a {type(document).__name__}")
+        kind = type(document).__name__
+        raise ValueError(f"{p}: a case is a JSON object, this file holds a {kind}")
     return document
 
 

@@ -17,6 +17,7 @@ from typing import (
     Mapping,
     Optional,
     Sequence,
+    TypeVar,
     Union,
 )
 
@@ -29,8 +30,8 @@ from ._sse import Event, StreamState
 from .errors import JobDeleted, PeridynError, ProblemError, WaitTimeout
 from .snapshot import Snapshot, make_snapshot, vtu_points
 
+# A job's and a study's final states alike.
 JOB_FINAL_STATES = ("succeeded", "failed", "cancelled")
-STUDY_FINAL_STATES = ("succeeded", "failed", "cancelled")
 
 EventCallback = Callable[[str, Any], None]
 """Called with each event's type and its parsed data while a run is followed."""
@@ -168,9 +169,13 @@ class Client:
         sweep = []
         for path, values in axes.items():
             if not isinstance(path, str) or not path.startswith("/"):
-                raise ValueError(f"a sweep axis is a JSON Pointer such as /material/E, got {path!r}")
+                raise ValueError(
+                    f"a sweep axis is a JSON Pointer such as /material/E, got {path!r}"
+                )
             if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not values:
-                raise ValueError(f"sweep axis {path}: values must be a non-empty list, got {values!r}")
+                raise ValueError(
+                    f"sweep axis {path}: values must be a non-empty list, got {values!r}"
+                )
             sweep.append({"path": path, "values": list(values)})
         body: Dict[str, Any] = {"study": "sweep", "sweep": sweep}
         if isinstance(base_case, int) and not isinstance(base_case, bool):
@@ -237,19 +242,15 @@ def _check_page_size(page_size: int, most: int) -> None:
         raise ValueError(f"page_size must be an integer from 1 to {most}, got {page_size!r}")
 
 
-class Job:
-    """A job on the server: its record as last read (``data``) and what can be done with it.
+class _Run:
+    """What a job and a study share: the record as last read (``data``; its fields are also
+    items, ``job["attempt"]``), re-reading it, and following its events to the end."""
 
-    The record's fields are attributes (``job.state``, ``job.progress``) and items
-    (``job["attempt"]``); :meth:`refresh` reads it again.
-    """
+    _collection = ""  # the API's collection: jobs or studies
 
     def __init__(self, client: Client, record: Mapping[str, Any]) -> None:
         self.client = client
         self.data: Dict[str, Any] = dict(record)
-        self._positions: Optional[bytes] = None  # reference positions, fetched once
-
-    # --- the record ---------------------------------------------------------------------------
 
     @property
     def id(self) -> int:
@@ -258,6 +259,105 @@ class Job:
     @property
     def state(self) -> str:
         return str(self.data["state"])
+
+    @property
+    def finished(self) -> bool:
+        """Succeeded, failed or cancelled."""
+        return self.state in JOB_FINAL_STATES
+
+    def __getitem__(self, key: str) -> Any:
+        return self.data[key]
+
+    @property
+    def _path(self) -> str:
+        return f"/api/v1/{self._collection}/{self.id}"
+
+    def refresh(self: _RunT) -> _RunT:
+        """Read the record again."""
+        self.data = self.client._get(self._path)
+        return self
+
+    # Each kind says how it is named, how far along it is and what its events change.
+    def _label(self) -> str:
+        raise NotImplementedError
+
+    def _fraction(self) -> Optional[float]:
+        raise NotImplementedError
+
+    def _status_text(self) -> str:
+        raise NotImplementedError
+
+    def _apply(self, kind: str, data: Any) -> bool:
+        """Take in one event; True once it says the run has finished."""
+        raise NotImplementedError
+
+    def _follow(
+        self: _RunT,
+        progress: bool,
+        timeout: Optional[float],
+        on_event: Optional[EventCallback],
+        stream: Optional[StreamState] = None,
+    ) -> _RunT:
+        deadline = Deadline(timeout)
+        bar = ProgressBar(self._label(), progress)
+
+        def draw() -> None:
+            bar.update(self._fraction(), self._status_text(), force=self.finished)
+
+        def refresh() -> bool:
+            self.refresh()
+            if stream is not None and stream.last_event_id is None:
+                stream.last_event_id = str(self.data.get("last_event_id", 0))
+            draw()
+            return self.finished
+
+        def handle(event: Event) -> bool:
+            data = event.json()
+            if on_event is not None:
+                on_event(event.event, data)
+            done = self._apply(event.event, data)
+            draw()
+            return done
+
+        def timed_out() -> WaitTimeout:
+            return WaitTimeout(
+                f"{self._label()} is still {self.state} ({self._fraction() or 0.0:.0%} done) "
+                f"after {timeout} s",
+                self,
+            )
+
+        try:
+            follow(
+                self.client.transport,
+                f"{self._path}/events",
+                refresh=refresh,
+                on_event=handle,
+                headers=lambda s: {"Last-Event-ID": s.last_event_id} if s.last_event_id else {},
+                deadline=deadline,
+                idle_timeout_s=self.client.stream_idle_timeout_s,
+                timed_out=timed_out,
+                stream_state=stream,
+            )
+        finally:
+            bar.close()
+        return self
+
+
+_RunT = TypeVar("_RunT", bound=_Run)
+
+
+class Job(_Run):
+    """A job on the server: its record as last read (``data``) and what can be done with it.
+
+    The record's fields are attributes (``job.state``, ``job.progress``) and items
+    (``job["attempt"]``); :meth:`refresh` reads it again.
+    """
+
+    _collection = "jobs"
+
+    def __init__(self, client: Client, record: Mapping[str, Any]) -> None:
+        super().__init__(client, record)
+        self._positions: Optional[bytes] = None  # reference positions, fetched once
 
     @property
     def case_name(self) -> str:
@@ -275,25 +375,8 @@ class Job:
     def error(self) -> Optional[str]:
         return self.data.get("error")
 
-    @property
-    def finished(self) -> bool:
-        """Succeeded, failed or cancelled."""
-        return self.state in JOB_FINAL_STATES
-
-    def __getitem__(self, key: str) -> Any:
-        return self.data[key]
-
     def __repr__(self) -> str:
         return f"<Job {self.id} {self.case_name} {self.state}>"
-
-    @property
-    def _path(self) -> str:
-        return f"/api/v1/jobs/{self.id}"
-
-    def refresh(self) -> "Job":
-        """Read the job's record again."""
-        self.data = self.client._get(self._path)
-        return self
 
     # --- following it ---------------------------------------------------------------------
 
@@ -321,65 +404,33 @@ class Job:
                 ``.last`` is the job as last seen.
             JobDeleted: the job was deleted while followed.
         """
-        deadline = Deadline(timeout)
-        bar = ProgressBar(f"job {self.id} {self.case_name}", progress)
-        stream = StreamState()
+        return self._follow(progress, timeout, on_event, StreamState())
 
-        def refresh() -> bool:
-            self.refresh()
-            if stream.last_event_id is None:
-                stream.last_event_id = str(self.data.get("last_event_id", 0))
-            self._draw(bar)
-            return self.finished
+    def _label(self) -> str:
+        return f"job {self.id} {self.case_name}"
 
-        def handle(event: Event) -> bool:
-            data = event.json()
-            if on_event is not None:
-                on_event(event.event, data)
-            if event.event == "state" and isinstance(data, dict):
-                self.data.update({k: v for k, v in data.items() if k in self.data and k != "id"})
-                self._draw(bar)
-                return self.finished
-            if event.event == "progress" and isinstance(data, dict):
-                self.data["progress"] = data
-                self._draw(bar)
-            elif event.event == "deleted":
-                raise JobDeleted(f"job {self.id} was deleted while it was being followed")
-            elif event.event == "end" and isinstance(data, dict):
-                return data.get("reason") in ("job finished", "job deleted")
-            return False
+    def _fraction(self) -> Optional[float]:
+        return 1.0 if self.state == "succeeded" else (self.progress or {}).get("fraction")
 
-        def timed_out() -> WaitTimeout:
-            fraction = (self.progress or {}).get("fraction", 0.0) or 0.0
-            return WaitTimeout(
-                f"job {self.id} ({self.case_name}) is still {self.state} "
-                f"({fraction:.0%} done) after {timeout} s",
-                self,
-            )
-
-        try:
-            follow(
-                self.client.transport,
-                f"{self._path}/events",
-                refresh=refresh,
-                on_event=handle,
-                headers=lambda s: {"Last-Event-ID": s.last_event_id} if s.last_event_id else {},
-                deadline=deadline,
-                idle_timeout_s=self.client.stream_idle_timeout_s,
-                timed_out=timed_out,
-                stream_state=stream,
-            )
-        finally:
-            bar.close()
-        return self
-
-    def _draw(self, bar: ProgressBar) -> None:
+    def _status_text(self) -> str:
         p = self.progress or {}
-        text = self.state
-        if p and not self.finished:
-            text += f" step {p.get('step', 0)} broken {p.get('broken_bonds', 0)} {eta_text(p.get('eta_s'))}"
-        fraction = 1.0 if self.state == "succeeded" else p.get("fraction")
-        bar.update(fraction, text.rstrip(), force=self.finished)
+        if not p or self.finished:
+            return self.state
+        eta = eta_text(p.get("eta_s"))
+        step, broken = p.get("step", 0), p.get("broken_bonds", 0)
+        return f"{self.state} step {step} broken {broken} {eta}".rstrip()
+
+    def _apply(self, kind: str, data: Any) -> bool:
+        if kind == "state" and isinstance(data, dict):
+            self.data.update({k: v for k, v in data.items() if k in self.data and k != "id"})
+            return self.finished
+        if kind == "progress" and isinstance(data, dict):
+            self.data["progress"] = data
+        elif kind == "deleted":
+            raise JobDeleted(f"job {self.id} was deleted while it was being followed")
+        elif kind == "end" and isinstance(data, dict):
+            return data.get("reason") in ("job finished", "job deleted")
+        return False
 
     # --- results --------------------------------------------------------------------------
 
@@ -507,7 +558,8 @@ class Job:
             series.append((float(info["time_s"]), name))
         if series:
             write(f"{stem}.pvd", pvd_text(series))
-            write(f"{stem}-final.csv", particles_csv(self.snapshot(int(listed[-1]["index"]), "lists")))
+            final = self.snapshot(int(listed[-1]["index"]), "lists")
+            write(f"{stem}-final.csv", particles_csv(final))
         self.refresh()
         if self.data.get("summary") is not None:
             write(f"{stem}-summary.json", json.dumps(self.data["summary"], indent=2) + "\n")
@@ -549,7 +601,7 @@ def particles_csv(s: Snapshot) -> str:
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["id", "x_m", "y_m", "z_m", "ux_m", "uy_m", "uz_m", "damage"])
     for i, (x, u, d) in enumerate(zip(s.positions, s.displacement, s.damage)):
-        writer.writerow([i, *(repr(float(v)) for v in x), *(repr(float(v)) for v in u), repr(float(d))])
+        writer.writerow([i, *(repr(float(v)) for v in (*x, *u, d))])
     return out.getvalue()
 
 
@@ -593,29 +645,15 @@ class Member:
         return f"<Member {self.index} {self.key} {self.state} job {self.job_id}>"
 
 
-class Study:
+class Study(_Run):
     """A study on the server (the reproduction or a sweep): its record as last read (``data``),
     its members and its tables."""
 
-    def __init__(self, client: Client, record: Mapping[str, Any]) -> None:
-        self.client = client
-        self.data: Dict[str, Any] = dict(record)
-
-    @property
-    def id(self) -> int:
-        return int(self.data["id"])
-
-    @property
-    def state(self) -> str:
-        return str(self.data["state"])
+    _collection = "studies"
 
     @property
     def kind(self) -> str:
         return str(self.data.get("kind", ""))
-
-    @property
-    def finished(self) -> bool:
-        return self.state in STUDY_FINAL_STATES
 
     @property
     def members(self) -> List[Member]:
@@ -626,19 +664,9 @@ class Study:
     def table_names(self) -> List[str]:
         return list(self.data.get("tables", []))
 
-    def __getitem__(self, key: str) -> Any:
-        return self.data[key]
-
     def __repr__(self) -> str:
-        return f"<Study {self.id} {self.kind} {self.state} {len(self.data.get('members', []))} members>"
-
-    @property
-    def _path(self) -> str:
-        return f"/api/v1/studies/{self.id}"
-
-    def refresh(self) -> "Study":
-        self.data = self.client._get(self._path)
-        return self
+        members = len(self.data.get("members", []))
+        return f"<Study {self.id} {self.kind} {self.state} {members} members>"
 
     def wait(
         self,
@@ -653,59 +681,30 @@ class Study:
         client connects again and the server sends the whole study first. Arguments and errors
         as :meth:`Job.wait`.
         """
-        deadline = Deadline(timeout)
-        bar = ProgressBar(f"study {self.id} {self.kind}", progress)
+        return self._follow(progress, timeout, on_event)
 
-        def refresh() -> bool:
-            self.refresh()
-            self._draw(bar)
-            return self.finished
+    def _label(self) -> str:
+        return f"study {self.id} {self.kind}"
 
-        def handle(event: Event) -> bool:
-            data = event.json()
-            if on_event is not None:
-                on_event(event.event, data)
-            if event.event == "study" and isinstance(data, dict):
-                self.data.update(data)
-                self._draw(bar)
-                return self.finished
-            if event.event == "member" and isinstance(data, dict) and "member" in data:
-                for m in self.data.get("members", []):
-                    if m.get("index") == data["member"]:
-                        for k in ("state", "fraction", "analysed"):
-                            if k in data:
-                                m[k] = data[k]
-                        m["job_id"] = data.get("job_id", m.get("job_id"))
-            elif event.event == "end" and isinstance(data, dict):
-                return data.get("reason") == "study finished"
-            return False
+    def _fraction(self) -> Optional[float]:
+        return self.data.get("progress")
 
-        def timed_out() -> WaitTimeout:
-            return WaitTimeout(
-                f"study {self.id} is still {self.state} "
-                f"({self.data.get('progress', 0.0):.0%} done) after {timeout} s",
-                self,
-            )
-
-        try:
-            follow(
-                self.client.transport,
-                f"{self._path}/events",
-                refresh=refresh,
-                on_event=handle,
-                headers=lambda s: {},
-                deadline=deadline,
-                idle_timeout_s=self.client.stream_idle_timeout_s,
-                timed_out=timed_out,
-            )
-        finally:
-            bar.close()
-        return self
-
-    def _draw(self, bar: ProgressBar) -> None:
+    def _status_text(self) -> str:
         counts = self.data.get("counts") or {}
-        text = self.state + " " + " ".join(f"{n} {s}" for s, n in sorted(counts.items()))
-        bar.update(self.data.get("progress"), text.rstrip(), force=self.finished)
+        return (self.state + " " + " ".join(f"{n} {s}" for s, n in sorted(counts.items()))).rstrip()
+
+    def _apply(self, kind: str, data: Any) -> bool:
+        if kind == "study" and isinstance(data, dict):
+            self.data.update(data)
+            return self.finished
+        if kind == "member" and isinstance(data, dict) and "member" in data:
+            for m in self.data.get("members", []):
+                if m.get("index") == data["member"]:
+                    fields = ("state", "fraction", "analysed", "job_id")
+                    m.update({k: data[k] for k in fields if k in data})
+        elif kind == "end" and isinstance(data, dict):
+            return data.get("reason") == "study finished"
+        return False
 
     def table(self, name: Optional[str] = None, format: str = "auto") -> Any:
         """One of the study's tables, from the members finished so far (a sweep's one table is
@@ -724,7 +723,11 @@ class Study:
             names,
             tables.from_rows(names, t["rows"]),
             format,
-            {"name": t["name"], "pending": list(t.get("pending", [])), "markdown": t.get("markdown", "")},
+            {
+                "name": t["name"],
+                "pending": list(t.get("pending", [])),
+                "markdown": t.get("markdown", ""),
+            },
         )
 
     def table_csv(self, name: Optional[str] = None) -> str:

@@ -64,7 +64,9 @@ def _plain(value: Any) -> Any:
 
 
 def _numeric(values: Sequence[Any]) -> bool:
-    return all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in values)
+    return all(
+        v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in values
+    )
 
 
 def resolve_format(wanted: str) -> str:

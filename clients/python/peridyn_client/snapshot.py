@@ -48,7 +48,8 @@ class Snapshot:
         """Current positions: reference positions plus displacement (m)."""
         if hasattr(self.positions, "shape"):
             return self.positions + self.displacement
-        return [tuple(p + u for p, u in zip(x, d)) for x, d in zip(self.positions, self.displacement)]
+        pairs = zip(self.positions, self.displacement)
+        return [tuple(p + u for p, u in zip(x, d)) for x, d in pairs]
 
 
 def _floats(data: bytes, code: str) -> "array[float]":

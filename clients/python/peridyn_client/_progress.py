@@ -20,6 +20,7 @@ class ProgressBar:
         self._last_draw = 0.0
         self._shown = 0
         self._pending: Optional[str] = None
+        self._line = ""  # the line on the terminal now
 
     def update(self, fraction: Optional[float], text: str, force: bool = False) -> None:
         if not self.enabled:
@@ -27,6 +28,9 @@ class ProgressBar:
         f = min(1.0, max(0.0, fraction or 0.0))
         filled = int(round(f * _WIDTH))
         line = f"{self.label} [{'#' * filled}{'.' * (_WIDTH - filled)}] {f * 100:5.1f}% {text}"
+        if line == self._line:
+            self._pending = None  # what is shown is current again
+            return
         now = time.monotonic()
         if not force and now - self._last_draw < _MIN_INTERVAL_S:
             self._pending = line
@@ -39,6 +43,7 @@ class ProgressBar:
         self.stream.write("\r" + line + " " * pad)
         self.stream.flush()
         self._shown = len(line)
+        self._line = line
         self._pending = None
 
     def close(self) -> None:

@@ -687,7 +687,16 @@ class Study(_Run):
         return f"study {self.id} {self.kind}"
 
     def _fraction(self) -> Optional[float]:
-        return self.data.get("progress")
+        # The study's own progress changes when a member ends; its members' progress events
+        # move the bar in between.
+        members = self.data.get("members") or []
+        if not members:
+            return self.data.get("progress")
+        done = [
+            1.0 if m.get("state") == "succeeded" else float(m.get("fraction") or 0.0)
+            for m in members
+        ]
+        return sum(done) / len(done)
 
     def _status_text(self) -> str:
         counts = self.data.get("counts") or {}

@@ -111,7 +111,7 @@ int main(int argc, char** argv) {
         print_family(first.c_str(), st.body, st.bonds);
         const double h = loaded.value->discretization.spacing;
         const auto pos = displaced(st.body.reference, h, 10 * h);
-        compare_kernels(st.bonds, pos, st.body.volume, st.force.micromodulus(), budget);
+        compare_kernels(st.bonds, pos, st.body.volume, micromodulus(st.cs), budget);
         if (!st.bonds.surface_factor.empty()) {
             // The cost of the correction: the same family without it, in the same run.
             std::vector<double> factors;
@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
             std::printf("threads  simd bond-evals/s without the surface correction\n");
             for (int threads : {1, 2})
                 std::printf("%7d  %17.3e\n", threads,
-                            time_kernel(st.bonds, pos, st.body.volume, st.force.micromodulus(),
+                            time_kernel(st.bonds, pos, st.body.volume, micromodulus(st.cs),
                                         threads, PmbForce::Kernel::simd, budget)
                                 .bond_evals_per_s);
         }

@@ -16,9 +16,12 @@ add_library(peridyn_core
   src/geometry.cpp
   src/body.cpp
   src/bond_family.cpp
+  src/force/force_model.cpp
   src/force/pmb_force.cpp
   src/force/lps_force.cpp
   src/simulation.cpp
+  src/solver/stage_loop.cpp
+  src/solver/explicit.cpp
   src/solver/adr.cpp
   src/solver/implicit.cpp
   src/force/surface_correction.cpp

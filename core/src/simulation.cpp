@@ -12,7 +12,6 @@
 
 #include "body.hpp"
 #include "geometry.hpp"
-#include "force/pmb_force.hpp"
 #include "simulation_impl.hpp"
 
 namespace peridyn {
@@ -105,10 +104,9 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
       domain(decompose(c)),
       body(std::move(domain.local_body)),
       bonds(build_local_family(body, c, options.threads, domain)),
-      force(micromodulus(c), critical_stretch(c), options.threads,
-            options.scalar_bond_kernel ? PmbForce::Kernel::scalar : PmbForce::Kernel::simd) {
+      force(make_force_model(c, options.threads,
+                             options.scalar_bond_kernel ? BondKernel::scalar : BondKernel::simd)) {
     const std::int64_t n = body.size();
-    force.partition(bonds);
     position = body.reference;
     displacement.assign(3 * n, 0.0);
     velocity.assign(3 * n, 0.0);
@@ -132,11 +130,7 @@ SimulationState::SimulationState(const Case& c, const RunOptions& options)
         if (!bonds.surface_factor.empty())
             for (int k = 0; k < 3; ++k) domain.exchange(bonds.surface_factor.data() + k * np, 1);
     }
-    if (c.material.model == Material::Model::lps) {
-        lps.emplace(c.material.bulk_modulus(), c.material.shear_modulus(), critical_stretch(c),
-                    options.threads, force.kernel());
-        lps->setup(bonds, body, c.discretization.surface_correction);
-    }
+    force->setup(bonds, body, c.discretization.surface_correction);
 
     const auto stiffness = stiffness_bound();
     double max_k = 0;
@@ -205,8 +199,7 @@ void SimulationState::compute_forces(bool breaking) {
         domain.exchange(position.data(), 3);
         const auto t1 = Clock::now();
         const std::int64_t newly =
-            lps ? lps->compute(bonds, position, body.volume, force_density, breaking)
-                : force.compute(bonds, position, body.volume, force_density, breaking);
+            force->compute(bonds, position, body.volume, force_density, breaking);
         rank_exchange_s += std::chrono::duration<double>(t1 - t0).count();
         rank_force_s += std::chrono::duration<double>(Clock::now() - t1).count();
         // A ghost's force misses bonds held elsewhere: its owner integrates it.
@@ -217,14 +210,12 @@ void SimulationState::compute_forces(bool breaking) {
         ++force_evaluations;
         return;
     }
-    broken_bonds += lps ? lps->compute(bonds, position, body.volume, force_density, breaking)
-                        : force.compute(bonds, position, body.volume, force_density, breaking);
+    broken_bonds += force->compute(bonds, position, body.volume, force_density, breaking);
     ++force_evaluations;
 }
 
 std::vector<double> SimulationState::stiffness_bound() const {
-    if (lps) return lps->stiffness_sum(bonds, body);
-    return stiffness_sum(bonds, body, force.micromodulus());
+    return force->stiffness_sum(bonds, body);
 }
 
 void SimulationState::begin_stage(const Stage& stage) {
@@ -274,60 +265,6 @@ double SimulationState::reaction_force(const std::string& region, Component k) c
     }
     for (std::int32_t i : regions.at(region)) s -= force_density[3 * i + int(k)] * body.volume[i];
     return s;
-}
-
-void SimulationState::velocity_verlet_step() {
-    const Dofs a = dofs();
-    const double h = dt, half = 0.5 * dt;
-    const double inv_rho = 1.0 / cs.material.density;
-    const double gamma = cs.solver.damping;
-    const int threads = force.threads();
-    // Half kick with the forces of the current configuration, then drift.
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (std::int64_t d = 0; d < a.n; ++d) {
-        if (a.fixed[d]) {
-            a.v[d] = a.vp[d];
-        } else {
-            a.v[d] += half * (a.L[d] * inv_rho - gamma * a.v[d]);
-        }
-        a.u[d] += h * a.v[d];
-        a.x[d] = a.X[d] + a.u[d];
-    }
-    compute_forces();
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (std::int64_t d = 0; d < a.n; ++d) {
-        if (!a.fixed[d]) a.v[d] += half * (a.L[d] * inv_rho - gamma * a.v[d]);
-    }
-    ++step;
-    time += dt;
-}
-
-void SimulationState::study_step() {
-    // v(t) = v(t - dt) + a(t - dt) dt; u(t) = u(t - dt) + (v(t) + v(t - dt)) dt / 2, with a from
-    // the forces of the configuration at t - dt (already in force_density).
-    const Dofs a = dofs();
-    const double h = dt, inv_rho = 1.0 / cs.material.density, gamma = cs.solver.damping;
-#pragma omp parallel for schedule(static) num_threads(force.threads())
-    for (std::int64_t d = 0; d < a.n; ++d) {
-        const double v_old = a.v[d];
-        a.v[d] = a.fixed[d] ? a.vp[d] : v_old + h * (a.L[d] * inv_rho - gamma * v_old);
-        a.u[d] += 0.5 * h * (v_old + a.v[d]);
-        a.x[d] = a.X[d] + a.u[d];
-    }
-    compute_forces();
-    ++step;
-    time += dt;
-}
-
-SimulationState::Dofs SimulationState::dofs() {
-    return {static_cast<std::int64_t>(displacement.size()),
-            displacement.data(),
-            velocity.data(),
-            position.data(),
-            body.reference.data(),
-            force_density.data(),
-            prescribed_velocity.data(),
-            prescribed.data()};
 }
 
 // Each local particle's component of intact bonds, named by its least member (union-find).
@@ -462,30 +399,11 @@ Energies SimulationState::energies() const {
         for (int k = 0; k < 3; ++k)
             e.kinetic_J += 0.5 * m * velocity[3 * i + k] * velocity[3 * i + k];
     }
-    if (lps) {
-        e.strain_J = lps->strain_energy(bonds, body, position);
-        return e;
-    }
-    const double c = force.micromodulus();
-    for (std::int64_t i = 0; i < n; ++i) {
-        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            if (!bonds.intact(b)) return;
-            double r2 = 0;
-            for (int k = 0; k < 3; ++k) {
-                const double d = position[3 * j + k] - position[3 * i + k];
-                r2 += d * d;
-            }
-            const double L = bonds.length0_of(b);
-            const double s = (std::sqrt(r2) - L) / L;
-            e.strain_J +=
-                0.5 * c * s * s * L * body.volume[i] * body.volume[j] * bonds.weight_of(b, i, j);
-        });
-    }
+    e.strain_J = force->strain_energy(bonds, body, position);
     return e;
 }
 
 Energies SimulationState::energies_on_ranks() const {
-    if (lps) throw std::logic_error("the lps strain energy is not summed over ranks");
     Energies e;
     for (std::int64_t i = 0; i < body.size(); ++i) {
         if (!domain.owns(i)) continue;
@@ -493,23 +411,8 @@ Energies SimulationState::energies_on_ranks() const {
         for (int k = 0; k < 3; ++k)
             e.kinetic_J += 0.5 * m * velocity[3 * i + k] * velocity[3 * i + k];
     }
-    const double c = force.micromodulus();
-    for (std::int64_t i = 0; i < body.size(); ++i) {
-        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            const int ends =
-                domain.owns(i) + domain.owns(j);  // a bond held on two ranks: half on each
-            if (!ends || !bonds.intact(b)) return;
-            double r2 = 0;
-            for (int k = 0; k < 3; ++k) {
-                const double d = position[3 * j + k] - position[3 * i + k];
-                r2 += d * d;
-            }
-            const double L = bonds.length0_of(b);
-            const double s = (std::sqrt(r2) - L) / L;
-            e.strain_J += 0.25 * ends * c * s * s * L * body.volume[i] * body.volume[j] *
-                          bonds.weight_of(b, i, j);
-        });
-    }
+    e.strain_J = force->owned_strain_energy(bonds, body, position,
+                                            [&](std::int64_t i) { return domain.owns(i); });
     double v[2] = {e.kinetic_J, e.strain_J};
     domain.comm.sum(v, 2);
     return {v[0], v[1]};
@@ -544,155 +447,6 @@ ParticleState SimulationState::particle_state() const {
     p.damage = damage();
     p.volume = body.volume;
     return p;
-}
-
-// Runs the stages with the explicit integrator, from wherever s.progress stands.
-class ExplicitDriver {
-public:
-    ExplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary)
-        : s_(s), obs_(obs), sum_(summary) {}
-
-    void run() {
-        const auto& stages = s_.cs.stages;
-        const auto start = Clock::now();
-        auto last_report = start, last_checkpoint = start;
-        auto& sp = s_.progress;
-        for (; sp.stage < int(stages.size()); ++sp.stage, sp.started = false) {
-            const int si = sp.stage;
-            const Stage& st = stages[si];
-            s_.begin_stage(st);
-            if (!sp.started) {
-                sp.started = true;
-                sp.stage_start_step = s_.step;
-                sp.start_displacement = st.end.type == EndCondition::Type::displacement
-                                            ? s_.mean_displacement(st.end.region, st.end.component)
-                                            : 0.0;
-                sp.peak_force = 0;
-            }
-            bool done = false;
-            while (!done) {
-                const std::int64_t k = s_.step - sp.stage_start_step;
-                if (k >= st.max_steps) {
-                    fail("stage '" + st.name + "' reached max_steps (" +
-                         std::to_string(st.max_steps) + ") before its end condition");
-                    return;
-                }
-                if (s_.cs.solver.integrator == Solver::Integrator::study)
-                    s_.study_step();
-                else
-                    s_.velocity_verlet_step();
-                const std::int64_t ks = k + 1;
-                const double stage_fraction = s_.stage_fraction(st, ks, done);
-                const bool curve_due = ks % s_.cs.outputs.curve_every == 0 || done;
-                if (curve_due) {
-                    auto p = s_.curve_point(si);
-                    for (std::size_t o = 0; o < p.force_N.size(); ++o) {
-                        if (!std::isfinite(p.force_N[o]) || !std::isfinite(p.displacement_m[o])) {
-                            fail("the solution became non-finite at step " +
-                                 std::to_string(s_.step) +
-                                 " (unstable time step or runaway motion)");
-                            return;
-                        }
-                    }
-                    done |= s_.force_dropped(st, p);
-                    // Connectivity changes only where bonds broke: check every 10 curve points.
-                    if (!done && !st.end_on_separation[0].empty() &&
-                        (ks / s_.cs.outputs.curve_every) % 10 == 0 &&
-                        s_.broken_bonds > checked_broken_) {
-                        checked_broken_ = s_.broken_bonds;
-                        if (s_.regions_separated(st.end_on_separation[0],
-                                                 st.end_on_separation[1])) {
-                            done = true;
-                            sum_.separated_stages.push_back(si);
-                        }
-                    }
-                    record(p);
-                }
-                if (s_.cs.outputs.snapshot_every > 0 && s_.step % s_.cs.outputs.snapshot_every == 0)
-                    obs_.on_snapshot(s_.snapshot(si));
-                if ((s_.step & 15) == 0 || done) {
-                    const auto now = Clock::now();
-                    bool report = std::chrono::duration<double>(now - last_report).count() >=
-                                      s_.options.progress_interval_s ||
-                                  done;
-                    bool checkpoint_due =
-                        s_.options.checkpoint_interval_s > 0 && !done &&
-                        std::chrono::duration<double>(now - last_checkpoint).count() >=
-                            s_.options.checkpoint_interval_s;
-                    if (s_.domain.distributed()) {  // rank 0's clock decides for all
-                        std::int64_t due[2] = {report, checkpoint_due};
-                        s_.domain.comm.broadcast(due, 2);
-                        report = due[0] != 0, checkpoint_due = due[1] != 0;
-                    }
-                    if (report) {
-                        last_report = now;
-                        obs_.on_progress(s_.progress_report(
-                            si, (si + std::min(stage_fraction, 1.0)) / stages.size(),
-                            std::chrono::duration<double>(now - start).count()));
-                        // A stop asked for on the step that ends the stage does not undo that
-                        // step: the stage ends, and the next report (if any) stops the run.
-                        // Stopping here would leave a checkpoint whose resume steps once more.
-                        if (!done && s_.domain.comm.any(obs_.cancel_requested())) {
-                            sum_.status = RunSummary::Status::cancelled;
-                            return;
-                        }
-                    }
-                    if (checkpoint_due) {
-                        last_checkpoint = now;
-                        // On ranks the broken-bond count is summed at curve points only;
-                        // a checkpoint between two of them records it as of now.
-                        s_.sync_broken_bonds();
-                        obs_.on_checkpoint(s_.checkpoint());
-                    }
-                }
-            }
-            if (si == s_.options.stop_after_stage) {
-                ++sp.stage;
-                sp.started = false;
-                return;
-            }
-        }
-    }
-
-private:
-    void record(const CurvePoint& p) {
-        s_.curve.push_back(p);
-        obs_.on_curve_point(p);
-    }
-    std::int64_t checked_broken_ = -1;  // broken bonds at the last separation check
-    void fail(const std::string& why) {
-        sum_.status = RunSummary::Status::failed;
-        sum_.error = why;
-    }
-
-    SimulationState& s_;
-    RunObserver& obs_;
-    RunSummary& sum_;
-};
-
-std::vector<double> SimulationState::increment_displacement(double& vmax) const {
-    const std::size_t ndof = displacement.size();
-    vmax = 0;
-    for (std::size_t d = 0; d < ndof; ++d)
-        if (prescribed[d]) vmax = std::max(vmax, std::fabs(prescribed_velocity[d]));
-    vmax = domain.comm.max(vmax);  // the fastest drive of every rank's particles
-    std::vector<double> delta(ndof, 0.0);
-    for (std::size_t d = 0; d < ndof; ++d)
-        if (prescribed[d] && vmax > 0)
-            delta[d] = cs.solver.increment * prescribed_velocity[d] / vmax;
-    return delta;
-}
-
-void SimulationState::start_quasi_static_stage(const Stage& st) {
-    auto& sp = progress;
-    sp.started = true;
-    std::fill(velocity.begin(), velocity.end(), 0.0);
-    sp.start_displacement = st.end.type == EndCondition::Type::displacement
-                                ? mean_displacement(st.end.region, st.end.component)
-                                : 0.0;
-    sp.peak_force = 0;
-    sp.max_reaction = 0;
-    sp.stage_increments = 0;
 }
 
 double SimulationState::stage_fraction(const Stage& st, std::int64_t count, bool& done) const {
@@ -852,10 +606,10 @@ RunSummary Simulation::run(RunObserver& observer) {
     summary.stable_dt = s.stable_dt;
     summary.neighbor_search_s = s.bonds.neighbor_search_s;
     // lps walks the slots twice per step (dilatation, then force).
-    summary.bytes_per_bond = s.bonds.bytes_per_bond() * (s.lps ? 2 : 1);
-    summary.threads = s.force.threads();
-    summary.bond_kernel = s.force.kernel() == detail::PmbForce::Kernel::simd
-                              ? detail::PmbForce::simd_name()
+    summary.bytes_per_bond = s.bonds.bytes_per_bond() * s.force->slot_passes();
+    summary.threads = s.force->threads();
+    summary.bond_kernel = s.force->kernel() == detail::BondKernel::simd
+                              ? detail::ForceModel::simd_name()
                               : "scalar";
     summary.thickness_treatment = detail::thickness_text(s.cs);
     summary.solver = to_string(s.cs.solver.type);
@@ -885,7 +639,7 @@ RunSummary Simulation::run(RunObserver& observer) {
     } else if (s.cs.solver.type == Solver::Type::implicit) {
         detail::run_implicit(s, observer, summary);
     } else {
-        detail::ExplicitDriver(s, observer, summary).run();
+        detail::run_explicit(s, observer, summary);
     }
     const double kernel_s =
         s.domain.comm.max(std::chrono::duration<double>(Clock::now() - t0).count());

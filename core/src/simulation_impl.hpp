@@ -3,15 +3,14 @@
 #pragma once
 
 #include <map>
-#include <optional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "body.hpp"
 #include "decomposition.hpp"
-#include "force/lps_force.hpp"
+#include "force/force_model.hpp"
 #include "peridyn/simulation.hpp"
-#include "force/pmb_force.hpp"
 
 namespace peridyn::detail {
 
@@ -23,8 +22,7 @@ struct SimulationState {
     Domain domain;  // this rank's part of the body (all of it on one rank)
     Body body;
     BondFamily bonds;
-    PmbForce force;               // pmb's kernel; with lps, its break test (ADR) only
-    std::optional<LpsForce> lps;  // set for model lps
+    std::unique_ptr<ForceModel> force;  // the case's model (pmb or lps)
     std::map<std::string, std::vector<std::int32_t>> regions;
 
     // Per degree of freedom (3 per particle).
@@ -58,8 +56,7 @@ struct SimulationState {
     void sync_broken_bonds();  // broken_bonds from every rank's broken_ends (collective)
 
     void compute_forces(bool breaking = true);
-    // Per particle: the model's stiffness bound sum (PMB: sum_j (c/|xi|) w V_j; LPS:
-    // lps_stiffness_sum).
+    // Per particle: the model's stiffness bound (ForceModel::stiffness_sum).
     std::vector<double> stiffness_bound() const;
     void begin_stage(const Stage& stage);
     void velocity_verlet_step();
@@ -89,13 +86,9 @@ struct SimulationState {
     Checkpoint checkpoint() const;
     void restore(const Checkpoint& cp);
 
-    // Quasi-static stages (adr, implicit): the displacement of each prescribed DOF per load
-    // increment, solver.increment x v / max|v| (vmax: max|v|), and the stage's start values.
-    std::vector<double> increment_displacement(double& vmax) const;
-    void start_quasi_static_stage(const Stage& st);
-
-    // Stage bookkeeping shared by the drivers. `count` is the stage's steps (explicit)
-    // or load increments (adr) so far; `done` is set for steps and displacement ends.
+    // Stage bookkeeping of the stage loop (solver/stage_loop.hpp). `count` is the stage's
+    // steps (explicit) or load increments (adr, implicit) so far; `done` is set for steps
+    // and displacement ends.
     double stage_fraction(const Stage& st, std::int64_t count, bool& done) const;
     // Records a new curve point against a force_drop end; true when the force has dropped.
     bool force_dropped(const Stage& st, const CurvePoint& p);
@@ -103,6 +96,8 @@ struct SimulationState {
     Progress progress_report(int stage_index, double fraction, double elapsed_s) const;
 };
 
+// The three solvers, each over the shared stage loop.
+void run_explicit(SimulationState& s, RunObserver& observer, RunSummary& summary);
 void run_adr(SimulationState& s, RunObserver& observer, RunSummary& summary);
 void run_implicit(SimulationState& s, RunObserver& observer, RunSummary& summary);
 // For tests: the implicit solver's Newton iterations to equilibrium at the current

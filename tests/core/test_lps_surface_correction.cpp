@@ -278,7 +278,7 @@ TEST(LpsSurfaceCorrection, MomentumIsConservedThroughFracture) {
         {"gradient", {{200.0, 0.0, 0.0}, {0.0, 0.0, 50.0}, {0.0, -50.0, 0.0}}}};
     const Case cs = test::load_valid(doc);
     detail::SimulationState st(cs, RunOptions{2});
-    ASSERT_FALSE(st.lps->surface_correction().empty());
+    ASSERT_FALSE(dynamic_cast<const LpsForce&>(*st.force).surface_correction().empty());
     auto momenta = [&](double P[3], double M[3]) {
         for (int k = 0; k < 3; ++k) P[k] = M[k] = 0;
         for (std::int64_t i = 0; i < st.body.size(); ++i) {

@@ -31,7 +31,7 @@ json plate(int layers, double thickness, double pitch) {
 std::vector<double> uniaxial_energy_density(const detail::SimulationState& st, double eps) {
     std::vector<double> x(st.body.reference);
     for (std::int64_t i = 0; i < st.body.size(); ++i) x[3 * i] *= 1 + eps;
-    const double c = st.force.micromodulus();
+    const double c = micromodulus(st.cs);
     std::vector<double> W(st.body.size(), 0.0);
     for (std::int64_t i = 0; i < st.body.size(); ++i)
         st.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {

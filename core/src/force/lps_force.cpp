@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "force/simd_kernel.hpp"
 
@@ -23,15 +24,10 @@ double influence_function(Material::Influence f, double r, double delta) {
 
 LpsForce::LpsForce(double bulk_modulus, double shear_modulus, double critical_stretch, int threads,
                    Kernel kernel)
-    : K_(bulk_modulus),
-      G_(shear_modulus),
-      s0_(critical_stretch),
-      threads_(threads > 0 ? threads : omp_get_max_threads()),
-      kernel_(PmbForce::simd_available() ? kernel : Kernel::scalar) {}
+    : ForceModel(critical_stretch, threads, kernel), K_(bulk_modulus), G_(shear_modulus) {}
 
 void LpsForce::setup(const BondFamily& bonds, const Body& body, bool surface_correction) {
-    group_block_ = slot_balanced_blocks(bonds, threads_);
-    scratch_.assign(threads_, BigVector<double>());
+    partition(bonds);
     // m_i over the reference family (every bond, broken or not: m is a property of x_i's
     // reference neighbourhood, as LAMMPS's fix PERI_NEIGH computes it once).
     const std::int64_t n = body.size();
@@ -67,6 +63,20 @@ double LpsForce::strain_energy(const BondFamily& bonds, const Body& body,
                                const std::vector<double>& position) const {
     return lps_strain_energy(bonds, body, K_, G_, m_, position,
                              correction_.empty() ? nullptr : &correction_);
+}
+
+std::vector<double> LpsForce::fictitious_density(const BondFamily& bonds, const Body& body) const {
+    const std::int64_t n = body.size();
+    const auto S = stiffness_sum(bonds, body);
+    std::vector<double> lambda(3 * n);
+    for (std::int64_t i = 0; i < n; ++i)
+        for (int m = 0; m < 3; ++m) lambda[3 * i + m] = std::max(0.5 * S[i], 1e-300);
+    return lambda;
+}
+
+double LpsForce::owned_strain_energy(const BondFamily&, const Body&, const std::vector<double>&,
+                                     const std::function<bool(std::int64_t)>&) const {
+    throw std::logic_error("the lps strain energy is not summed over ranks");
 }
 
 namespace {

@@ -36,7 +36,7 @@
 #include <vector>
 
 #include "body.hpp"
-#include "force/pmb_force.hpp"
+#include "force/force_model.hpp"
 
 namespace peridyn::detail {
 
@@ -80,9 +80,8 @@ struct LpsSurfaceCorrection {
 LpsSurfaceCorrection lps_surface_correction(const BondFamily& bonds, const Body& body, double K,
                                             double G, const std::vector<double>& m);
 
-class LpsForce {
+class LpsForce final : public ForceModel {
 public:
-    using Kernel = PmbForce::Kernel;
     LpsForce(double bulk_modulus, double shear_modulus, double critical_stretch, int threads,
              Kernel kernel = Kernel::simd);
 
@@ -90,20 +89,12 @@ public:
     // weighted volumes m_i over every bond of the reference family; with
     // surface_correction, calibrates the correction's factors too (the bond family's
     // classes must then be keyed by direction).
-    void setup(const BondFamily& bonds, const Body& body, bool surface_correction = false);
+    void setup(const BondFamily& bonds, const Body& body, bool surface_correction = false) override;
 
-    // Internal force density L (3 per particle, N/m^3) at `position`, like PmbForce::compute:
-    // bonds whose stretch exceeds s0 break first (when breaking); returns how many broke.
-    // Deterministic for a given thread count.
-    template <class Position, class Volume, class Force>
-    std::int64_t compute(BondFamily& bonds, const Position& position, const Volume& volume,
-                         Force& force_density, bool breaking = true) {
-        return compute_raw(bonds, position.data(), volume.data(),
-                           static_cast<std::int64_t>(volume.size()), force_density.data(),
-                           breaking);
-    }
+    // Internal force density L (ForceModel::compute): bonds whose stretch exceeds s0 break
+    // in the dilatation pass (when breaking), so a broken bond leaves theta and L alike.
     std::int64_t compute_raw(BondFamily& bonds, const double* position, const double* volume,
-                             std::int64_t n, double* force_density, bool breaking);
+                             std::int64_t n, double* force_density, bool breaking) override;
 
     // Called once per compute, between the passes, with theta_i summed over the
     // particle's intact bonds (and, with the surface correction, Q_i; empty without
@@ -113,8 +104,6 @@ public:
         std::function<void(std::vector<double>& theta, std::vector<double>& q)>;
     void set_dilatation_exchange(DilatationExchange f) { exchange_ = std::move(f); }
 
-    Kernel kernel() const { return kernel_; }
-    int threads() const { return threads_; }
     double bulk_modulus() const { return K_; }
     double shear_modulus() const { return G_; }
     const std::vector<double>& weighted_volume() const { return m_; }  // m_i, m^5 omega
@@ -124,23 +113,30 @@ public:
     const LpsSurfaceCorrection& surface_correction() const { return correction_; }
 
     // The stiffness bound and the strain energy below, with this force's correction.
-    std::vector<double> stiffness_sum(const BondFamily& bonds, const Body& body) const;
+    std::vector<double> stiffness_sum(const BondFamily& bonds, const Body& body) const override;
     double strain_energy(const BondFamily& bonds, const Body& body,
-                         const std::vector<double>& position) const;
+                         const std::vector<double>& position) const override;
+    // lambda_ii >= 1/4 sum_j |K_ij| with the row sum bounded by 2 S_i (direction cosines
+    // bounded by 1), the same for the three components.
+    std::vector<double> fictitious_density(const BondFamily& bonds,
+                                           const Body& body) const override;
+    // Not available: theta_i of a ghost needs its owner's family.
+    double owned_strain_energy(const BondFamily& bonds, const Body& body,
+                               const std::vector<double>& position,
+                               const std::function<bool(std::int64_t)>& owns) const override;
+    // The dilatation pass, then the force pass.
+    int slot_passes() const override { return 2; }
 
 private:
-    double K_, G_, s0_;
-    int threads_;
-    Kernel kernel_;
+    double K_, G_;
     std::int64_t compute_corrected(BondFamily& bonds, const double* position, std::int64_t n,
                                    double* force_density, bool breaking);
     std::vector<double> m_, theta_, q_, volume_;
     DilatationExchange exchange_;
     LpsSurfaceCorrection correction_;
     std::vector<double> coefficient_;  // corrected: A-hat | P, 12 per particle (quartic basis)
-    std::vector<std::int64_t> group_block_;
-    std::vector<BigVector<double>> scratch_;  // per thread: theta sums, then x | y | z forces
-    BigVector<double> soa_;                   // positions x | y | z, then a | b per particle
+    // scratch_ per thread: theta sums, then x | y | z forces; soa_: positions x | y | z,
+    // then a | b per particle.
 };
 
 // The per-particle stiffness bound S_i of the LPS, the analogue of PMB's

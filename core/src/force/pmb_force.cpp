@@ -11,51 +11,9 @@
 namespace peridyn::detail {
 
 PmbForce::PmbForce(double micromodulus, double critical_stretch, int threads, Kernel kernel)
-    : c_(micromodulus),
-      s0_(critical_stretch),
-      threads_(threads > 0 ? threads : omp_get_max_threads()),
-      kernel_(simd_available() ? kernel : Kernel::scalar) {}
-
-bool PmbForce::simd_available() {
-#if defined(PERIDYN_KERNEL_AVX512) || defined(PERIDYN_KERNEL_AVX2)
-    return true;
-#else
-    return false;
-#endif
-}
-
-const char* PmbForce::simd_name() { return simd_kernel_name(); }
-
-std::vector<std::int64_t> slot_balanced_blocks(const BondFamily& bonds, int threads) {
-    const std::int64_t groups = bonds.group_count();
-    const std::int64_t total = bonds.group_slot[groups];
-    std::vector<std::int64_t> block(threads + 1, groups);
-    block[0] = 0;
-    std::int64_t g = 0;
-    for (int t = 1; t < threads; ++t) {
-        const std::int64_t target = total * t / threads;
-        while (g < groups && bonds.group_slot[g] < target) ++g;
-        block[t] = g;
-    }
-    return block;
-}
-
-void PmbForce::partition(const BondFamily& bonds) {
-    group_block_ = slot_balanced_blocks(bonds, threads_);
-    scratch_.assign(threads_, BigVector<double>());
-}
+    : ForceModel(critical_stretch, threads, kernel), c_(micromodulus) {}
 
 namespace {
-
-// |x_j - x_i| from packed xyz positions, summed x, y, z as the breaking checks always did.
-double current_length(const std::vector<double>& position, std::int64_t i, std::int32_t j) {
-    double r2 = 0;
-    for (int k = 0; k < 3; ++k) {
-        const double d = position[3 * std::int64_t(j) + k] - position[3 * i + k];
-        r2 += d * d;
-    }
-    return std::sqrt(r2);
-}
 
 constexpr int Lanes = BondFamily::lanes;
 
@@ -412,42 +370,6 @@ std::int64_t PmbForce::compute_raw(BondFamily& bonds, const double* position, co
     return broken;
 }
 
-std::int64_t PmbForce::break_overstretched(BondFamily& bonds,
-                                           const std::vector<double>& position) const {
-    const std::int64_t n = static_cast<std::int64_t>(position.size()) / 3;
-    std::int64_t broken = 0;
-    // Whole groups per thread: the rows of a group share their slots' intact bits.
-    const std::int64_t groups = bonds.group_count();
-#pragma omp parallel for schedule(static) num_threads(threads_) reduction(+ : broken)
-    for (std::int64_t g = 0; g < groups; ++g) {
-        for (std::int64_t i = Lanes * g; i < std::min(n, Lanes * (g + 1)); ++i) {
-            bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-                if (!bonds.intact(b)) return;
-                const double L = bonds.length0_of(b);
-                if (current_length(position, i, j) - L > s0_ * L) {
-                    bonds.break_bond(b);
-                    ++broken;
-                }
-            });
-        }
-    }
-    return broken;
-}
-
-double PmbForce::max_stretch(const BondFamily& bonds, const std::vector<double>& position) const {
-    const std::int64_t n = static_cast<std::int64_t>(position.size()) / 3;
-    double largest = 0;
-#pragma omp parallel for schedule(static) num_threads(threads_) reduction(max : largest)
-    for (std::int64_t i = 0; i < n; ++i) {
-        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            if (!bonds.intact(b)) return;
-            const double L = bonds.length0_of(b);
-            largest = std::max(largest, (current_length(position, i, j) - L) / L);
-        });
-    }
-    return largest;
-}
-
 std::vector<double> stiffness_sum(const BondFamily& bonds, const Body& body, double micromodulus) {
     const std::int64_t n = body.size();
     std::vector<double> sum(n, 0.0);
@@ -459,6 +381,75 @@ std::vector<double> stiffness_sum(const BondFamily& bonds, const Body& body, dou
         });
     }
     return sum;
+}
+
+std::vector<double> PmbForce::stiffness_sum(const BondFamily& bonds, const Body& body) const {
+    return detail::stiffness_sum(bonds, body, c_);
+}
+
+std::vector<double> PmbForce::fictitious_density(const BondFamily& bonds, const Body& body) const {
+    const std::int64_t n = body.size();
+    std::vector<double> lambda(3 * n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i) {
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            const double L = bonds.length0_of(b);
+            const double k = c_ / L * bonds.weight_of(b, i, j);
+            double e[3], l1 = 0;
+            for (int m = 0; m < 3; ++m) {
+                e[m] = std::fabs(body.reference[3 * j + m] - body.reference[3 * i + m]) / L;
+                l1 += e[m];
+            }
+            // Row m of the bond's 3x3 block k n n^T appears twice in row (i, m): at i and at j.
+            for (int m = 0; m < 3; ++m) {
+                lambda[3 * i + m] += 2 * k * e[m] * l1 * body.volume[j];
+                lambda[3 * j + m] += 2 * k * e[m] * l1 * body.volume[i];
+            }
+        });
+    }
+    // In force-density units (divide the equation by nothing: F is a force density here).
+    for (auto& l : lambda) l = std::max(0.25 * l, 1e-300);
+    return lambda;
+}
+
+namespace {
+
+// sum over intact bonds of share(i, j) c s^2 |xi| V_i V_j w, share 1/2 for the whole body.
+template <class Share>
+double bond_energy(const BondFamily& bonds, const Body& body, const std::vector<double>& position,
+                   double c, Share share) {
+    double energy = 0;
+    for (std::int64_t i = 0; i < body.size(); ++i) {
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            const double part = share(i, j);
+            if (part == 0.0 || !bonds.intact(b)) return;
+            double r2 = 0;
+            for (int k = 0; k < 3; ++k) {
+                const double d = position[3 * j + k] - position[3 * i + k];
+                r2 += d * d;
+            }
+            const double L = bonds.length0_of(b);
+            const double s = (std::sqrt(r2) - L) / L;
+            energy += part * c * s * s * L * body.volume[i] * body.volume[j] *
+                      bonds.weight_of(b, i, j);
+        });
+    }
+    return energy;
+}
+
+}  // namespace
+
+double PmbForce::strain_energy(const BondFamily& bonds, const Body& body,
+                               const std::vector<double>& position) const {
+    return bond_energy(bonds, body, position, c_, [](std::int64_t, std::int32_t) { return 0.5; });
+}
+
+double PmbForce::owned_strain_energy(const BondFamily& bonds, const Body& body,
+                                     const std::vector<double>& position,
+                                     const std::function<bool(std::int64_t)>& owns) const {
+    // A bond held on two ranks: half on each.
+    return bond_energy(bonds, body, position, c_, [&](std::int64_t i, std::int32_t j) {
+        return 0.25 * (int(owns(i)) + int(owns(j)));
+    });
 }
 
 }  // namespace peridyn::detail

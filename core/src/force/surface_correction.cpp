@@ -11,6 +11,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "force/lps_force.hpp"
 #include "simulation_impl.hpp"
 
 namespace peridyn::detail {
@@ -22,7 +23,7 @@ void SimulationState::apply_surface_correction() {
         throw std::logic_error(
             "surface correction on a bond family whose classes ignore the bond direction");
     const std::int64_t n = body.size();
-    const double c = force.micromodulus();
+    const double c = micromodulus(cs);
     const double eps = 1e-3;  // any small strain: the ratio does not depend on it to first order
     std::vector<double> W(3 * n, 0.0);
     for (std::int64_t i = 0; i < n; ++i) {

@@ -39,7 +39,9 @@
 #include <limits>
 #include <stdexcept>
 
+#include "force/pmb_force.hpp"
 #include "simulation_impl.hpp"
+#include "solver/stage_loop.hpp"
 
 #ifdef PERIDYN_HAVE_CHOLMOD
 #include <cholmod.h>
@@ -59,6 +61,13 @@ using Vec = Eigen::VectorXd;
 
 double seconds_since(Clock::time_point t) {
     return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// The tangent is pmb's: the case loader refuses the implicit solver with model lps.
+double pmb_micromodulus(const SimulationState& s) {
+    const auto* pmb = dynamic_cast<const PmbForce*>(s.force.get());
+    if (!pmb) throw std::logic_error("the implicit solver assembles pmb's tangent only");
+    return pmb->micromodulus();
 }
 
 #ifdef PERIDYN_HAVE_CHOLMOD
@@ -214,7 +223,7 @@ public:
                 partner_[fill[j]++] = {static_cast<std::int32_t>(i), b};
             });
         }
-#pragma omp parallel for schedule(static) num_threads(s.force.threads())
+#pragma omp parallel for schedule(static) num_threads(s.force->threads())
         for (std::int64_t i = 0; i < n; ++i)
             std::sort(partner_.begin() + start_[i], partner_.begin() + start_[i + 1],
                       [](const Partner& a, const Partner& b) { return a.j < b.j; });
@@ -296,13 +305,13 @@ public:
     void assemble(const SimulationState& s, double regularization) {
         const std::int64_t n = s.body.size();
         const Domain& domain = s.domain;
-        const double c = s.force.micromodulus();
+        const double c = pmb_micromodulus(s);
         const double* y = s.position.data();
         const double* V = s.body.volume.data();
         double* value = K.valuePtr();
         const int* outer = K.outerIndexPtr();
         double diagonal_sum = 0;
-#pragma omp parallel num_threads(s.force.threads()) reduction(+ : diagonal_sum)
+#pragma omp parallel num_threads(s.force->threads()) reduction(+ : diagonal_sum)
         {
             std::vector<double> block;  // 9 per partner of the row
 #pragma omp for schedule(dynamic, 64)
@@ -437,103 +446,66 @@ Solver::Preconditioner resolved(Solver::Preconditioner p) {
 constexpr int refactor_iterations = 40;
 constexpr int max_linear_iterations = 2000;
 
-class ImplicitDriver {
+// One load increment solved by Newton's method, with the adaptive load steps,
+// the halvings and the bond-breaking rounds described at the top of this file.
+class ImplicitStep final : public QuasiStaticStep {
 public:
-    ImplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary)
-        : s_(s),
-          obs_(obs),
-          sum_(summary),
+    explicit ImplicitStep(SimulationState& s)
+        : QuasiStaticStep(s),
           tangent_(s),
-          supernodal_(s.force.threads()),
+          supernodal_(s.force->threads()),
           preconditioner_(resolved(s.cs.solver.preconditioner)) {
-        Eigen::setNbThreads(s.force.threads());
+        Eigen::setNbThreads(s.force->threads());
     }
 
-    void run() {
-        const auto& stages = s_.cs.stages;
-        start_ = Clock::now();
-        last_report_ = last_checkpoint_ = start_;
-        auto& sp = s_.progress;
-        for (; sp.stage < int(stages.size()); ++sp.stage, sp.started = false) {
-            const int si = sp.stage;
-            const Stage& st = stages[si];
-            s_.begin_stage(st);
-            tangent_.set_free(s_);
-            supernodal_.release();
-            held_valid_ = false;
-            rate_valid_ = false;
-            double vmax = 0;
-            const std::vector<double> delta = s_.increment_displacement(vmax);
-            if (!sp.started) s_.start_quasi_static_stage(st);
-            if (st.end.type == EndCondition::Type::displacement && vmax == 0 &&
-                sp.start_displacement != st.end.value)
-                return fail("stage '" + st.name +
-                            "' waits for a displacement but drives nothing at a velocity");
-            bool done = false;
-            // Adaptive steps only where the end is a displacement (a stage ended by a
-            // count of increments keeps its meaning).
-            const int longest =
-                st.end.type == EndCondition::Type::steps ? 1 : s_.cs.solver.max_increment_factor;
-            double end_per_increment = 0;  // the end quantity's change per increment
-            if (st.end.type == EndCondition::Type::displacement) {
-                // Over the region's owned particles of every rank.
-                for (const std::int32_t i : s_.regions.at(st.end.region))
-                    if (domain().owns(i))
-                        end_per_increment += delta[3 * std::size_t(i) + int(st.end.component)];
-                end_per_increment =
-                    domain().distributed()
-                        ? comm().sum(end_per_increment) / double(s_.region_size.at(st.end.region))
-                        : end_per_increment / double(s_.regions.at(st.end.region).size());
-            }
-            double factor = 1, last_stretch = -1;
-            while (!done) {
-                if (sp.stage_increments >= st.max_steps)
-                    return fail("stage '" + st.name + "' reached max_steps (" +
-                                std::to_string(st.max_steps) +
-                                " increments) before its end condition");
-                ++sp.stage_increments;
-                ++sp.load_increment;
-                newton_in_increment_ = 0;
-                if (st.end.type == EndCondition::Type::displacement && end_per_increment != 0) {
-                    // Do not step past the end.
-                    const double left =
-                        (st.end.value - s_.mean_displacement(st.end.region, st.end.component)) /
-                        end_per_increment;
-                    factor = std::max(1.0, std::min(factor, left));
-                }
-                const std::int64_t broken_before = s_.broken_bonds;
-                double taken = factor;
-                if (!load_increment(delta, taken, si)) return;  // failed or cancelled
-                ++s_.step;
-                s_.iterations_per_increment.push_back(newton_in_increment_);
-                factor =
-                    next_factor(taken, longest, s_.broken_bonds == broken_before, last_stretch);
-
-                const double stage_fraction = s_.stage_fraction(st, sp.stage_increments, done);
-                auto p = s_.curve_point(si);
-                done |= s_.force_dropped(st, p);
-                s_.curve.push_back(p);
-                obs_.on_curve_point(p);
-                if (s_.cs.outputs.snapshot_every > 0 &&
-                    sp.load_increment % s_.cs.outputs.snapshot_every == 0)
-                    obs_.on_snapshot(s_.snapshot(si));
-                last_fraction_ = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
-                if (!report(si, true, done)) return;
-                std::int64_t checkpoint_due =
-                    s_.options.checkpoint_interval_s > 0 && !done &&
-                    seconds_since(last_checkpoint_) >= s_.options.checkpoint_interval_s;
-                comm().broadcast(&checkpoint_due, 1);  // rank 0's clock decides for all
-                if (checkpoint_due) {
-                    last_checkpoint_ = Clock::now();
-                    obs_.on_checkpoint(s_.checkpoint());
-                }
-            }
-            if (si == s_.options.stop_after_stage) {
-                ++sp.stage;
-                sp.started = false;
-                return;
-            }
+    std::string begin_stage(const Stage& st) override {
+        tangent_.set_free(s_);
+        supernodal_.release();
+        held_valid_ = false;
+        rate_valid_ = false;
+        if (std::string why = QuasiStaticStep::begin_stage(st); !why.empty()) return why;
+        // Adaptive steps only where the end is a displacement (a stage ended by a
+        // count of increments keeps its meaning).
+        longest_ = st.end.type == EndCondition::Type::steps ? 1 : s_.cs.solver.max_increment_factor;
+        end_per_increment_ = 0;  // the end quantity's change per increment
+        if (st.end.type == EndCondition::Type::displacement) {
+            // Over the region's owned particles of every rank.
+            for (const std::int32_t i : s_.regions.at(st.end.region))
+                if (domain().owns(i))
+                    end_per_increment_ += delta_[3 * std::size_t(i) + int(st.end.component)];
+            end_per_increment_ =
+                domain().distributed()
+                    ? comm().sum(end_per_increment_) / double(s_.region_size.at(st.end.region))
+                    : end_per_increment_ / double(s_.regions.at(st.end.region).size());
         }
+        factor_ = 1, last_stretch_ = -1;
+        return {};
+    }
+
+    bool advance(StageLoop& loop, int si) override {
+        const Stage& st = s_.cs.stages[si];
+        count_increment();
+        newton_in_increment_ = 0;
+        if (st.end.type == EndCondition::Type::displacement && end_per_increment_ != 0) {
+            // Do not step past the end.
+            const double left =
+                (st.end.value - s_.mean_displacement(st.end.region, st.end.component)) /
+                end_per_increment_;
+            factor_ = std::max(1.0, std::min(factor_, left));
+        }
+        const std::int64_t broken_before = s_.broken_bonds;
+        double taken = factor_;
+        if (!load_increment(loop, taken, si)) return false;  // failed or cancelled
+        ++s_.step;
+        s_.iterations_per_increment.push_back(newton_in_increment_);
+        factor_ = next_factor(taken, longest_, s_.broken_bonds == broken_before, last_stretch_);
+        return true;
+    }
+
+    std::int64_t iterations_in_increment() const override { return newton_in_increment_; }
+    std::string divergence() const override {
+        return "the Newton iterations diverged in increment " +
+               std::to_string(s_.progress.load_increment);
     }
 
     // Equilibrium at the current prescribed set and displacements, no bond breaking.
@@ -558,7 +530,7 @@ private:
         }
         const auto start = Clock::now();
         const double stretch =
-            comm().max(s_.force.max_stretch(s_.bonds, s_.position)) / s_.force.critical_stretch();
+            comm().max(s_.force->max_stretch(s_.bonds, s_.position)) / s_.force->critical_stretch();
         s_.timing.residual_s += seconds_since(start);
         double next = newton_in_increment_ <= 3 ? std::min(2 * taken, double(longest)) : taken;
         if (last_stretch >= 0 && stretch > last_stretch) {
@@ -572,7 +544,8 @@ private:
     // Applies `scale` increments of the drives, in halves when Newton stalls. A
     // step longer than one increment must break nothing: if its equilibrium
     // would, the increment starts again at one increment (`scale` becomes 1).
-    bool load_increment(const std::vector<double>& delta, double& scale, int si) {
+    bool load_increment(StageLoop& loop, double& scale, int si) {
+        const std::vector<double>& delta = delta_;
         const std::int64_t ndof = static_cast<std::int64_t>(delta.size());
         double remaining = 1.0, step = 1.0;
         int cuts = 0;
@@ -596,7 +569,7 @@ private:
                     s_.position[d] = s_.body.reference[d] + s_.displacement[d];
                 }
             const std::int64_t broken_before = s_.broken_bonds;
-            const int outcome = equilibrate_and_break(si, scale > 1);
+            const int outcome = equilibrate_and_break(loop, si, scale > 1);
             if (outcome < 0) return false;  // cancelled
             if (outcome == 2) {             // a long step would break bonds: one increment instead
                 ++s_.increment_cuts;
@@ -607,7 +580,7 @@ private:
             }
             if (outcome == 0) {
                 if (++cuts > s_.cs.solver.max_cuts) {
-                    fail("increment " + std::to_string(s_.progress.load_increment) +
+                    loop.fail("increment " + std::to_string(s_.progress.load_increment) +
                          " did not converge after " + std::to_string(s_.cs.solver.max_cuts) +
                          " halvings of the load step");
                     return false;
@@ -639,18 +612,18 @@ private:
     // Newton to equilibrium, then break what is over-stretched and solve again
     // until nothing breaks. 1: equilibrium, 0: Newton stalled, -1: cancelled,
     // 2: (only with `unbreakable`) the equilibrium would break a bond; nothing broken.
-    int equilibrate_and_break(int si, bool unbreakable) {
+    int equilibrate_and_break(StageLoop& loop, int si, bool unbreakable) {
         for (;;) {
             if (!newton()) return 0;
             const auto t = Clock::now();
             if (unbreakable) {
-                const bool over = comm().max(s_.force.max_stretch(s_.bonds, s_.position)) >
-                                  s_.force.critical_stretch();
+                const bool over = comm().max(s_.force->max_stretch(s_.bonds, s_.position)) >
+                                  s_.force->critical_stretch();
                 s_.timing.residual_s += seconds_since(t);
                 if (over) return 2;
                 return 1;
             }
-            std::int64_t newly = s_.force.break_overstretched(s_.bonds, s_.position);
+            std::int64_t newly = s_.force->break_overstretched(s_.bonds, s_.position);
             if (domain().distributed()) {
                 // A bond between two ranks breaks on both (the same positions, the same test).
                 if (newly > 0) s_.account_breaks();
@@ -662,7 +635,7 @@ private:
                 s_.sync_broken_bonds();
             else
                 s_.broken_bonds += newly;
-            if (!report(si, false)) return -1;
+            if (!loop.interim_report(si, newton_in_increment_)) return -1;
         }
     }
 
@@ -684,12 +657,7 @@ private:
             const double f = s_.force_density[d] * s_.body.volume[d / 3];
             reaction += f * f;
         }
-        reaction = std::sqrt(comm().sum(reaction));
-        auto& sp = s_.progress;
-        sp.max_reaction = std::max(sp.max_reaction, reaction);
-        const double h = s_.cs.discretization.spacing;
-        const double floor = std::max(1e-9 * s_.cs.material.E * h * h, 1e-3 * sp.max_reaction);
-        return s_.cs.solver.tolerance * std::max(reaction, floor);
+        return residual_goal(std::sqrt(comm().sum(reaction)));
     }
 
     bool newton() {
@@ -872,7 +840,7 @@ private:
     // reduced values, so every rank stops at the same iteration. Returns the iterations.
     std::int64_t distributed_cg(const Vec& b, Vec& x, double tol) {
         const auto& P = cg_.preconditioner();
-        const int threads = s_.force.threads();
+        const int threads = s_.force->threads();
         auto dot = [&](const Vec& u, const Vec& v) { return comm().sum(u.dot(v)); };
         const double rhs2 = dot(b, b);
         if (rhs2 == 0) {
@@ -904,35 +872,9 @@ private:
         return i;
     }
 
-    // Progress after an increment (always) or a bond-breaking round (at most every interval).
-    // A stop asked for on the increment that ends the stage lets the stage end (as explicit).
-    bool report(int si, bool increment_done, bool stage_done = false) {
-        std::int64_t due =
-            increment_done || seconds_since(last_report_) >= s_.options.progress_interval_s;
-        if (!increment_done) comm().broadcast(&due, 1);  // rank 0's clock decides for all
-        if (!due) return true;
-        last_report_ = Clock::now();
-        Progress p = s_.progress_report(si, last_fraction_, seconds_since(start_));
-        p.iterations_in_increment = newton_in_increment_;
-        obs_.on_progress(p);
-        if (!stage_done && comm().any(obs_.cancel_requested())) {
-            sum_.status = RunSummary::Status::cancelled;
-            return false;
-        }
-        return true;
-    }
-
-    void fail(const std::string& why) {
-        sum_.status = RunSummary::Status::failed;
-        sum_.error = why;
-    }
-
     const Domain& domain() const { return s_.domain; }
     const Comm& comm() const { return s_.domain.comm; }
 
-    SimulationState& s_;
-    RunObserver& obs_;
-    RunSummary& sum_;
     Tangent tangent_;
     Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper, HeldPreconditioner> cg_;
     Eigen::SimplicialLDLT<ColMat, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt_;
@@ -947,17 +889,15 @@ private:
     double nonlinear_ratio_ =
         0;  // |R| after / before the last Newton step, where the linear solve did not limit it
     std::int64_t newton_in_increment_ = 0;
-    Clock::time_point start_, last_report_, last_checkpoint_;
-    double last_fraction_ = 0;
+    // The stage's load steps: the longest, in increments; the end quantity's change per
+    // increment; the next step and the largest bond stretch / s0 after the last one.
+    int longest_ = 1;
+    double end_per_increment_ = 0, factor_ = 1, last_stretch_ = -1;
 };
 
 }  // namespace
 
-bool solve_equilibrium(SimulationState& s) {
-    RunObserver quiet;
-    RunSummary summary;
-    return ImplicitDriver(s, quiet, summary).equilibrate();
-}
+bool solve_equilibrium(SimulationState& s) { return ImplicitStep(s).equilibrate(); }
 
 std::vector<double> dense_tangent(const SimulationState& s) {
     Tangent t(s);
@@ -972,7 +912,8 @@ std::vector<double> dense_tangent(const SimulationState& s) {
 
 void run_implicit(SimulationState& s, RunObserver& observer, RunSummary& summary) {
     try {
-        ImplicitDriver(s, observer, summary).run();
+        ImplicitStep step(s);
+        StageLoop(s, observer, summary).run(step);
     } catch (const std::exception& e) {
         summary.status = RunSummary::Status::failed;
         summary.error = e.what();

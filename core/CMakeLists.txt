@@ -20,9 +20,15 @@ add_library(peridyn_core
   src/force/pmb_force.cpp
   src/force/lps_force.cpp
   src/simulation.cpp
+  src/simulation_state.cpp
+  src/separation.cpp
+  src/output_views.cpp
+  src/run_summary.cpp
   src/solver/stage_loop.cpp
   src/solver/explicit.cpp
   src/solver/adr.cpp
+  src/solver/tangent.cpp
+  src/solver/preconditioner.cpp
   src/solver/implicit.cpp
   src/force/surface_correction.cpp
   src/output.cpp
@@ -47,4 +53,6 @@ if(PERIDYN_HAVE_MPI)
 endif()
 # GCC 12 reports -Wmaybe-uninitialized inside its own avx512fintrin.h when it
 # inlines Eigen's AVX-512 packet code (a known false positive of that header).
-set_source_files_properties(src/solver/implicit.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+set_source_files_properties(src/solver/implicit.cpp src/solver/tangent.cpp
+                            src/solver/preconditioner.cpp
+                            PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

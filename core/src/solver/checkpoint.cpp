@@ -1,4 +1,5 @@
-// Checkpoint files: a magic word with a format version, then fixed-width
+// Checkpoints: the state a run continues from (SimulationState::checkpoint and
+// restore), and its files: a magic word with a format version, then fixed-width
 // little-endian fields and length-prefixed arrays. Written by one version and
 // read by the same; anything else is refused with a clear error.
 #include <cstring>
@@ -7,6 +8,7 @@
 #include <stdexcept>
 
 #include "peridyn/simulation.hpp"
+#include "simulation_impl.hpp"
 
 namespace peridyn {
 
@@ -117,5 +119,73 @@ Checkpoint Checkpoint::read(std::istream& in) {
     }
     return cp;
 }
+
+namespace detail {
+
+Checkpoint SimulationState::checkpoint() const {
+    // On several ranks: this rank's part (its local body, ghosts included); a run
+    // resumes from the parts of all ranks on the same rank count.
+    Checkpoint cp;
+    cp.particles = body.size();
+    cp.bonds = bonds.bond_count();
+    cp.step = step;
+    cp.time_s = time;
+    cp.broken_bonds = broken_bonds;
+    cp.progress = progress;
+    cp.displacement = displacement;
+    cp.velocity = velocity;
+    cp.bond_intact.assign(bonds.intact_bits.begin(), bonds.intact_bits.end());
+    cp.curve = curve;
+    cp.iterations_per_increment = iterations_per_increment;
+    return cp;
+}
+
+void SimulationState::restore(const Checkpoint& cp) {
+    if (cp.particles != body.size() || cp.bonds != bonds.bond_count() ||
+        cp.displacement.size() != displacement.size() || cp.velocity.size() != velocity.size() ||
+        cp.bond_intact.size() != bonds.intact_bits.size())
+        throw std::invalid_argument("checkpoint of " + std::to_string(cp.particles) +
+                                    " particles and " + std::to_string(cp.bonds) +
+                                    " bonds does not fit this body (" +
+                                    std::to_string(body.size()) + " particles, " +
+                                    std::to_string(bonds.bond_count()) + " bonds)");
+    if (cp.progress.stage < 0 || cp.progress.stage > int(cs.stages.size()))
+        throw std::invalid_argument("checkpoint stage " + std::to_string(cp.progress.stage) +
+                                    " is beyond the case's " + std::to_string(cs.stages.size()) +
+                                    " stages");
+    for (const auto& p : cp.curve)
+        if (p.force_N.size() != cs.outputs.observables.size())
+            throw std::invalid_argument("checkpoint curve has " + std::to_string(p.force_N.size()) +
+                                        " observables, the case " +
+                                        std::to_string(cs.outputs.observables.size()));
+    step = cp.step;
+    time = cp.time_s;
+    broken_bonds = cp.broken_bonds;
+    progress = cp.progress;
+    displacement = cp.displacement;
+    velocity = cp.velocity;
+    // Bonds broken in the checkpoint stay broken (and only bonds this body has count as intact).
+    for (std::size_t s = 0; s < bonds.intact_bits.size(); ++s)
+        bonds.intact_bits[s] = static_cast<std::uint8_t>(bonds.intact_bits[s] & cp.bond_intact[s]);
+    curve = cp.curve;
+    iterations_per_increment = cp.iterations_per_increment;
+    for (std::size_t d = 0; d < position.size(); ++d)
+        position[d] = body.reference[d] + displacement[d];
+    if (domain.distributed()) {
+        // Every bond not intact broke during the run: count the owned ends of each.
+        broken_ends = 0;
+        for (std::size_t k = 0; k < intact_seen.size(); ++k) intact_seen[k] = bonds.mask[k];
+        account_breaks();
+        const std::int64_t recorded = broken_bonds;
+        sync_broken_bonds();
+        if (domain.comm.any(broken_bonds != recorded))
+            throw std::invalid_argument("the checkpoint's parts hold " +
+                                        std::to_string(broken_bonds) +
+                                        " broken bonds, its record " + std::to_string(recorded) +
+                                        ": parts of different steps or runs");
+    }
+}
+
+}  // namespace detail
 
 }  // namespace peridyn

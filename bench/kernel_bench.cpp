@@ -18,7 +18,7 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "box_case.hpp"
 #include "peridyn/case.hpp"
 #include "force/pmb_force.hpp"

@@ -7,7 +7,7 @@
 #include <numbers>
 #include <unordered_map>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "force/lps_force.hpp"
 
 namespace peridyn::detail {
@@ -322,7 +322,7 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
                 BondClass bc;
                 bc.length0 = r;
                 // LAMMPS's linear rule: a neighbour cell cut by the horizon sphere counts in part.
-                bc.weight = partial ? partial_volume_fraction(r, delta, h) : 1.0;
+                bc.volume_fraction = partial ? partial_volume_fraction(r, delta, h) : 1.0;
                 for (int k = 0; k < 3; ++k) bc.n2[k] = (xi[k] / r) * (xi[k] / r);
                 bc.influence = influence_function(c.material.influence, r, delta);
                 P.keys.push_back(key);
@@ -486,6 +486,31 @@ BondFamily build_bond_family(const Body& body, const Case& c, int threads_wanted
     bf.neighbor_search_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return bf;
+}
+
+std::vector<double> damage(const BondFamily& bonds, const Body& body, bool by_volume) {
+    const std::int64_t n = body.size();
+    std::vector<double> intact(n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i) {
+        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
+            if (!bonds.intact(b)) return;
+            if (by_volume) {
+                const double w = bonds.partial_volume_of(b);  // as in initial_weighted_volume
+                intact[i] += w * body.volume[j];
+                intact[j] += w * body.volume[i];
+            } else {
+                intact[i] += 1;
+                intact[j] += 1;
+            }
+        });
+    }
+    std::vector<double> phi(n, 0.0);
+    for (std::int64_t i = 0; i < n; ++i) {
+        const double initial =
+            by_volume ? bonds.initial_weighted_volume[i] : bonds.initial_bonds[i];
+        phi[i] = initial > 0 ? 1.0 - intact[i] / initial : 0.0;
+    }
+    return phi;
 }
 
 }  // namespace peridyn::detail

@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "geometry.hpp"
 #include "peridyn/case.hpp"
 #include "peridyn/json_schema.hpp"

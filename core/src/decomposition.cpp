@@ -269,12 +269,12 @@ void drop_bonds_between(BondFamily& bf, const std::vector<std::uint8_t>& level, 
 }
 
 void canonical_classes(BondFamily& bf, const Comm& comm) {
-    constexpr int W = 9;  // key (3), length0, weight, influence, n2 (3)
+    constexpr int W = 9;  // key (3), length0, volume fraction, influence, n2 (3)
     std::vector<double> mine;
     for (std::size_t k = 0; k < bf.classes.size(); ++k) {
         const auto& key = bf.class_keys[k];
         const auto& c = bf.classes[k];
-        for (double v : {double(key[0]), double(key[1]), double(key[2]), c.length0, c.weight,
+        for (double v : {double(key[0]), double(key[1]), double(key[2]), c.length0, c.volume_fraction,
                          c.influence, c.n2[0], c.n2[1], c.n2[2]})
             mine.push_back(v);
     }
@@ -291,7 +291,7 @@ void canonical_classes(BondFamily& bf, const Comm& comm) {
         const auto& key = bf.class_keys[k];
         const auto& v = best.at({double(key[0]), double(key[1]), double(key[2])});
         auto& c = bf.classes[k];
-        c.length0 = v[0], c.weight = v[1], c.influence = v[2];
+        c.length0 = v[0], c.volume_fraction = v[1], c.influence = v[2];
         c.n2[0] = v[3], c.n2[1] = v[4], c.n2[2] = v[5];
     }
 }

@@ -24,7 +24,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "mpi_comm.hpp"
 #include "peridyn/case.hpp"
 
@@ -73,7 +73,7 @@ BondFamily build_local_family(const Body& body, const Case& c, int threads, cons
 // Drops the bonds both of whose ends have level >= from; slots left empty go.
 void drop_bonds_between(BondFamily& bf, const std::vector<std::uint8_t>& level, int from);
 
-// A class's |xi| (and weight, n_k^2) is taken from the first bond met with its key,
+// A class's |xi| (and volume fraction, n_k^2) is taken from the first bond met with its key,
 // which differs by round-off from rank to rank. So that a bond evaluated on two ranks
 // has the same |xi| on both (and the same break decision: the current length is
 // computed from the same exchanged positions by the same operations), every rank

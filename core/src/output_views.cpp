@@ -5,29 +5,7 @@
 namespace peridyn::detail {
 
 std::vector<double> SimulationState::damage() const {
-    const std::int64_t n = body.size();
-    std::vector<double> intact(n, 0.0);
-    const bool by_volume = cs.outputs.volume_weighted_damage;
-    for (std::int64_t i = 0; i < n; ++i) {
-        bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            if (!bonds.intact(b)) return;
-            if (by_volume) {
-                const double w = bonds.partial_volume_of(b);  // as in initial_weighted_volume
-                intact[i] += w * body.volume[j];
-                intact[j] += w * body.volume[i];
-            } else {
-                intact[i] += 1;
-                intact[j] += 1;
-            }
-        });
-    }
-    std::vector<double> phi(n, 0.0);
-    for (std::int64_t i = 0; i < n; ++i) {
-        const double initial =
-            by_volume ? bonds.initial_weighted_volume[i] : bonds.initial_bonds[i];
-        phi[i] = initial > 0 ? 1.0 - intact[i] / initial : 0.0;
-    }
-    return phi;
+    return detail::damage(bonds, body, cs.outputs.volume_weighted_damage);
 }
 
 DamageSnapshot SimulationState::snapshot(int stage_index) const {

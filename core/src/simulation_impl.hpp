@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "decomposition.hpp"
 #include "force/force_model.hpp"
 #include "peridyn/simulation.hpp"

@@ -7,6 +7,7 @@ set(core_test_sources
     test_pmb_force.cpp
     test_explicit_dynamics.cpp
     test_quasi_static.cpp
+    test_stage_loop.cpp
     test_implicit.cpp
     test_fracture_energy.cpp
     test_output.cpp

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "case_builder.hpp"
 #include "force/lps_force.hpp"
 #include "peridyn/simulation.hpp"
@@ -49,8 +49,8 @@ struct LpsBlock {
                 const double ei = e - theta[i] * k.length0 / 3, ej = e - theta[j] * k.length0 / 3;
                 const double bi = c.empty() ? 1.0 : c.beta(i, k.n2);
                 const double bj = c.empty() ? 1.0 : c.beta(j, k.n2);
-                W[i] += 7.5 * G / m[i] * bi * k.influence * ei * ei * k.weight * body.volume[j];
-                W[j] += 7.5 * G / m[j] * bj * k.influence * ej * ej * k.weight * body.volume[i];
+                W[i] += 7.5 * G / m[i] * bi * k.influence * ei * ei * k.volume_fraction * body.volume[j];
+                W[j] += 7.5 * G / m[j] * bj * k.influence * ej * ej * k.volume_fraction * body.volume[i];
             });
         return W;
     }

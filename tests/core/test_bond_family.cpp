@@ -10,7 +10,7 @@
 #include <set>
 #include <tuple>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "case_builder.hpp"
 #include "peridyn/case.hpp"
 
@@ -105,12 +105,12 @@ TEST_P(CellListSearch, MatchesBruteForce) {
             double r2 = 0;
             for (int k = 0; k < 3; ++k)
                 r2 += std::pow(body.reference[3 * j + k] - body.reference[3 * i + k], 2);
-            // The class's |xi| and weight in double: a bond of the class other than the one
+            // The class's |xi| and volume fraction in double: a bond of the class other than the one
             // that defined it differs from its own coordinates' |xi| by round-off only.
             EXPECT_NEAR(bonds.length0_of(b), std::sqrt(r2), 1e-15);
             EXPECT_NEAR(bonds.partial_volume_of(b),
                         detail::partial_volume_fraction(std::sqrt(r2), delta, h), 1e-12);
-            EXPECT_EQ(bonds.weight_of(b, i, j), bonds.partial_volume_of(b));  // no correction
+            EXPECT_EQ(bonds.bond_weight_of(b, i, j), bonds.partial_volume_of(b));  // no correction
         });
     }
     // Every particle farther than delta from all faces has the full 122-site family.

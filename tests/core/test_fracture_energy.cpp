@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "case_builder.hpp"
 #include "peridyn/pmb.hpp"
 #include "peridyn/simulation.hpp"
@@ -63,7 +63,7 @@ TEST(FractureEnergy, WorkToSeparateABlockAcrossAPlane) {
             const std::int64_t j = j32;
             if ((body.reference[3 * i] - 4 * kH) * (body.reference[3 * j] - 4 * kH) >= 0) return;
             W_bonds += 0.5 * c * s0 * s0 * bonds.length0_of(b) * body.volume[i] * body.volume[j] *
-                       bonds.weight_of(b, i, j);
+                       bonds.bond_weight_of(b, i, j);
             ++crossing;
         });
 

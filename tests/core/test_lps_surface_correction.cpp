@@ -9,7 +9,7 @@
 #include <cmath>
 #include <random>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "case_builder.hpp"
 #include "lps_block.hpp"
 #include "force/lps_force.hpp"

@@ -6,7 +6,7 @@
 #include <regex>
 #include <sstream>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "case_builder.hpp"
 #include "peridyn/output.hpp"
 #include "peridyn/simulation.hpp"
@@ -177,7 +177,7 @@ TEST(Output, DamageCountAndVolumeFormsOnAHandBrokenBond) {
                 const double w =
                     std::fabs(st.body.reference[3 * j] - st.body.reference[3 * i]) < 1.5 * h ? 1.0
                                                                                              : 0.7;
-                EXPECT_NEAR(st.bonds.weight_of(b, i, j), w, 1e-7);
+                EXPECT_NEAR(st.bonds.bond_weight_of(b, i, j), w, 1e-7);
                 if ((i == at[0] && j == at[1]) || (i == at[1] && j == at[0])) {
                     st.bonds.break_bond(b);
                     found = true;

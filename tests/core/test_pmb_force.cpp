@@ -7,7 +7,7 @@
 #include <numbers>
 #include <random>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "case_builder.hpp"
 #include "peridyn/pmb.hpp"
 #include "peridyn/simulation.hpp"
@@ -63,7 +63,7 @@ struct Block {
                 for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
                 const double L0 = bonds.length0_of(b);
                 const double s = (std::sqrt(r2) - L0) / L0;
-                const double e = 0.25 * c * s * s * L0 * bonds.weight_of(b, i, j);
+                const double e = 0.25 * c * s * s * L0 * bonds.bond_weight_of(b, i, j);
                 W[i] += e * body.volume[j];
                 W[j] += e * body.volume[i];
             });
@@ -159,7 +159,7 @@ TEST(PmbForce, EnergySurfaceCorrectionRestoresClassicalUniaxialDensity) {
                 for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
                 const double L0 = st.bonds.length0_of(b);
                 const double s = (std::sqrt(r2) - L0) / L0;
-                const double e = 0.25 * c * s * s * L0 * st.bonds.weight_of(b, i, j);
+                const double e = 0.25 * c * s * s * L0 * st.bonds.bond_weight_of(b, i, j);
                 W[i] += e * st.body.volume[j];
                 W[j] += e * st.body.volume[i];
             });
@@ -272,7 +272,7 @@ TEST(PmbForce, NoBondBreaksBelowCriticalStretchAndAllBreakAbove) {
         std::vector<double> w;
         for (std::int64_t i = 0; i < blk.body.size(); ++i)
             blk.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-                w.push_back(blk.bonds.weight_of(b, i, j));
+                w.push_back(blk.bonds.bond_weight_of(b, i, j));
             });
         return w;
     };
@@ -396,7 +396,7 @@ TEST_P(SimdAgainstScalar, SimdKernelMatchesTheScalarReference) {
     if (corrected) doc["discretization"]["surface_correction"] = "energy";
     Block blk(doc);
     if (corrected) {
-        // Any positive per-particle factors: the kernel's corrected variant against weight_of.
+        // Any positive per-particle factors: the kernel's corrected variant against bond_weight_of.
         std::mt19937_64 g_rng(7);
         std::uniform_real_distribution<double> g(0.8, 1.4);
         blk.bonds.surface_factor.assign(3 * blk.bonds.padded_particles(), 1.0);

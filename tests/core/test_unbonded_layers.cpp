@@ -39,7 +39,7 @@ std::vector<double> uniaxial_energy_density(const detail::SimulationState& st, d
             for (int k = 0; k < 3; ++k) r2 += std::pow(x[3 * j + k] - x[3 * i + k], 2);
             const double L = st.bonds.length0_of(b);
             const double s = (std::sqrt(r2) - L) / L;
-            const double e = 0.25 * c * s * s * L * st.bonds.weight_of(b, i, j);
+            const double e = 0.25 * c * s * s * L * st.bonds.bond_weight_of(b, i, j);
             W[i] += e * st.body.volume[j];
             W[j] += e * st.body.volume[i];
         });

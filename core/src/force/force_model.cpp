@@ -62,7 +62,7 @@ void ForceModel::partition(const BondFamily& bonds) {
 }
 
 std::int64_t ForceModel::break_overstretched(BondFamily& bonds,
-                                           const std::vector<double>& position) const {
+                                             const std::vector<double>& position) const {
     const std::int64_t n = static_cast<std::int64_t>(position.size()) / 3;
     std::int64_t broken = 0;
     // Whole groups per thread: the rows of a group share their slots' intact bits.

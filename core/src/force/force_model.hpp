@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "big_array.hpp"
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "peridyn/case.hpp"
 
 namespace peridyn::detail {

@@ -35,7 +35,7 @@ void LpsForce::setup(const BondFamily& bonds, const Body& body, bool surface_cor
     for (std::int64_t i = 0; i < n; ++i) {
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             const BondClass& k = bonds.class_of(b);
-            const double q = k.influence * k.length0 * k.length0 * k.weight;
+            const double q = k.influence * k.length0 * k.length0 * k.volume_fraction;
             m_[i] += q * body.volume[j];
             m_[j] += q * body.volume[i];
         });
@@ -114,7 +114,7 @@ std::int64_t dilatation_groups(std::int64_t g0, std::int64_t g1, BondFamily& bon
                        ++broken;
                        return;
                    }
-                   const double t = k.influence * k.length0 * k.weight * e;
+                   const double t = k.influence * k.length0 * k.volume_fraction * e;
                    T[i] += t * vol[j];
                    T[j] += t * vol[i];
                });
@@ -128,7 +128,7 @@ void force_groups(std::int64_t g0, std::int64_t g1, const BondFamily& bonds, con
                [&](std::int64_t, std::int64_t i, std::int64_t j, const double* d, double r,
                    const BondClass& k, double e) {
                    const double t =
-                       k.influence * k.weight * (k.length0 * (A[i] + A[j]) + (B[i] + B[j]) * e);
+                       k.influence * k.volume_fraction * (k.length0 * (A[i] + A[j]) + (B[i] + B[j]) * e);
                    const double f = t / r;
                    FX[i] += f * vol[j] * d[0];
                    FY[i] += f * vol[j] * d[1];
@@ -156,7 +156,7 @@ std::int64_t corrected_dilatation_groups(std::int64_t g0, std::int64_t g1, BondF
                    }
                    double phi[6];
                    quartic_basis(k.n2, phi);
-                   const double t = k.influence * k.length0 * k.weight * e;
+                   const double t = k.influence * k.length0 * k.volume_fraction * e;
                    for (int p = 0; p < 6; ++p) {
                        T[p * np + i] += t * phi[p] * vol[j];
                        T[p * np + j] += t * phi[p] * vol[i];
@@ -179,7 +179,7 @@ void corrected_force_groups(std::int64_t g0, std::int64_t g1, const BondFamily& 
                        su += phi[p] * (U[p * np + i] + U[p * np + j]);
                        sw += phi[p] * (W[p * np + i] + W[p * np + j]);
                    }
-                   const double t = k.influence * k.weight * (k.length0 * su + sw * e);
+                   const double t = k.influence * k.volume_fraction * (k.length0 * su + sw * e);
                    const double f = t / r;
                    FX[i] += f * vol[j] * d[0];
                    FY[i] += f * vol[j] * d[1];
@@ -255,7 +255,7 @@ struct DilatationPass {
             }
         }
         const __m512d t =
-            _mm512_maskz_mul_pd(k, _mm512_set1_pd(bc.influence * bc.length0 * bc.weight), e);
+            _mm512_maskz_mul_pd(k, _mm512_set1_pd(bc.influence * bc.length0 * bc.volume_fraction), e);
         th = _mm512_fmadd_pd(t, _mm512_maskz_loadu_pd(k, vol + j0), th);
         _mm512_mask_storeu_pd(T + j0, k, _mm512_fmadd_pd(t, vi, _mm512_maskz_loadu_pd(k, T + j0)));
         return k;
@@ -280,7 +280,7 @@ struct ForcePass {
         const __m512d aa = _mm512_add_pd(ai, _mm512_maskz_loadu_pd(k, A + j0));
         const __m512d bb = _mm512_add_pd(bi, _mm512_maskz_loadu_pd(k, B + j0));
         const __m512d t =
-            _mm512_mul_pd(_mm512_set1_pd(bc.influence * bc.weight),
+            _mm512_mul_pd(_mm512_set1_pd(bc.influence * bc.volume_fraction),
                           _mm512_fmadd_pd(bb, e, _mm512_mul_pd(_mm512_set1_pd(bc.length0), aa)));
         const __m512d f = _mm512_maskz_div_pd(k, t, r);
         const __m512d kj = _mm512_mul_pd(f, _mm512_maskz_loadu_pd(k, vol + j0));
@@ -329,7 +329,7 @@ struct CorrectedDilatationPass {
         double phi[6];
         quartic_basis(bc.n2, phi);
         const __m512d t =
-            _mm512_maskz_mul_pd(k, _mm512_set1_pd(bc.influence * bc.length0 * bc.weight), e);
+            _mm512_maskz_mul_pd(k, _mm512_set1_pd(bc.influence * bc.length0 * bc.volume_fraction), e);
         const __m512d vj = _mm512_maskz_loadu_pd(k, vol + j0);
         for (int p = 0; p < 6; ++p) {
             const __m512d tp = _mm512_mul_pd(t, _mm512_set1_pd(phi[p]));
@@ -373,7 +373,7 @@ struct CorrectedForcePass {
                 ph, _mm512_add_pd(wi[p], _mm512_maskz_loadu_pd(k, W + p * np + j0)), sw);
         }
         const __m512d t =
-            _mm512_mul_pd(_mm512_set1_pd(bc.influence * bc.weight),
+            _mm512_mul_pd(_mm512_set1_pd(bc.influence * bc.volume_fraction),
                           _mm512_fmadd_pd(sw, e, _mm512_mul_pd(_mm512_set1_pd(bc.length0), su)));
         const __m512d f = _mm512_maskz_div_pd(k, t, r);
         const __m512d kj = _mm512_mul_pd(f, _mm512_maskz_loadu_pd(k, vol + j0));
@@ -473,7 +473,7 @@ struct DilatationPass {
                   __m256d, __m256d, __m256d e) {
         if (Breaking) break_overstretched_lanes(bits, k, e, bc.length0, vs0, broken);
         const __m256d t =
-            avx2::keep(k, _mm256_mul_pd(_mm256_set1_pd(bc.influence * bc.length0 * bc.weight), e));
+            avx2::keep(k, _mm256_mul_pd(_mm256_set1_pd(bc.influence * bc.length0 * bc.volume_fraction), e));
         th = _mm256_fmadd_pd(t, avx2::load(k, vol + j0), th);
         _mm256_storeu_pd(T + j0, _mm256_fmadd_pd(t, vi, _mm256_loadu_pd(T + j0)));
         return bits;
@@ -498,7 +498,7 @@ struct ForcePass {
         const __m256d aa = _mm256_add_pd(ai, avx2::load(k, A + j0));
         const __m256d bb = _mm256_add_pd(bi, avx2::load(k, B + j0));
         const __m256d t =
-            _mm256_mul_pd(_mm256_set1_pd(bc.influence * bc.weight),
+            _mm256_mul_pd(_mm256_set1_pd(bc.influence * bc.volume_fraction),
                           _mm256_fmadd_pd(bb, e, _mm256_mul_pd(_mm256_set1_pd(bc.length0), aa)));
         const __m256d f = avx2::keep(k, _mm256_div_pd(t, r));
         const __m256d kj = _mm256_mul_pd(f, avx2::load(k, vol + j0));
@@ -536,7 +536,7 @@ struct CorrectedDilatationPass {
         double phi[6];
         quartic_basis(bc.n2, phi);
         const __m256d t =
-            avx2::keep(k, _mm256_mul_pd(_mm256_set1_pd(bc.influence * bc.length0 * bc.weight), e));
+            avx2::keep(k, _mm256_mul_pd(_mm256_set1_pd(bc.influence * bc.length0 * bc.volume_fraction), e));
         const __m256d vj = avx2::load(k, vol + j0);
         for (int p = 0; p < 6; ++p) {
             const __m256d tp = _mm256_mul_pd(t, _mm256_set1_pd(phi[p]));
@@ -578,7 +578,7 @@ struct CorrectedForcePass {
             sw = _mm256_fmadd_pd(ph, _mm256_add_pd(wi[p], avx2::load(k, W + p * np + j0)), sw);
         }
         const __m256d t =
-            _mm256_mul_pd(_mm256_set1_pd(bc.influence * bc.weight),
+            _mm256_mul_pd(_mm256_set1_pd(bc.influence * bc.volume_fraction),
                           _mm256_fmadd_pd(sw, e, _mm256_mul_pd(_mm256_set1_pd(bc.length0), su)));
         const __m256d f = avx2::keep(k, _mm256_div_pd(t, r));
         const __m256d kj = _mm256_mul_pd(f, avx2::load(k, vol + j0));
@@ -730,7 +730,7 @@ std::vector<double> corrected_stiffness_sum(const BondFamily& bonds, const Body&
     for (std::int64_t i = 0; i < n; ++i)
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             const BondClass& k = bonds.class_of(b);
-            const double q = k.influence * k.length0 * k.weight;
+            const double q = k.influence * k.length0 * k.volume_fraction;
             for (const auto& [p, v] :
                  {std::pair{i, body.volume[j]}, std::pair{std::int64_t(j), body.volume[i]}}) {
                 const double a = c.alpha(p, k.n2), be = c.beta(p, k.n2);
@@ -744,8 +744,8 @@ std::vector<double> corrected_stiffness_sum(const BondFamily& bonds, const Body&
             const double ai = c.alpha(i, k.n2), bi = c.beta(i, k.n2);
             const double aj = c.alpha(j, k.n2), bj = c.beta(j, k.n2);
             const double ii = inv(i), ij = inv(j);
-            const double direct = k.influence * k.weight * 15 * G * (bi * ii + bj * ij);
-            const double q = k.influence * k.length0 * k.weight;
+            const double direct = k.influence * k.volume_fraction * 15 * G * (bi * ii + bj * ij);
+            const double q = k.influence * k.length0 * k.volume_fraction;
             const double own_i =
                 std::fabs(3 * K * ai - 5 * G * bi) * D[i] * ii + 15 * G * ai * DQ[i] * ii * ii;
             const double own_j =
@@ -880,7 +880,7 @@ std::vector<double> lps_stiffness_sum(const BondFamily& bonds, const Body& body,
     for (std::int64_t i = 0; i < n; ++i)
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             const BondClass& k = bonds.class_of(b);
-            const double q = k.influence * k.length0 * k.weight;
+            const double q = k.influence * k.length0 * k.volume_fraction;
             A[i] += q * body.volume[j];
             A[j] += q * body.volume[i];
         });
@@ -892,8 +892,8 @@ std::vector<double> lps_stiffness_sum(const BondFamily& bonds, const Body& body,
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             const BondClass& k = bonds.class_of(b);
             const double inv_i = m[i] > 0 ? 1 / m[i] : 0.0, inv_j = m[j] > 0 ? 1 / m[j] : 0.0;
-            const double dev = 15 * G * k.influence * (inv_i + inv_j) * k.weight;
-            const double q = k.influence * k.length0 * k.weight;
+            const double dev = 15 * G * k.influence * (inv_i + inv_j) * k.volume_fraction;
+            const double q = k.influence * k.length0 * k.volume_fraction;
             S[i] += (dev + f * q * D[j] * inv_j) * body.volume[j];
             S[j] += (dev + f * q * D[i] * inv_i) * body.volume[i];
         });
@@ -917,7 +917,7 @@ double lps_strain_energy(const BondFamily& bonds, const Body& body, double K, do
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             if (!bonds.intact(b)) return;
             const BondClass& k = bonds.class_of(b);
-            const double t = k.influence * k.length0 * k.weight * extension(b, i, j);
+            const double t = k.influence * k.length0 * k.volume_fraction * extension(b, i, j);
             theta[i] += t * (c ? c->alpha(i, k.n2) : 1.0) * body.volume[j];
             theta[j] += t * (c ? c->alpha(j, k.n2) : 1.0) * body.volume[i];
         });
@@ -932,9 +932,9 @@ double lps_strain_energy(const BondFamily& bonds, const Body& body, double K, do
             const double ei = e - theta[i] * k.length0 / 3, ej = e - theta[j] * k.length0 / 3;
             const double bi = c ? c->beta(i, k.n2) : 1.0, bj = c ? c->beta(j, k.n2) : 1.0;
             if (m[i] > 0)
-                W[i] += 7.5 * G / m[i] * k.influence * bi * ei * ei * k.weight * body.volume[j];
+                W[i] += 7.5 * G / m[i] * k.influence * bi * ei * ei * k.volume_fraction * body.volume[j];
             if (m[j] > 0)
-                W[j] += 7.5 * G / m[j] * k.influence * bj * ej * ej * k.weight * body.volume[i];
+                W[j] += 7.5 * G / m[j] * k.influence * bj * ej * ej * k.volume_fraction * body.volume[i];
         });
     double total = 0;
     for (std::int64_t i = 0; i < n; ++i) total += W[i] * body.volume[i];

@@ -35,7 +35,7 @@
 #include <functional>
 #include <vector>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "force/force_model.hpp"
 
 namespace peridyn::detail {

@@ -43,7 +43,7 @@ std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, BondFamily& bon
                     ++broken;
                     return;
                 }
-                const double k = cv * stretch_num * bonds.weight_of(b, i, j) / (L * r);
+                const double k = cv * stretch_num * bonds.bond_weight_of(b, i, j) / (L * r);
                 const double vi = UniformVolume ? 1.0 : vol[i];
                 const double vj = UniformVolume ? 1.0 : vol[j];
                 FX[i] += k * vj * dx;
@@ -70,7 +70,7 @@ std::int64_t accumulate_groups(std::int64_t g0, std::int64_t g1, BondFamily& bon
 // loaded and stored; a lane that breaks is cleared in the slot's intact bits.
 // With the surface correction (Corrected) the factor of each lane is built
 // from both ends' per-particle factors: three more contiguous loads, one more
-// sqrt. Its value equals BondFamily::weight_of to round-off.
+// sqrt. Its value equals BondFamily::bond_weight_of to round-off.
 // Measured on AMD Zen 4 (bench/kernel_bench, same run): 5.1x the scalar
 // kernel at 1e6 particles, 1.1e9 bonds/s on one core; the row kernel with
 // gathered positions it replaces ran 1.2x. Of its time, the three reaction
@@ -140,7 +140,7 @@ std::int64_t accumulate_groups_avx512(std::int64_t g0, std::int64_t g1, std::int
                     intact[s] = k;
                 }
             }
-            const __m512d w = _mm512_set1_pd(bc.weight);
+            const __m512d w = _mm512_set1_pd(bc.volume_fraction);
             __m512d denom = _mm512_mul_pd(L, r);
             __m512d numer = _mm512_mul_pd(_mm512_mul_pd(vcv, sn), w);
             if (Corrected) {
@@ -254,7 +254,7 @@ std::int64_t accumulate_groups_avx2(std::int64_t g0, std::int64_t g1, std::int64
                         dx = keep(k, dx), dy = keep(k, dy), dz = keep(k, dz);
                     }
                 }
-                const __m256d w = _mm256_set1_pd(bc.weight);
+                const __m256d w = _mm256_set1_pd(bc.volume_fraction);
                 __m256d denom = _mm256_mul_pd(L, r);
                 __m256d numer = _mm256_mul_pd(_mm256_mul_pd(vcv, sn), w);
                 if (Corrected) {
@@ -375,7 +375,7 @@ std::vector<double> stiffness_sum(const BondFamily& bonds, const Body& body, dou
     std::vector<double> sum(n, 0.0);
     for (std::int64_t i = 0; i < n; ++i) {
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-            const double k = micromodulus / bonds.length0_of(b) * bonds.weight_of(b, i, j);
+            const double k = micromodulus / bonds.length0_of(b) * bonds.bond_weight_of(b, i, j);
             sum[i] += k * body.volume[j];
             sum[j] += k * body.volume[i];
         });
@@ -393,7 +393,7 @@ std::vector<double> PmbForce::fictitious_density(const BondFamily& bonds, const 
     for (std::int64_t i = 0; i < n; ++i) {
         bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
             const double L = bonds.length0_of(b);
-            const double k = c_ / L * bonds.weight_of(b, i, j);
+            const double k = c_ / L * bonds.bond_weight_of(b, i, j);
             double e[3], l1 = 0;
             for (int m = 0; m < 3; ++m) {
                 e[m] = std::fabs(body.reference[3 * j + m] - body.reference[3 * i + m]) / L;
@@ -430,7 +430,7 @@ double bond_energy(const BondFamily& bonds, const Body& body, const std::vector<
             const double L = bonds.length0_of(b);
             const double s = (std::sqrt(r2) - L) / L;
             energy += part * c * s * s * L * body.volume[i] * body.volume[j] *
-                      bonds.weight_of(b, i, j);
+                      bonds.bond_weight_of(b, i, j);
         });
     }
     return energy;

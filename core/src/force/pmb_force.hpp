@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "force/force_model.hpp"
 
 namespace peridyn::detail {

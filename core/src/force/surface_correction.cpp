@@ -4,8 +4,9 @@
 // W_k = (lambda + 2 mu) eps^2 / 2 = 0.6 E eps^2 (nu = 1/4); each particle's
 // peridynamic density W_k,i = sum_j (c s^2 |xi| / 4) V_j w gives the factor
 // g_k,i = W_k / W_k,i. A bond takes G_k = (g_k,i + g_k,j) / 2 per direction,
-// combined along its direction n as 1 / sqrt(sum_k (n_k / G_k)^2) (BondFamily::weight_of
-// and the bond kernel, from the per-particle factors stored here).
+// combined along its direction n as 1 / sqrt(sum_k (n_k / G_k)^2)
+// (BondFamily::bond_weight_of and the bond kernel, from the per-particle factors
+// stored here).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -101,7 +102,7 @@ BondGeometry geometry_of(const BondFamily& bonds, const Body& body, std::int64_t
                          std::int64_t j) {
     const BondClass& k = bonds.class_of(b);
     BondGeometry g;
-    g.q = k.influence * k.length0 * k.length0 * k.weight;
+    g.q = k.influence * k.length0 * k.length0 * k.volume_fraction;
     double d[3];
     for (int a = 0; a < 3; ++a) {
         d[a] = (body.reference[3 * j + a] - body.reference[3 * i + a]) / k.length0;

@@ -106,8 +106,9 @@ bool StageLoop::report_and_checkpoint(int si, SolverStep& solver, bool done) {
     const auto now = Clock::now();
     bool report_due =
         each || done || seconds_between(last_report_, now) >= s_.options.progress_interval_s;
-    bool checkpoint_due = s_.options.checkpoint_interval_s > 0 && !done &&
-                          seconds_between(last_checkpoint_, now) >= s_.options.checkpoint_interval_s;
+    bool checkpoint_due =
+        s_.options.checkpoint_interval_s > 0 && !done &&
+        seconds_between(last_checkpoint_, now) >= s_.options.checkpoint_interval_s;
     if (s_.domain.distributed()) {  // rank 0's clock decides for all
         std::int64_t due[2] = {report_due, checkpoint_due};
         s_.domain.comm.broadcast(due, 2);

@@ -80,7 +80,7 @@ private:
     RunObserver& obs_;
     RunSummary& sum_;
     std::chrono::steady_clock::time_point start_, last_report_, last_checkpoint_;
-    double fraction_ = 0;                // of the whole run, after the last step
+    double fraction_ = 0;               // of the whole run, after the last step
     std::int64_t checked_broken_ = -1;  // broken bonds at the last separation check
 };
 

@@ -24,8 +24,7 @@ Tangent::Tangent(const SimulationState& s) {
     // Every particle's partners, both directions, sorted, itself included (bond -1).
     std::vector<std::int64_t> count(n + 1, 1);
     for (std::int64_t i = 0; i < n; ++i)
-        s.bonds.for_each_in_row(i,
-                                [&](std::int64_t, std::int32_t j) { ++count[i], ++count[j]; });
+        s.bonds.for_each_in_row(i, [&](std::int64_t, std::int32_t j) { ++count[i], ++count[j]; });
     start_.assign(n + 1, 0);
     for (std::int64_t i = 0; i < n; ++i) start_[i + 1] = start_[i] + count[i];
     partner_.resize(start_[n]);
@@ -134,7 +133,7 @@ void Tangent::assemble(const SimulationState& s, double regularization) {
                     self = B;
                     continue;
                 }
-                const double w = s.bonds.weight_of(b, i, j);
+                const double w = s.bonds.bond_weight_of(b, i, j);
                 if (w == 0.0) continue;
                 const double L = s.bonds.length0_of(b);
                 double e[3], r2 = 0;

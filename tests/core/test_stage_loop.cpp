@@ -1,0 +1,141 @@
+// The stage loop the three solvers share (solver/stage_loop.hpp): the same
+// checks for explicit, ADR and implicit. A notched 20 x 10 x 3 mm block (600
+// particles) pulled apart in x by its two grips.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "case_builder.hpp"
+#include "peridyn/simulation.hpp"
+
+namespace peridyn {
+namespace {
+
+using test::json;
+
+json notched_block(const json& solver, double end_displacement) {
+    json doc = {
+        {"schema_version", 1},
+        {"name", "notched-block"},
+        {"material",
+         {{"model", "pmb"},
+          {"E", 227e6},
+          {"density", 200},
+          {"critical_stretch", {{"rule", "strength"}, {"sigma_max", 5.36e6}}}}},
+        {"geometry", {{"shape", "box"}, {"min", {-0.01, 0.0, 0.0}}, {"max", {0.01, 0.01, 0.003}}}},
+        {"precracks", json::array({{{"corner", {0.0, -0.001, -0.001}},
+                                    {"edge_a", {0.0, 0.005, 0.0}},
+                                    {"edge_b", {0.0, 0.0, 0.006}}}})},
+        {"discretization",
+         {{"spacing", 0.001},
+          {"horizon_factor", 3},
+          {"thickness", {{"mode", "lattice"}}},
+          {"volume_correction", "partial"}}},
+        {"regions",
+         {{"left_grip",
+           {{"type", "box"}, {"min", {-0.011, -0.001, -0.001}}, {"max", {-0.008, 0.011, 0.004}}}},
+          {"right_grip",
+           {{"type", "box"}, {"min", {0.008, -0.001, -0.001}}, {"max", {0.011, 0.011, 0.004}}}}}},
+        {"stages", json::array({{{"name", "pull"},
+                                 {"drives", json::array({{{"region", "left_grip"},
+                                                          {"component", "x"},
+                                                          {"mode", "velocity"},
+                                                          {"velocity", -0.5}},
+                                                         {{"region", "right_grip"},
+                                                          {"component", "x"},
+                                                          {"mode", "velocity"},
+                                                          {"velocity", 0.5}}})},
+                                 {"end",
+                                  {{"type", "displacement"},
+                                   {"region", "right_grip"},
+                                   {"component", "x"},
+                                   {"value", end_displacement}}},
+                                 {"max_steps", 100000}}})},
+        {"solver", solver},
+        {"outputs",
+         {{"observables",
+           json::array({{{"name", "pull"},
+                         {"force", {{"region", "right_grip"}, {"component", "x"}}},
+                         {"displacement", {{"region", "right_grip"}, {"component", "x"}}}}})},
+          {"curve_every", 10},
+          {"damage", "count"}}}};
+    return doc;
+}
+
+struct SolverCase {
+    const char* name;
+    json solver;
+    const char* unit;  // of max_steps in the failure
+};
+
+std::vector<SolverCase> solvers() {
+    return {{"explicit", {{"type", "explicit"}, {"safety_factor", 0.8}}, "steps"},
+            {"adr", {{"type", "adr"}, {"increment", 1e-5}}, "increments"},
+            {"implicit", {{"type", "implicit"}, {"increment", 1e-5}}, "increments"}};
+}
+
+// Every solver ends a stage once its end_on_separation regions are in two pieces:
+// the block splits along its notch well before the grips have moved 3 mm apart.
+TEST(StageLoop, EverySolverEndsAStageOnSeparation) {
+    for (const auto& sc : solvers()) {
+        SCOPED_TRACE(sc.name);
+        json doc = notched_block(sc.solver, 0.0015);
+        doc["stages"][0]["end_on_separation"] = {"left_grip", "right_grip"};
+        Simulation sim(test::load_valid(doc), RunOptions{1});
+        RunObserver quiet;
+        const auto summary = sim.run(quiet);
+        ASSERT_EQ(summary.status, RunSummary::Status::succeeded) << summary.error;
+        ASSERT_EQ(summary.separated_stages, std::vector<int>{0});
+        const double reached = sim.curve().back().displacement_m[0];
+        std::printf("%s: separated at %.3g mm, %lld broken bonds\n", sc.name, reached * 1e3,
+                    (long long)summary.broken_bonds);
+        EXPECT_LT(reached, 0.0015);
+        EXPECT_GT(summary.broken_bonds, 0);
+    }
+}
+
+// Every solver fails the run when a stage reaches max_steps, naming its unit.
+TEST(StageLoop, EverySolverFailsAtMaxSteps) {
+    for (const auto& sc : solvers()) {
+        SCOPED_TRACE(sc.name);
+        json doc = notched_block(sc.solver, 0.0003);
+        doc["stages"][0]["max_steps"] = 3;
+        Simulation sim(test::load_valid(doc), RunOptions{1});
+        RunObserver quiet;
+        const auto summary = sim.run(quiet);
+        EXPECT_EQ(summary.status, RunSummary::Status::failed);
+        EXPECT_EQ(summary.error, std::string("stage 'pull' reached max_steps (3 ") + sc.unit +
+                                     ") before its end condition");
+        EXPECT_EQ(sim.curve().size(), sc.unit == std::string("steps") ? 0u : 3u);
+    }
+}
+
+// A stop after the first stage leaves the run where a resume continues: the next
+// stage not started, every curve point of the first recorded.
+TEST(StageLoop, EverySolverStopsAfterTheStageAskedFor) {
+    for (const auto& sc : solvers()) {
+        SCOPED_TRACE(sc.name);
+        json doc = notched_block(sc.solver, 0.00002);
+        json second = doc["stages"][0];
+        second["name"] = "more";
+        second["end"]["value"] = 0.00004;
+        doc["stages"].push_back(second);
+        RunOptions options{1};
+        options.stop_after_stage = 0;
+        Simulation sim(test::load_valid(doc), options);
+        RunObserver quiet;
+        const auto summary = sim.run(quiet);
+        ASSERT_EQ(summary.status, RunSummary::Status::succeeded) << summary.error;
+        const auto cp = sim.checkpoint();
+        EXPECT_EQ(cp.progress.stage, 1);
+        EXPECT_FALSE(cp.progress.started);
+        ASSERT_FALSE(sim.curve().empty());
+        for (const auto& p : sim.curve()) EXPECT_EQ(p.stage_index, 0);
+        // The stage ends on the step that reaches its end: explicit overshoots by less
+        // than one step (0.5 m/s x dt 0.8 us), the quasi-static solvers land on it.
+        EXPECT_NEAR(sim.curve().back().displacement_m[0], 0.00002, 5e-7);
+    }
+}
+
+}  // namespace
+}  // namespace peridyn

@@ -6,13 +6,15 @@
 #
 #   tools/check_same_outputs.sh REF_BIN NEW_BIN [CASE.json ...]
 #
-# Without cases: proto/cases/smoke.json (pmb, explicit) and its variants with the
-# energy surface correction, with model lps (with and without its correction),
-# and with the adr and implicit solvers. Exit status 0 when every file agrees.
+# Without cases: a quarter of proto/cases/smoke.json (600 particles, split along
+# its notch in a few hundred steps) with pmb and the explicit solver, and its
+# variants with the energy surface correction, with model lps (with and without
+# its correction), and with the adr and implicit solvers; a few seconds each on
+# an idle machine. Exit status 0 when every file agrees.
 set -euo pipefail
 
 if [[ $# -lt 2 ]]; then
-    sed -n '2,12p' "$0" >&2
+    sed -n '2,14p' "$0" >&2
     exit 2
 fi
 ref=$1 new=$2
@@ -31,6 +33,15 @@ if [[ ${#cases[@]} -eq 0 ]]; then
 import copy, json, sys
 base = json.load(open(sys.argv[1]))
 out = sys.argv[2]
+# A quarter of the smoke block (20 x 10 x 3 mm, 600 particles) pulled 0.3 mm: it
+# still splits along its notch, in a few hundred steps.
+base["geometry"].update({"min": [-0.01, 0.0, 0.0], "max": [0.01, 0.01, 0.003]})
+base["precracks"][0]["edge_a"] = [0.0, 0.005, 0.0]
+base["regions"] = {
+    "left_grip": {"type": "box", "min": [-0.011, -0.001, -0.001], "max": [-0.008, 0.011, 0.004]},
+    "right_grip": {"type": "box", "min": [0.008, -0.001, -0.001], "max": [0.011, 0.011, 0.004]}}
+base["stages"][0]["end"]["value"] = 0.0003
+base["outputs"]["curve_every"] = 10
 def variant(name, edit):
     doc = copy.deepcopy(base)
     doc["name"] = "smoke-" + name
@@ -45,7 +56,7 @@ variant("pmb-corrected", corrected)
 variant("lps", lps)
 variant("lps-corrected", lambda d: (lps(d), corrected(d)))
 variant("adr", lambda d: d.update(solver={"type": "adr", "increment": 2e-6}))
-variant("implicit", lambda d: d.update(solver={"type": "implicit", "increment": 2e-5}))
+variant("implicit", lambda d: d.update(solver={"type": "implicit", "increment": 1e-5}))
 EOF
     cases=("$work"/pmb.json "$work"/pmb-corrected.json "$work"/lps.json
            "$work"/lps-corrected.json "$work"/adr.json "$work"/implicit.json)

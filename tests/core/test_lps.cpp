@@ -399,7 +399,7 @@ TEST(Lps, SimdMatchesScalarAndThreadsAgree) {
         std::printf(
             "variant %zu (kernel %s, %d thread(s)) against scalar, 1 thread: max |dL| / max |L| = "
             "%.3g\n",
-            k, k < 2 ? "scalar" : detail::PmbForce::simd_name(), int(k % 2) + 1, diff / scale);
+            k, k < 2 ? "scalar" : detail::ForceModel::simd_name(), int(k % 2) + 1, diff / scale);
         EXPECT_LT(diff, 1e-11 * scale);  // only the summation order differs
     }
 }
@@ -438,7 +438,7 @@ TEST(Lps, FractureRunWithOneAndTwoThreadsAgrees) {
 // compared bond by bond in LpsSurfaceCorrection.SimdMatchesScalarAndThreadsAgree; a
 // corrected run takes four times as long.)
 TEST(Lps, FractureRunWithTheVectorAndTheScalarKernelAgrees) {
-    if (!detail::PmbForce::simd_available())
+    if (!detail::ForceModel::simd_available())
         GTEST_SKIP() << "this build has no vector bond kernel (its target has neither AVX-512 nor "
                         "AVX2 + FMA)";
     json doc = test::notched_pull_case();
@@ -456,7 +456,7 @@ TEST(Lps, FractureRunWithTheVectorAndTheScalarKernelAgrees) {
         ASSERT_EQ(summary.back().status, RunSummary::Status::succeeded) << summary.back().error;
         state.push_back(sim.state());
     }
-    EXPECT_EQ(summary[0].bond_kernel, detail::PmbForce::simd_name());
+    EXPECT_EQ(summary[0].bond_kernel, detail::ForceModel::simd_name());
     EXPECT_EQ(summary[1].bond_kernel, "scalar");
     EXPECT_EQ(summary[0].steps, summary[1].steps);
     EXPECT_EQ(summary[0].broken_bonds, summary[1].broken_bonds);
@@ -472,7 +472,7 @@ TEST(Lps, FractureRunWithTheVectorAndTheScalarKernelAgrees) {
     std::printf(
         "lps notched pull, %s vs scalar kernel: %lld bonds broke in %lld steps; max |du| / max "
         "|u| = %.3g\n",
-        detail::PmbForce::simd_name(), (long long)summary[0].broken_bonds,
+        detail::ForceModel::simd_name(), (long long)summary[0].broken_bonds,
         (long long)summary[0].steps, du / umax);
     EXPECT_LT(du, 1e-10 * umax);
 }

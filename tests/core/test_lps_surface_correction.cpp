@@ -393,7 +393,7 @@ TEST(LpsSurfaceCorrection, SimdMatchesScalarAndThreadsAgree) {
             scale = std::max(scale, std::fabs(L[0][d]));
         }
         std::printf("variant %zu (kernel %s, %d thread(s)) against scalar, 1 thread: %.3g\n", k,
-                    k < 2 ? "scalar" : detail::PmbForce::simd_name(), int(k % 2) + 1, diff / scale);
+                    k < 2 ? "scalar" : detail::ForceModel::simd_name(), int(k % 2) + 1, diff / scale);
         EXPECT_LT(diff, 1e-11 * scale);
     }
 }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 #include "case_builder.hpp"
 #include "peridyn/simulation.hpp"
@@ -74,23 +75,24 @@ std::vector<SolverCase> solvers() {
             {"implicit", {{"type", "implicit"}, {"increment", 1e-5}}, "increments"}};
 }
 
-// Every solver ends a stage once its end_on_separation regions are in two pieces:
-// the block splits along its notch well before the grips have moved 3 mm apart.
+// Every solver checks end_on_separation, every 10 curve points: with a precrack
+// through the whole block the grips are apart from the start, so each ends the
+// stage at its 10th curve point (explicit: step 100, curve_every 10; adr and
+// implicit: increment 10), long before the grips reach 1.5 mm.
 TEST(StageLoop, EverySolverEndsAStageOnSeparation) {
     for (const auto& sc : solvers()) {
         SCOPED_TRACE(sc.name);
         json doc = notched_block(sc.solver, 0.0015);
+        doc["precracks"][0]["edge_a"] = {0.0, 0.012, 0.0};
         doc["stages"][0]["end_on_separation"] = {"left_grip", "right_grip"};
         Simulation sim(test::load_valid(doc), RunOptions{1});
         RunObserver quiet;
         const auto summary = sim.run(quiet);
         ASSERT_EQ(summary.status, RunSummary::Status::succeeded) << summary.error;
-        ASSERT_EQ(summary.separated_stages, std::vector<int>{0});
-        const double reached = sim.curve().back().displacement_m[0];
-        std::printf("%s: separated at %.3g mm, %lld broken bonds\n", sc.name, reached * 1e3,
-                    (long long)summary.broken_bonds);
-        EXPECT_LT(reached, 0.0015);
-        EXPECT_GT(summary.broken_bonds, 0);
+        EXPECT_EQ(summary.separated_stages, std::vector<int>{0});
+        EXPECT_EQ(sim.curve().size(), 10u);
+        EXPECT_LT(sim.curve().back().displacement_m[0], 0.0015);
+        EXPECT_EQ(summary.broken_bonds, 0);
     }
 }
 

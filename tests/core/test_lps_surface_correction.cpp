@@ -9,7 +9,7 @@
 #include <cmath>
 #include <random>
 
-#include "body.hpp"
+#include "bond_family.hpp"
 #include "case_builder.hpp"
 #include "lps_block.hpp"
 #include "force/lps_force.hpp"
@@ -278,7 +278,7 @@ TEST(LpsSurfaceCorrection, MomentumIsConservedThroughFracture) {
         {"gradient", {{200.0, 0.0, 0.0}, {0.0, 0.0, 50.0}, {0.0, -50.0, 0.0}}}};
     const Case cs = test::load_valid(doc);
     detail::SimulationState st(cs, RunOptions{2});
-    ASSERT_FALSE(st.lps->surface_correction().empty());
+    ASSERT_FALSE(dynamic_cast<const LpsForce&>(*st.force).surface_correction().empty());
     auto momenta = [&](double P[3], double M[3]) {
         for (int k = 0; k < 3; ++k) P[k] = M[k] = 0;
         for (std::int64_t i = 0; i < st.body.size(); ++i) {
@@ -393,7 +393,7 @@ TEST(LpsSurfaceCorrection, SimdMatchesScalarAndThreadsAgree) {
             scale = std::max(scale, std::fabs(L[0][d]));
         }
         std::printf("variant %zu (kernel %s, %d thread(s)) against scalar, 1 thread: %.3g\n", k,
-                    k < 2 ? "scalar" : detail::PmbForce::simd_name(), int(k % 2) + 1, diff / scale);
+                    k < 2 ? "scalar" : detail::ForceModel::simd_name(), int(k % 2) + 1, diff / scale);
         EXPECT_LT(diff, 1e-11 * scale);
     }
 }

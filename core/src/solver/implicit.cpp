@@ -30,9 +30,6 @@
 // leaves it where it is. The equilibrium itself is unchanged: the term is
 // absent from the residual, so it only scales the step of the softest physical
 // modes by 1 / (1 + eps mean(diag) / stiffness).
-#include <Eigen/IterativeLinearSolvers>
-#include <Eigen/Sparse>
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -40,500 +37,88 @@
 #include <stdexcept>
 
 #include "simulation_impl.hpp"
+#include "solver/preconditioner.hpp"
+#include "solver/stage_loop.hpp"
+#include "solver/tangent.hpp"
 
-#ifdef PERIDYN_HAVE_CHOLMOD
-#include <cholmod.h>
-// OpenBLAS's own thread count (the BLAS under CHOLMOD's supernodes); absent
-// from other BLAS builds, hence weak.
-extern "C" void openblas_set_num_threads(int) __attribute__((weak));
-#endif
 
 namespace peridyn::detail {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using SpMat = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
-using ColMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-using Vec = Eigen::VectorXd;
 
 double seconds_since(Clock::time_point t) {
     return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-#ifdef PERIDYN_HAVE_CHOLMOD
-// CHOLMOD's supernodal Cholesky factorization K = L L^T of a tangent. The
-// symbolic analysis (fill-reducing ordering: CHOLMOD's default, AMD with METIS
-// tried where the fill is large) is kept while the matrix pattern is, so a
-// refactorization only redoes the numbers. The matrix is read in place: the
-// row-major tangent holds both triangles of a symmetric matrix, which is also
-// its column-major storage, and CHOLMOD reads only the lower triangle.
-class SupernodalCholesky {
-public:
-    explicit SupernodalCholesky(int threads) {
-        cholmod_start(&cm_);
-        cm_.supernodal = CHOLMOD_SUPERNODAL;
-        cm_.print = 0;
-        threads_ = threads;
-        blas_threads(1);
-    }
-    ~SupernodalCholesky() {
-        release();
-        cholmod_finish(&cm_);
-    }
-    SupernodalCholesky(const SupernodalCholesky&) = delete;
-    SupernodalCholesky& operator=(const SupernodalCholesky&) = delete;
-
-    // Forgets the analysis (the pattern changed).
-    void release() {
-        if (L_) cholmod_free_factor(&L_, &cm_);
-        L_ = nullptr;
-    }
-    // Factorizes K (analysing its pattern first if needed); false if K is not positive definite.
-    bool factorize(SpMat& K) {
-        cholmod_sparse A = view(K);
-        if (!L_) {
-            L_ = cholmod_analyze(&A, &cm_);
-            if (!L_)
-                throw std::runtime_error("CHOLMOD could not analyse the tangent (status " +
-                                         std::to_string(cm_.status) + ")");
-        }
-        blas_threads(threads_);
-        cholmod_factorize(&A, L_, &cm_);
-        blas_threads(1);
-        return cm_.status == CHOLMOD_OK && L_->minor == L_->n;
-    }
-    Vec solve(const Vec& b) const {
-        cholmod_dense B{};
-        B.nrow = B.d = static_cast<std::size_t>(b.size());
-        B.ncol = 1;
-        B.nzmax = B.nrow;
-        B.x = const_cast<double*>(b.data());
-        B.xtype = CHOLMOD_REAL;
-        B.dtype = CHOLMOD_DOUBLE;
-        cholmod_dense* X = cholmod_solve(CHOLMOD_A, L_, &B, &cm_);
-        if (!X) throw std::runtime_error("CHOLMOD's triangular solve failed");
-        Vec x = Eigen::Map<const Vec>(static_cast<const double*>(X->x), b.size());
-        cholmod_free_dense(&X, &cm_);
-        return x;
-    }
-
-private:
-    // The factorization is compute-bound (dense blocks), the triangular solves are
-    // memory-bound matrix-vector products: the BLAS gets the run's threads for the
-    // former and one for the latter (bench/RESULTS.md: 0.2 against 0.3 s a solve).
-    static void blas_threads(int n) {
-        if (openblas_set_num_threads) openblas_set_num_threads(n);
-    }
-    static cholmod_sparse view(SpMat& K) {
-        cholmod_sparse A{};
-        A.nrow = A.ncol = static_cast<std::size_t>(K.rows());
-        A.nzmax = static_cast<std::size_t>(K.nonZeros());
-        A.p = K.outerIndexPtr();
-        A.i = K.innerIndexPtr();
-        A.x = K.valuePtr();
-        A.stype = -1;
-        A.itype = CHOLMOD_INT;
-        A.xtype = CHOLMOD_REAL;
-        A.dtype = CHOLMOD_DOUBLE;
-        A.sorted = 1;
-        A.packed = 1;
-        return A;
-    }
-    mutable cholmod_common cm_;
-    cholmod_factor* L_ = nullptr;
-    int threads_ = 1;
-};
-#else
-class SupernodalCholesky {  // this build has no CHOLMOD; the case loader rejects its use
-public:
-    explicit SupernodalCholesky(int) {}
-    void release() {}
-    bool factorize(SpMat&) { return false; }
-    Vec solve(const Vec& b) const { return b; }
-};
-#endif
-
-// Eigen's conjugate gradient calls solve(r) on its preconditioner; this one
-// applies whatever approximation the solver currently holds, so a factorization
-// can outlive many tangents.
-class HeldPreconditioner {
-public:
-    using StorageIndex = int;
-    enum { ColsAtCompileTime = Eigen::Dynamic, MaxColsAtCompileTime = Eigen::Dynamic };
-    HeldPreconditioner() = default;
-    template <class M>
-    explicit HeldPreconditioner(const M&) {}
-    template <class M>
-    HeldPreconditioner& analyzePattern(const M&) {
-        return *this;
-    }
-    template <class M>
-    HeldPreconditioner& factorize(const M&) {
-        return *this;
-    }
-    template <class M>
-    HeldPreconditioner& compute(const M&) {
-        return *this;
-    }
-    template <class Rhs>
-    Vec solve(const Rhs& b) const {
-        if (b.size() == 0) return Vec(0);  // a rank without free DOFs
-        if (supernodal) return supernodal->solve(b);
-        if (ldlt) return ldlt->solve(b);
-        if (ichol) return ichol->solve(b);
-        return inverse_diagonal.cwiseProduct(b);
-    }
-    Eigen::ComputationInfo info() { return Eigen::Success; }
-
-    const SupernodalCholesky* supernodal = nullptr;
-    const Eigen::SimplicialLDLT<ColMat, Eigen::Lower, Eigen::AMDOrdering<int>>* ldlt = nullptr;
-    const Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>>* ichol = nullptr;
-    Vec inverse_diagonal;
-};
-
-// The tangent over the free DOFs of a stage, on a pattern fixed by the initial
-// bonds (broken bonds keep their entries, as zeros).
-class Tangent {
-public:
-    explicit Tangent(const SimulationState& s) {
-        const std::int64_t n = s.body.size();
-        // Every particle's partners, both directions, sorted, itself included (bond -1).
-        std::vector<std::int64_t> count(n + 1, 1);
-        for (std::int64_t i = 0; i < n; ++i)
-            s.bonds.for_each_in_row(i,
-                                    [&](std::int64_t, std::int32_t j) { ++count[i], ++count[j]; });
-        start_.assign(n + 1, 0);
-        for (std::int64_t i = 0; i < n; ++i) start_[i + 1] = start_[i] + count[i];
-        partner_.resize(start_[n]);
-        std::vector<std::int64_t> fill(start_.begin(), start_.end() - 1);
-        for (std::int64_t i = 0; i < n; ++i) {
-            partner_[fill[i]++] = {static_cast<std::int32_t>(i), -1};
-            s.bonds.for_each_in_row(i, [&](std::int64_t b, std::int32_t j) {
-                partner_[fill[i]++] = {j, b};
-                partner_[fill[j]++] = {static_cast<std::int32_t>(i), b};
-            });
-        }
-#pragma omp parallel for schedule(static) num_threads(s.force.threads())
-        for (std::int64_t i = 0; i < n; ++i)
-            std::sort(partner_.begin() + start_[i], partner_.begin() + start_[i + 1],
-                      [](const Partner& a, const Partner& b) { return a.j < b.j; });
-    }
-
-    // The free DOFs of the stage's prescribed set and the matrix pattern over them.
-    // On one rank the rows and the columns are the free DOFs. On several, the rows
-    // are this rank's owned free DOFs and the columns are local DOF indices (3 i + m,
-    // owned and ghost particles alike), so that a product reads a per-DOF array whose
-    // ghost entries the neighbours filled; the owned block (rows x owned free DOFs)
-    // is held apart as well, for the preconditioner.
-    void set_free(const SimulationState& s) {
-        const Domain& domain = s.domain;
-        distributed_ = domain.distributed();
-        const std::int64_t ndof = static_cast<std::int64_t>(s.prescribed.size());
-        const std::int64_t n = ndof / 3;
-        free_index.assign(ndof, -1);
-        free_dof.clear();
-        for (std::int64_t d = 0; d < ndof; ++d)
-            if (!s.prescribed[d] && domain.owns(d / 3)) {
-                free_index[d] = static_cast<int>(free_dof.size());
-                free_dof.push_back(d);
-            }
-        const int rows = static_cast<int>(free_dof.size());
-        std::vector<int> free_in(n, 0);  // free components of each particle
-        for (std::int64_t i = 0; i < n; ++i)
-            for (int m = 0; m < 3; ++m) free_in[i] += s.prescribed[3 * i + m] ? 0 : 1;
-        K.resize(rows, distributed_ ? static_cast<int>(ndof) : rows);
-        std::vector<std::int64_t> row_start(rows + 1, 0);
-        for (int r = 0; r < rows; ++r) {
-            const std::int64_t i = free_dof[r] / 3;
-            std::int64_t c = 0;
-            for (std::int64_t k = start_[i]; k < start_[i + 1]; ++k) c += free_in[partner_[k].j];
-            row_start[r + 1] = row_start[r] + c;
-        }
-        K.resizeNonZeros(static_cast<Eigen::Index>(row_start[rows]));
-        int* outer = K.outerIndexPtr();
-        int* inner = K.innerIndexPtr();
-        diagonal_.assign(rows, 0);
-        for (int r = 0; r <= rows; ++r) outer[r] = static_cast<int>(row_start[r]);
-        for (int r = 0; r < rows; ++r) {
-            const std::int64_t i = free_dof[r] / 3;
-            std::int64_t pos = row_start[r];
-            for (std::int64_t k = start_[i]; k < start_[i + 1]; ++k) {
-                const std::int64_t j = partner_[k].j;
-                for (int m = 0; m < 3; ++m) {
-                    const std::int64_t d = 3 * j + m;
-                    if (s.prescribed[d]) continue;
-                    const int col = distributed_ ? static_cast<int>(d) : free_index[d];
-                    if (distributed_ ? d == free_dof[r] : col == r) diagonal_[r] = pos;
-                    inner[pos++] = col;
-                }
-            }
-        }
-        owned_block_source_.clear();
-        block_diagonal_.clear();
-        if (!distributed_) return;
-        // The owned block: the entries of K whose column is an owned free DOF.
-        Koo.resize(rows, rows);
-        std::vector<int> block_outer(rows + 1, 0);
-        for (int r = 0; r < rows; ++r) {
-            for (std::int64_t pos = outer[r]; pos < outer[r + 1]; ++pos)
-                if (free_index[inner[pos]] >= 0) owned_block_source_.push_back(pos);
-            block_outer[r + 1] = static_cast<int>(owned_block_source_.size());
-        }
-        Koo.resizeNonZeros(static_cast<Eigen::Index>(owned_block_source_.size()));
-        std::copy(block_outer.begin(), block_outer.end(), Koo.outerIndexPtr());
-        block_diagonal_.assign(rows, 0);
-        for (int r = 0; r < rows; ++r)
-            for (int q = block_outer[r]; q < block_outer[r + 1]; ++q) {
-                const int col = free_index[inner[owned_block_source_[q]]];
-                Koo.innerIndexPtr()[q] = col;
-                if (col == r) block_diagonal_[r] = q;
-            }
-        scratch_.assign(ndof, 0.0);
-    }
-
-    // Values at the current positions, plus `regularization` x the mean diagonal on the diagonal.
-    void assemble(const SimulationState& s, double regularization) {
-        const std::int64_t n = s.body.size();
-        const Domain& domain = s.domain;
-        const double c = s.force.micromodulus();
-        const double* y = s.position.data();
-        const double* V = s.body.volume.data();
-        double* value = K.valuePtr();
-        const int* outer = K.outerIndexPtr();
-        double diagonal_sum = 0;
-#pragma omp parallel num_threads(s.force.threads()) reduction(+ : diagonal_sum)
-        {
-            std::vector<double> block;  // 9 per partner of the row
-#pragma omp for schedule(dynamic, 64)
-            for (std::int64_t i = 0; i < n; ++i) {
-                if (!domain.owns(i)) continue;  // a ghost's row is its owner's
-                const std::int64_t k0 = start_[i], k1 = start_[i + 1];
-                block.assign(9 * (k1 - k0), 0.0);
-                double* self = nullptr;
-                for (std::int64_t k = k0; k < k1; ++k) {
-                    double* B = &block[9 * (k - k0)];
-                    const auto [j, b] = partner_[k];
-                    if (b < 0) {
-                        self = B;
-                        continue;
-                    }
-                    const double w = s.bonds.weight_of(b, i, j);
-                    if (w == 0.0) continue;
-                    const double L = s.bonds.length0_of(b);
-                    double e[3], r2 = 0;
-                    for (int m = 0; m < 3; ++m) {
-                        e[m] = y[3 * j + m] - y[3 * i + m];
-                        r2 += e[m] * e[m];
-                    }
-                    const double r = std::sqrt(r2);
-                    const double g = c * w * V[i] * V[j];
-                    const double geometric = g * (1.0 / L - 1.0 / r), material = g / (r * r2);
-                    for (int a = 0; a < 3; ++a)
-                        for (int m = 0; m < 3; ++m)
-                            B[3 * a + m] = (a == m ? geometric : 0.0) + material * e[a] * e[m];
-                }
-                for (std::int64_t k = k0; k < k1; ++k) {
-                    if (partner_[k].bond < 0) continue;
-                    const double* B = &block[9 * (k - k0)];
-                    for (int q = 0; q < 9; ++q) self[q] += B[q];
-                }
-                for (int a = 0; a < 3; ++a) {
-                    const int r = free_index[3 * i + a];
-                    if (r < 0) continue;
-                    std::int64_t pos = outer[r];
-                    for (std::int64_t k = k0; k < k1; ++k) {
-                        const double* B = &block[9 * (k - k0)];
-                        const double sign = partner_[k].bond < 0 ? 1.0 : -1.0;
-                        const std::int64_t j = partner_[k].j;
-                        for (int m = 0; m < 3; ++m)
-                            if (!s.prescribed[3 * j + m]) value[pos++] = sign * B[3 * a + m];
-                    }
-                    diagonal_sum += self[3 * a + a];
-                }
-            }
-        }
-        // The mean over every rank's rows, so the shift is the one of one rank.
-        double sums[2] = {diagonal_sum, double(K.rows())};
-        if (distributed_) domain.comm.sum(sums, 2);
-        const double shift = regularization * (sums[1] > 0 ? sums[0] / sums[1] : 0.0);
-        for (std::int64_t pos : diagonal_) value[pos] += shift;
-        if (distributed_)
-            for (std::size_t q = 0; q < owned_block_source_.size(); ++q)
-                Koo.valuePtr()[q] = value[owned_block_source_[q]];
-    }
-
-    // The matrix the preconditioner factorizes: K on one rank, the owned block on several.
-    SpMat& block() { return distributed_ ? Koo : K; }
-
-    void set_diagonal(const Vec& d) {
-        SpMat& B = block();
-        const auto& at = distributed_ ? block_diagonal_ : diagonal_;
-        for (Eigen::Index r = 0; r < B.rows(); ++r) B.valuePtr()[at[r]] = d[r];
-    }
-
-    Vec diagonal() {
-        SpMat& B = block();
-        const auto& at = distributed_ ? block_diagonal_ : diagonal_;
-        Vec d(B.rows());
-        for (Eigen::Index r = 0; r < B.rows(); ++r) d[r] = B.valuePtr()[at[r]];
-        return d;
-    }
-
-    // Several ranks: y = K x over this rank's rows, x given on the owned free DOFs; the
-    // ghost DOFs' values come from their owners (one ghost exchange).
-    void multiply(const Domain& domain, const Vec& x, Vec& y, int threads) {
-        for (std::size_t k = 0; k < free_dof.size(); ++k) scratch_[free_dof[k]] = x[k];
-        domain.exchange(scratch_.data(), 3);
-        const int rows = static_cast<int>(K.rows());
-        y.resize(rows);
-        const int* outer = K.outerIndexPtr();
-        const int* inner = K.innerIndexPtr();
-        const double* value = K.valuePtr();
-        const double* v = scratch_.data();
-#pragma omp parallel for schedule(static) num_threads(threads)
-        for (int r = 0; r < rows; ++r) {
-            double sum = 0;
-            for (int pos = outer[r]; pos < outer[r + 1]; ++pos) sum += value[pos] * v[inner[pos]];
-            y[r] = sum;
-        }
-    }
-
-    SpMat K;
-    SpMat Koo;                           // several ranks: the owned block of K
-    std::vector<int> free_index;         // per DOF: its row, or -1 (prescribed, or a ghost's)
-    std::vector<std::int64_t> free_dof;  // per row: its DOF
-
-private:
-    struct Partner {
-        std::int32_t j;
-        std::int64_t bond;
-    };
-    std::vector<std::int64_t> start_;
-    std::vector<Partner> partner_;
-    std::vector<std::int64_t> diagonal_;  // per row: position of its diagonal entry
-    bool distributed_ = false;
-    std::vector<std::int64_t> owned_block_source_;  // per entry of Koo: its position in K
-    std::vector<std::int64_t> block_diagonal_;      // per row: position of its diagonal in Koo
-    std::vector<double> scratch_;                   // per local DOF: a product's input
-};
-
 constexpr double regularization = 1e-8;
 // Refactor the held supernodal factor once a solve needs more iterations than this.
 constexpr int refactor_iterations_supernodal = 20;
-
-#ifdef PERIDYN_HAVE_CHOLMOD
-constexpr bool have_cholmod = true;
-#else
-constexpr bool have_cholmod = false;
-#endif
-
-Solver::Preconditioner resolved(Solver::Preconditioner p) {
-    if (p != Solver::Preconditioner::automatic) return p;
-    return have_cholmod ? Solver::Preconditioner::supernodal_cholesky
-                        : Solver::Preconditioner::jacobi;
-}
 // Refactor the held LDL^T once a solve needs more conjugate-gradient iterations than this.
 constexpr int refactor_iterations = 40;
 constexpr int max_linear_iterations = 2000;
 
-class ImplicitDriver {
+// One load increment solved by Newton's method, with the adaptive load steps,
+// the halvings and the bond-breaking rounds described at the top of this file.
+class ImplicitStep final : public QuasiStaticStep {
 public:
-    ImplicitDriver(SimulationState& s, RunObserver& obs, RunSummary& summary)
-        : s_(s),
-          obs_(obs),
-          sum_(summary),
+    explicit ImplicitStep(SimulationState& s)
+        : QuasiStaticStep(s),
           tangent_(s),
-          supernodal_(s.force.threads()),
+          supernodal_(s.force->threads()),
           preconditioner_(resolved(s.cs.solver.preconditioner)) {
-        Eigen::setNbThreads(s.force.threads());
+        Eigen::setNbThreads(s.force->threads());
     }
 
-    void run() {
-        const auto& stages = s_.cs.stages;
-        start_ = Clock::now();
-        last_report_ = last_checkpoint_ = start_;
-        auto& sp = s_.progress;
-        for (; sp.stage < int(stages.size()); ++sp.stage, sp.started = false) {
-            const int si = sp.stage;
-            const Stage& st = stages[si];
-            s_.begin_stage(st);
-            tangent_.set_free(s_);
-            supernodal_.release();
-            held_valid_ = false;
-            rate_valid_ = false;
-            double vmax = 0;
-            const std::vector<double> delta = s_.increment_displacement(vmax);
-            if (!sp.started) s_.start_quasi_static_stage(st);
-            if (st.end.type == EndCondition::Type::displacement && vmax == 0 &&
-                sp.start_displacement != st.end.value)
-                return fail("stage '" + st.name +
-                            "' waits for a displacement but drives nothing at a velocity");
-            bool done = false;
-            // Adaptive steps only where the end is a displacement (a stage ended by a
-            // count of increments keeps its meaning).
-            const int longest =
-                st.end.type == EndCondition::Type::steps ? 1 : s_.cs.solver.max_increment_factor;
-            double end_per_increment = 0;  // the end quantity's change per increment
-            if (st.end.type == EndCondition::Type::displacement) {
-                // Over the region's owned particles of every rank.
-                for (const std::int32_t i : s_.regions.at(st.end.region))
-                    if (domain().owns(i))
-                        end_per_increment += delta[3 * std::size_t(i) + int(st.end.component)];
-                end_per_increment =
-                    domain().distributed()
-                        ? comm().sum(end_per_increment) / double(s_.region_size.at(st.end.region))
-                        : end_per_increment / double(s_.regions.at(st.end.region).size());
-            }
-            double factor = 1, last_stretch = -1;
-            while (!done) {
-                if (sp.stage_increments >= st.max_steps)
-                    return fail("stage '" + st.name + "' reached max_steps (" +
-                                std::to_string(st.max_steps) +
-                                " increments) before its end condition");
-                ++sp.stage_increments;
-                ++sp.load_increment;
-                newton_in_increment_ = 0;
-                if (st.end.type == EndCondition::Type::displacement && end_per_increment != 0) {
-                    // Do not step past the end.
-                    const double left =
-                        (st.end.value - s_.mean_displacement(st.end.region, st.end.component)) /
-                        end_per_increment;
-                    factor = std::max(1.0, std::min(factor, left));
-                }
-                const std::int64_t broken_before = s_.broken_bonds;
-                double taken = factor;
-                if (!load_increment(delta, taken, si)) return;  // failed or cancelled
-                ++s_.step;
-                s_.iterations_per_increment.push_back(newton_in_increment_);
-                factor =
-                    next_factor(taken, longest, s_.broken_bonds == broken_before, last_stretch);
-
-                const double stage_fraction = s_.stage_fraction(st, sp.stage_increments, done);
-                auto p = s_.curve_point(si);
-                done |= s_.force_dropped(st, p);
-                s_.curve.push_back(p);
-                obs_.on_curve_point(p);
-                if (s_.cs.outputs.snapshot_every > 0 &&
-                    sp.load_increment % s_.cs.outputs.snapshot_every == 0)
-                    obs_.on_snapshot(s_.snapshot(si));
-                last_fraction_ = (si + std::min(stage_fraction, 1.0)) / double(stages.size());
-                if (!report(si, true, done)) return;
-                std::int64_t checkpoint_due =
-                    s_.options.checkpoint_interval_s > 0 && !done &&
-                    seconds_since(last_checkpoint_) >= s_.options.checkpoint_interval_s;
-                comm().broadcast(&checkpoint_due, 1);  // rank 0's clock decides for all
-                if (checkpoint_due) {
-                    last_checkpoint_ = Clock::now();
-                    obs_.on_checkpoint(s_.checkpoint());
-                }
-            }
-            if (si == s_.options.stop_after_stage) {
-                ++sp.stage;
-                sp.started = false;
-                return;
-            }
+    std::string begin_stage(const Stage& st) override {
+        tangent_.set_free(s_);
+        supernodal_.release();
+        held_valid_ = false;
+        rate_valid_ = false;
+        if (std::string why = QuasiStaticStep::begin_stage(st); !why.empty()) return why;
+        // Adaptive steps only where the end is a displacement (a stage ended by a
+        // count of increments keeps its meaning).
+        longest_ = st.end.type == EndCondition::Type::steps ? 1 : s_.cs.solver.max_increment_factor;
+        end_per_increment_ = 0;  // the end quantity's change per increment
+        if (st.end.type == EndCondition::Type::displacement) {
+            // Over the region's owned particles of every rank.
+            for (const std::int32_t i : s_.regions.at(st.end.region))
+                if (domain().owns(i))
+                    end_per_increment_ += delta_[3 * std::size_t(i) + int(st.end.component)];
+            end_per_increment_ =
+                domain().distributed()
+                    ? comm().sum(end_per_increment_) / double(s_.region_size.at(st.end.region))
+                    : end_per_increment_ / double(s_.regions.at(st.end.region).size());
         }
+        factor_ = 1, last_stretch_ = -1;
+        return {};
+    }
+
+    bool advance(StageLoop& loop, int si) override {
+        const Stage& st = s_.cs.stages[si];
+        count_increment();
+        newton_in_increment_ = 0;
+        if (st.end.type == EndCondition::Type::displacement && end_per_increment_ != 0) {
+            // Do not step past the end.
+            const double left =
+                (st.end.value - s_.mean_displacement(st.end.region, st.end.component)) /
+                end_per_increment_;
+            factor_ = std::max(1.0, std::min(factor_, left));
+        }
+        const std::int64_t broken_before = s_.broken_bonds;
+        double taken = factor_;
+        if (!load_increment(loop, taken, si)) return false;  // failed or cancelled
+        ++s_.step;
+        s_.iterations_per_increment.push_back(newton_in_increment_);
+        factor_ = next_factor(taken, longest_, s_.broken_bonds == broken_before, last_stretch_);
+        return true;
+    }
+
+    std::int64_t iterations_in_increment() const override { return newton_in_increment_; }
+    std::string divergence() const override {
+        return "the Newton iterations diverged in increment " +
+               std::to_string(s_.progress.load_increment);
     }
 
     // Equilibrium at the current prescribed set and displacements, no bond breaking.
@@ -558,7 +143,7 @@ private:
         }
         const auto start = Clock::now();
         const double stretch =
-            comm().max(s_.force.max_stretch(s_.bonds, s_.position)) / s_.force.critical_stretch();
+            comm().max(s_.force->max_stretch(s_.bonds, s_.position)) / s_.force->critical_stretch();
         s_.timing.residual_s += seconds_since(start);
         double next = newton_in_increment_ <= 3 ? std::min(2 * taken, double(longest)) : taken;
         if (last_stretch >= 0 && stretch > last_stretch) {
@@ -572,7 +157,8 @@ private:
     // Applies `scale` increments of the drives, in halves when Newton stalls. A
     // step longer than one increment must break nothing: if its equilibrium
     // would, the increment starts again at one increment (`scale` becomes 1).
-    bool load_increment(const std::vector<double>& delta, double& scale, int si) {
+    bool load_increment(StageLoop& loop, double& scale, int si) {
+        const std::vector<double>& delta = delta_;
         const std::int64_t ndof = static_cast<std::int64_t>(delta.size());
         double remaining = 1.0, step = 1.0;
         int cuts = 0;
@@ -596,7 +182,7 @@ private:
                     s_.position[d] = s_.body.reference[d] + s_.displacement[d];
                 }
             const std::int64_t broken_before = s_.broken_bonds;
-            const int outcome = equilibrate_and_break(si, scale > 1);
+            const int outcome = equilibrate_and_break(loop, si, scale > 1);
             if (outcome < 0) return false;  // cancelled
             if (outcome == 2) {             // a long step would break bonds: one increment instead
                 ++s_.increment_cuts;
@@ -607,7 +193,7 @@ private:
             }
             if (outcome == 0) {
                 if (++cuts > s_.cs.solver.max_cuts) {
-                    fail("increment " + std::to_string(s_.progress.load_increment) +
+                    loop.fail("increment " + std::to_string(s_.progress.load_increment) +
                          " did not converge after " + std::to_string(s_.cs.solver.max_cuts) +
                          " halvings of the load step");
                     return false;
@@ -639,18 +225,18 @@ private:
     // Newton to equilibrium, then break what is over-stretched and solve again
     // until nothing breaks. 1: equilibrium, 0: Newton stalled, -1: cancelled,
     // 2: (only with `unbreakable`) the equilibrium would break a bond; nothing broken.
-    int equilibrate_and_break(int si, bool unbreakable) {
+    int equilibrate_and_break(StageLoop& loop, int si, bool unbreakable) {
         for (;;) {
             if (!newton()) return 0;
             const auto t = Clock::now();
             if (unbreakable) {
-                const bool over = comm().max(s_.force.max_stretch(s_.bonds, s_.position)) >
-                                  s_.force.critical_stretch();
+                const bool over = comm().max(s_.force->max_stretch(s_.bonds, s_.position)) >
+                                  s_.force->critical_stretch();
                 s_.timing.residual_s += seconds_since(t);
                 if (over) return 2;
                 return 1;
             }
-            std::int64_t newly = s_.force.break_overstretched(s_.bonds, s_.position);
+            std::int64_t newly = s_.force->break_overstretched(s_.bonds, s_.position);
             if (domain().distributed()) {
                 // A bond between two ranks breaks on both (the same positions, the same test).
                 if (newly > 0) s_.account_breaks();
@@ -662,7 +248,7 @@ private:
                 s_.sync_broken_bonds();
             else
                 s_.broken_bonds += newly;
-            if (!report(si, false)) return -1;
+            if (!loop.interim_report(si, newton_in_increment_)) return -1;
         }
     }
 
@@ -684,12 +270,7 @@ private:
             const double f = s_.force_density[d] * s_.body.volume[d / 3];
             reaction += f * f;
         }
-        reaction = std::sqrt(comm().sum(reaction));
-        auto& sp = s_.progress;
-        sp.max_reaction = std::max(sp.max_reaction, reaction);
-        const double h = s_.cs.discretization.spacing;
-        const double floor = std::max(1e-9 * s_.cs.material.E * h * h, 1e-3 * sp.max_reaction);
-        return s_.cs.solver.tolerance * std::max(reaction, floor);
+        return residual_goal(std::sqrt(comm().sum(reaction)));
     }
 
     bool newton() {
@@ -872,7 +453,7 @@ private:
     // reduced values, so every rank stops at the same iteration. Returns the iterations.
     std::int64_t distributed_cg(const Vec& b, Vec& x, double tol) {
         const auto& P = cg_.preconditioner();
-        const int threads = s_.force.threads();
+        const int threads = s_.force->threads();
         auto dot = [&](const Vec& u, const Vec& v) { return comm().sum(u.dot(v)); };
         const double rhs2 = dot(b, b);
         if (rhs2 == 0) {
@@ -904,35 +485,9 @@ private:
         return i;
     }
 
-    // Progress after an increment (always) or a bond-breaking round (at most every interval).
-    // A stop asked for on the increment that ends the stage lets the stage end (as explicit).
-    bool report(int si, bool increment_done, bool stage_done = false) {
-        std::int64_t due =
-            increment_done || seconds_since(last_report_) >= s_.options.progress_interval_s;
-        if (!increment_done) comm().broadcast(&due, 1);  // rank 0's clock decides for all
-        if (!due) return true;
-        last_report_ = Clock::now();
-        Progress p = s_.progress_report(si, last_fraction_, seconds_since(start_));
-        p.iterations_in_increment = newton_in_increment_;
-        obs_.on_progress(p);
-        if (!stage_done && comm().any(obs_.cancel_requested())) {
-            sum_.status = RunSummary::Status::cancelled;
-            return false;
-        }
-        return true;
-    }
-
-    void fail(const std::string& why) {
-        sum_.status = RunSummary::Status::failed;
-        sum_.error = why;
-    }
-
     const Domain& domain() const { return s_.domain; }
     const Comm& comm() const { return s_.domain.comm; }
 
-    SimulationState& s_;
-    RunObserver& obs_;
-    RunSummary& sum_;
     Tangent tangent_;
     Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper, HeldPreconditioner> cg_;
     Eigen::SimplicialLDLT<ColMat, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt_;
@@ -947,17 +502,15 @@ private:
     double nonlinear_ratio_ =
         0;  // |R| after / before the last Newton step, where the linear solve did not limit it
     std::int64_t newton_in_increment_ = 0;
-    Clock::time_point start_, last_report_, last_checkpoint_;
-    double last_fraction_ = 0;
+    // The stage's load steps: the longest, in increments; the end quantity's change per
+    // increment; the next step and the largest bond stretch / s0 after the last one.
+    int longest_ = 1;
+    double end_per_increment_ = 0, factor_ = 1, last_stretch_ = -1;
 };
 
 }  // namespace
 
-bool solve_equilibrium(SimulationState& s) {
-    RunObserver quiet;
-    RunSummary summary;
-    return ImplicitDriver(s, quiet, summary).equilibrate();
-}
+bool solve_equilibrium(SimulationState& s) { return ImplicitStep(s).equilibrate(); }
 
 std::vector<double> dense_tangent(const SimulationState& s) {
     Tangent t(s);
@@ -972,7 +525,8 @@ std::vector<double> dense_tangent(const SimulationState& s) {
 
 void run_implicit(SimulationState& s, RunObserver& observer, RunSummary& summary) {
     try {
-        ImplicitDriver(s, observer, summary).run();
+        ImplicitStep step(s);
+        StageLoop(s, observer, summary).run(step);
     } catch (const std::exception& e) {
         summary.status = RunSummary::Status::failed;
         summary.error = e.what();

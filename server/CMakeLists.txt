@@ -8,6 +8,7 @@ add_library(peridyn_server STATIC
   store/sqlite.cpp
   store/migrations.cpp
   store/store.cpp
+  store/event_frame.cpp
   http/auth.cpp
   http/problem.cpp
   http/response_cache.cpp

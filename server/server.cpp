@@ -27,6 +27,33 @@ void register_api_routes(Server& server) {
     register_studies_routes(server);
 }
 
+namespace {
+
+HttpLimits http_limits(const ServerConfig& config) {
+    HttpLimits limits;
+    limits.max_header_bytes = config.max_header_bytes;
+    limits.max_body_bytes = config.max_body_bytes;
+    limits.read_timeout = duration_of_seconds(config.read_timeout_s);
+    limits.idle_timeout = duration_of_seconds(config.idle_timeout_s);
+    limits.write_timeout = duration_of_seconds(config.write_timeout_s);
+    limits.heartbeat = duration_of_seconds(config.heartbeat_s);
+    limits.max_connections = config.max_connections;
+    limits.log_requests = config.log_requests;
+    return limits;
+}
+
+// An event stream's hold on the hub.
+class HubSubscription final : public EventStreamSource::Subscription {
+public:
+    explicit HubSubscription(std::unique_ptr<EventHub::Subscription> held)
+        : held_(std::move(held)) {}
+
+private:
+    std::unique_ptr<EventHub::Subscription> held_;
+};
+
+}  // namespace
+
 Server::Server(ServerConfig config)
     : config_(std::move(config)),
       store_(config_.db_path, config_.io_threads + config_.handler_threads + config_.workers + 2),
@@ -36,7 +63,16 @@ Server::Server(ServerConfig config)
       auth_(store_),
       static_files_(config_.web_dir),
       io_(std::max(1, config_.io_threads)),
-      handlers_(static_cast<std::size_t>(std::max(1, config_.handler_threads))) {
+      handlers_(static_cast<std::size_t>(std::max(1, config_.handler_threads))),
+      http_{.limits = http_limits(config_),
+            .handler = *this,
+            .handler_threads = handlers_,
+            .store = store_,
+            .events = *this,
+            .metrics = metrics_,
+            .open_connections = open_connections,
+            .open_event_streams = open_event_streams,
+            .shutting_down = shutting_down_} {
     register_api_routes(*this);
 }
 
@@ -61,10 +97,19 @@ Reply Server::handle(const Request& request, bool peer_is_loopback, std::string&
     }
 }
 
-bool Server::answers_on_io_thread(const Request& request) {
+bool Server::answers_on_io_thread(const Request& request) const {
     std::string_view target = request.target();
     target = target.substr(0, target.find('?'));
     return request.method() == http::verb::get && target == "/api/v1/health";
+}
+
+std::unique_ptr<EventStreamSource::Subscription> Server::subscribe(std::int64_t topic,
+                                                                   Callback callback) {
+    return std::make_unique<HubSubscription>(hub_.subscribe(topic, std::move(callback)));
+}
+
+nlohmann::json Server::study_status(const StudyRecord& study) {
+    return studies_.status_json(study);
 }
 
 Reply Server::dispatch(const Request& request, bool peer_is_loopback, std::string& route_out) {
@@ -152,7 +197,8 @@ int Server::run() {
         if (e.topic != 0) std::cerr << "peridynd: job " << e.topic << ": " << e.data << std::endl;
     }
 
-    auto listener = std::make_shared<HttpListener>(io_, parse_listen_address(config_.listen), *this);
+    auto listener =
+        std::make_shared<HttpListener>(io_, parse_listen_address(config_.listen), http_);
     auto local = listener->local_endpoint();
     std::string host = local.address().is_v6() ? "[" + local.address().to_string() + "]" : local.address().to_string();
     std::cout << "peridynd listening on http://" << host << ":" << local.port() << std::endl;

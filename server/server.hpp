@@ -10,23 +10,25 @@
 #include <memory>
 #include <string>
 
-#include "http/auth.hpp"
 #include "config.hpp"
-#include "jobs/event_hub.hpp"
 #include "executors/executor.hpp"
-#include "jobs/job_queue.hpp"
-#include "metrics.hpp"
+#include "http/auth.hpp"
+#include "http/http_services.hpp"
 #include "http/response_cache.hpp"
 #include "http/router.hpp"
 #include "http/static_files.hpp"
-#include "store/store.hpp"
+#include "jobs/event_hub.hpp"
+#include "jobs/job_queue.hpp"
 #include "jobs/study_service.hpp"
+#include "metrics.hpp"
+#include "store/store.hpp"
 
 namespace peridyn::server {
 
 class HttpListener;
 
-class Server {
+// The HTTP layer sees the server only as its RequestHandler and EventStreamSource.
+class Server : private RequestHandler, private EventStreamSource {
 public:
     explicit Server(ServerConfig config);
     ~Server();
@@ -35,11 +37,7 @@ public:
     int run();
 
     // One request. route_out names the matched route pattern, for metrics.
-    Reply handle(const Request& request, bool peer_is_loopback, std::string& route_out);
-    // Health is answered on the I/O thread that read it, so that it stays
-    // prompt however many slower requests wait for a handler thread.
-    static bool answers_on_io_thread(const Request& request);
-    boost::asio::thread_pool& request_handlers() { return handlers_; }
+    Reply handle(const Request& request, bool peer_is_loopback, std::string& route_out) override;
 
     const ServerConfig& config() const { return config_; }
     Store& store() { return store_; }
@@ -58,6 +56,12 @@ public:
 
 private:
     Reply dispatch(const Request& request, bool peer_is_loopback, std::string& route_out);
+    // Health is answered on the I/O thread that read it, so that it stays
+    // prompt however many slower requests wait for a handler thread.
+    bool answers_on_io_thread(const Request& request) const override;
+    std::unique_ptr<EventStreamSource::Subscription> subscribe(std::int64_t topic,
+                                                               Callback callback) override;
+    nlohmann::json study_status(const StudyRecord& study) override;
 
     ServerConfig config_;
     Store store_;
@@ -73,6 +77,7 @@ private:
     boost::asio::io_context io_;
     boost::asio::thread_pool handlers_;
     std::atomic<bool> shutting_down_{false};
+    HttpServices http_;  // what the listener and its connections are given
 };
 
 // Registers every route of the API on router (used by Server and by the

@@ -6,8 +6,8 @@
 
 #include <boost/asio/strand.hpp>
 
+#include "http/http_services.hpp"
 #include "http/http_session.hpp"
-#include "server.hpp"
 
 namespace peridyn::server {
 
@@ -32,8 +32,9 @@ tcp::endpoint parse_listen_address(const std::string& text) {
     return {address, static_cast<unsigned short>(port)};
 }
 
-HttpListener::HttpListener(net::io_context& io, const tcp::endpoint& endpoint, Server& server)
-    : io_(io), acceptor_(net::make_strand(io)), server_(server) {
+HttpListener::HttpListener(net::io_context& io, const tcp::endpoint& endpoint,
+                           HttpServices& services)
+    : io_(io), acceptor_(net::make_strand(io)), services_(services) {
     acceptor_.open(endpoint.protocol());
     acceptor_.set_option(net::socket_base::reuse_address(true));
     acceptor_.bind(endpoint);
@@ -56,9 +57,12 @@ void HttpListener::accept() {
 void HttpListener::on_accept(beast::error_code ec, tcp::socket socket) {
     if (ec == net::error::operation_aborted || !acceptor_.is_open()) return;
     if (!ec) {
-        auto session = std::make_shared<HttpSession>(std::move(socket), server_);
-        if (server_.open_connections > server_.config().max_connections) session->refuse();
-        else session->run();
+        auto session = std::make_shared<HttpSession>(std::move(socket), services_);
+        if (services_.open_connections > services_.limits.max_connections) {
+            session->refuse();
+        } else {
+            session->run();
+        }
     } else {
         std::cerr << "peridynd: accept: " << ec.message() << std::endl;
     }

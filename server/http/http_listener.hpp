@@ -1,4 +1,5 @@
-// Accepts connections and gives each its own strand and HttpSession.
+// Accepts connections and gives each its own strand and HttpSession, handed
+// what the listener serves (http_services.hpp).
 #pragma once
 
 #include <memory>
@@ -8,12 +9,13 @@
 
 namespace peridyn::server {
 
-class Server;
+struct HttpServices;
 
 class HttpListener : public std::enable_shared_from_this<HttpListener> {
 public:
     // Binds at once (throws boost::system::system_error when it cannot).
-    HttpListener(boost::asio::io_context& io, const boost::asio::ip::tcp::endpoint& endpoint, Server& server);
+    HttpListener(boost::asio::io_context& io, const boost::asio::ip::tcp::endpoint& endpoint,
+                 HttpServices& services);
     boost::asio::ip::tcp::endpoint local_endpoint() const { return acceptor_.local_endpoint(); }
     void run();
     void stop();
@@ -24,7 +26,7 @@ private:
 
     boost::asio::io_context& io_;
     boost::asio::ip::tcp::acceptor acceptor_;
-    Server& server_;
+    HttpServices& services_;
 };
 
 // "127.0.0.1:8080", "[::1]:8080", "localhost:0"; throws std::invalid_argument.

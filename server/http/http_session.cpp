@@ -6,7 +6,7 @@
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
 
-#include "server.hpp"
+#include "http/http_services.hpp"
 #include "http/sse_stream.hpp"
 
 namespace peridyn::server {
@@ -15,15 +15,15 @@ namespace beast = boost::beast;
 namespace net = boost::asio;
 using namespace std::chrono_literals;
 
-HttpSession::HttpSession(net::ip::tcp::socket&& socket, Server& server)
-    : stream_(std::move(socket)), server_(server) {
-    ++server_.open_connections;
+HttpSession::HttpSession(net::ip::tcp::socket&& socket, HttpServices& services)
+    : stream_(std::move(socket)), services_(services) {
+    ++services_.open_connections;
     beast::error_code ec;
     auto peer = stream_.socket().remote_endpoint(ec);
     peer_is_loopback_ = !ec && peer.address().is_loopback();
 }
 
-HttpSession::~HttpSession() { --server_.open_connections; }
+HttpSession::~HttpSession() { --services_.open_connections; }
 
 void HttpSession::run() {
     net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::read_header, shared_from_this()));
@@ -39,10 +39,10 @@ void HttpSession::refuse() {
 
 void HttpSession::read_header() {
     parser_.emplace();
-    parser_->header_limit(static_cast<std::uint32_t>(server_.config().max_header_bytes));
-    parser_->body_limit(server_.config().max_body_bytes);
-    const auto& cfg = server_.config();
-    stream_.expires_after(duration_of_seconds(first_request_ ? cfg.read_timeout_s : cfg.idle_timeout_s));
+    parser_->header_limit(static_cast<std::uint32_t>(services_.limits.max_header_bytes));
+    parser_->body_limit(services_.limits.max_body_bytes);
+    const auto& limits = services_.limits;
+    stream_.expires_after(first_request_ ? limits.read_timeout : limits.idle_timeout);
     http::async_read_header(stream_, buffer_, *parser_,
                             beast::bind_front_handler(&HttpSession::on_header, shared_from_this()));
 }
@@ -57,7 +57,7 @@ void HttpSession::on_header(beast::error_code ec, std::size_t) {
     if (beast::iequals(req[http::field::expect], "100-continue")) {
         // curl waits for this before sending a larger body.
         continue_ = std::make_shared<http::response<http::empty_body>>(http::status::continue_, req.version());
-        stream_.expires_after(duration_of_seconds(server_.config().write_timeout_s));
+        stream_.expires_after(services_.limits.write_timeout);
         http::async_write(stream_, *continue_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
             if (ec) return self->stream_.close();
             self->read_body();
@@ -68,7 +68,7 @@ void HttpSession::on_header(beast::error_code ec, std::size_t) {
 }
 
 void HttpSession::read_body() {
-    stream_.expires_after(duration_of_seconds(server_.config().read_timeout_s));
+    stream_.expires_after(services_.limits.read_timeout);
     http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_body, shared_from_this()));
 }
 
@@ -82,12 +82,14 @@ void HttpSession::answer_read_error(beast::error_code ec) {
     if (ec == beast::error::timeout) return;
     if (ec == http::error::header_limit) {
         return send(problem(http::status::request_header_fields_too_large,
-                            "request headers exceed " + std::to_string(server_.config().max_header_bytes) + " bytes"),
+                            "request headers exceed " +
+                                std::to_string(services_.limits.max_header_bytes) + " bytes"),
                     true);
     }
     if (ec == http::error::body_limit) {
         return send(problem(http::status::payload_too_large,
-                            "request body exceeds " + std::to_string(server_.config().max_body_bytes) + " bytes"),
+                            "request body exceeds " +
+                                std::to_string(services_.limits.max_body_bytes) + " bytes"),
                     true);
     }
     if (ec == net::error::operation_aborted) return;
@@ -98,16 +100,17 @@ void HttpSession::on_body(beast::error_code ec, std::size_t) {
     if (ec) return answer_read_error(ec);
     auto request = std::make_shared<Request>(parser_->release());
     auto started = std::chrono::steady_clock::now();
-    if (Server::answers_on_io_thread(*request)) {
+    if (services_.handler.answers_on_io_thread(*request)) {
         std::string route;
-        Reply reply = server_.handle(*request, peer_is_loopback_, route);
+        Reply reply = services_.handler.handle(*request, peer_is_loopback_, route);
         return respond(*request, std::move(reply), route, started);
     }
     // Handlers read and write the store; they wait for it on a handler thread,
     // and the answer is sent from the connection's strand.
-    net::post(server_.request_handlers(), [self = shared_from_this(), request, started] {
+    net::post(services_.handler_threads, [self = shared_from_this(), request, started] {
         auto route = std::make_shared<std::string>();
-        auto reply = std::make_shared<Reply>(self->server_.handle(*request, self->peer_is_loopback_, *route));
+        auto reply = std::make_shared<Reply>(
+            self->services_.handler.handle(*request, self->peer_is_loopback_, *route));
         net::post(self->stream_.get_executor(), [self, request, started, route, reply] {
             self->respond(*request, std::move(*reply), *route, started);
         });
@@ -117,20 +120,22 @@ void HttpSession::on_body(beast::error_code ec, std::size_t) {
 void HttpSession::respond(const Request& request, Reply&& reply, const std::string& route,
                           std::chrono::steady_clock::time_point started) {
     if (auto* stream = std::get_if<EventStreamRequest>(&reply)) {
-        server_.metrics().observe_request(std::string(request.method_string()), route, 200,
-                                          std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
-        std::make_shared<SseStream>(std::move(stream_), server_, *stream)->start();
+        services_.metrics.observe_request(
+            std::string(request.method_string()), route, 200,
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+        std::make_shared<SseStream>(std::move(stream_), services_, *stream)->start();
         return;
     }
     auto& response = std::get<Response>(reply);
-    server_.metrics().observe_request(std::string(request.method_string()), route, response.result_int(),
-                                      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
-    if (server_.config().log_requests) {
+    services_.metrics.observe_request(
+        std::string(request.method_string()), route, response.result_int(),
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+    if (services_.limits.log_requests) {
         std::cerr << request.method_string() << " " << loggable_target(request.target()) << " " << response.result_int()
                   << "\n";
     }
     response.version(request.version());
-    bool close = !request.keep_alive() || server_.shutting_down();
+    bool close = !request.keep_alive() || services_.shutting_down;
     if (request.method() == http::verb::head) {
         auto size = response.body().size();
         response.body().clear();
@@ -146,7 +151,7 @@ void HttpSession::send(Response&& response, bool close) {
         response.prepare_payload();
     }
     response_ = std::make_shared<Response>(std::move(response));
-    stream_.expires_after(duration_of_seconds(server_.config().write_timeout_s));
+    stream_.expires_after(services_.limits.write_timeout);
     http::async_write(stream_, *response_, beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), close));
 }
 

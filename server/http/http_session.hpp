@@ -17,11 +17,11 @@
 
 namespace peridyn::server {
 
-class Server;
+struct HttpServices;
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
 public:
-    HttpSession(boost::asio::ip::tcp::socket&& socket, Server& server);
+    HttpSession(boost::asio::ip::tcp::socket&& socket, HttpServices& services);
     ~HttpSession();
     void run();
     // Answers 503 and closes; for connections over the limit.
@@ -43,7 +43,7 @@ private:
     void on_linger(boost::beast::error_code ec, std::size_t bytes);
 
     boost::beast::tcp_stream stream_;
-    Server& server_;
+    HttpServices& services_;
     boost::beast::flat_buffer buffer_;
     std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
     std::shared_ptr<Response> response_;

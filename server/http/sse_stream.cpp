@@ -5,8 +5,6 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
-#include "server.hpp"
-
 namespace peridyn::server {
 
 namespace beast = boost::beast;
@@ -18,34 +16,34 @@ constexpr int kReplayPage = 500;
 
 }  // namespace
 
-SseStream::SseStream(beast::tcp_stream&& stream, Server& server, EventStreamRequest request)
+SseStream::SseStream(beast::tcp_stream&& stream, HttpServices& services, EventStreamRequest request)
     : stream_(std::move(stream)),
-      server_(server),
+      services_(services),
       topic_(request.topic),
       last_sent_(request.last_event_id),
       study_id_(request.study_id),
       heartbeat_(stream_.get_executor()) {
-    ++server_.open_event_streams;
+    ++services_.open_event_streams;
 }
 
-SseStream::~SseStream() { --server_.open_event_streams; }
+SseStream::~SseStream() { --services_.open_event_streams; }
 
 void SseStream::start() {
     std::weak_ptr<SseStream> weak = weak_from_this();
     auto executor = stream_.get_executor();
     subscription_ =
-        server_.hub().subscribe(topic_, [weak, executor](std::shared_ptr<const LiveEvent> e) {
+        services_.events.subscribe(topic_, [weak, executor](std::shared_ptr<const LiveEvent> e) {
             net::post(executor, [weak, e] {
                 if (auto self = weak.lock()) self->on_live(*e);
             });
         });
     if (topic_ != 0) {
-        auto job = server_.store().get_job(topic_);
+        auto job = services_.store.get_job(topic_);
         finished_at_start_ = !job || job->terminal();
     }
     if (study_id_ != 0) {
         replaying_ = false;  // a study has no log of its own: its state comes first
-        study_subscription_ = server_.hub().subscribe(
+        study_subscription_ = services_.events.subscribe(
             -study_id_, [weak, executor](std::shared_ptr<const LiveEvent> e) {
                 net::post(executor, [weak, e] {
                     if (auto self = weak.lock()) self->on_live(*e);
@@ -62,16 +60,16 @@ void SseStream::start() {
         "retry: 2000\n\n");
     watch_peer();
     arm_heartbeat();
-    if (server_.shutting_down()) return end("server shutting down");
+    if (services_.shutting_down) return end("server shutting down");
     if (study_id_ != 0) send_study(true);
 }
 
 void SseStream::send_study(bool full) {
-    auto study = server_.store().get_study(study_id_);
+    auto study = services_.store.get_study(study_id_);
     if (!study) return end("study deleted");
     nlohmann::json status;
     try {
-        status = server_.studies().status_json(*study);
+        status = services_.events.study_status(*study);
     } catch (const std::exception& e) {
         return end(std::string("study unavailable: ") + e.what());
     }
@@ -93,11 +91,11 @@ void SseStream::send_study(bool full) {
 std::optional<std::int64_t> SseStream::member_of(std::int64_t job_id) {
     if (auto it = study_jobs_.find(job_id); it != study_jobs_.end()) return it->second;
     if (other_jobs_.count(job_id)) return std::nullopt;
-    if (server_.store().study_of_job(job_id) != study_id_) {
+    if (services_.store.study_of_job(job_id) != study_id_) {
         other_jobs_.insert(job_id);
         return std::nullopt;
     }
-    for (const auto& row : server_.store().study_members(study_id_))
+    for (const auto& row : services_.store.study_members(study_id_))
         if (row.job_id) study_jobs_[*row.job_id] = row.index;
     if (auto it = study_jobs_.find(job_id); it != study_jobs_.end()) return it->second;
     return std::nullopt;
@@ -137,8 +135,8 @@ void SseStream::on_live(const LiveEvent& live) {
 }
 
 void SseStream::replay_page() {
-    auto page = topic_ != 0 ? server_.store().job_events_after(topic_, last_sent_, kReplayPage)
-                            : server_.store().list_events_after(last_sent_, kReplayPage);
+    auto page = topic_ != 0 ? services_.store.job_events_after(topic_, last_sent_, kReplayPage)
+                            : services_.store.list_events_after(last_sent_, kReplayPage);
     if (static_cast<int>(page.size()) < kReplayPage) replaying_ = false;
     for (const auto& e : page) deliver(e);
     if (!replaying_ && finished_at_start_) end("job finished");
@@ -186,7 +184,7 @@ void SseStream::write_next() {
         return;
     }
     writing_ = true;
-    stream_.expires_after(duration_of_seconds(server_.config().write_timeout_s));
+    stream_.expires_after(services_.limits.write_timeout);
     net::async_write(stream_, net::buffer(*queue_.front()),
                      beast::bind_front_handler(&SseStream::on_write, shared_from_this()));
 }
@@ -210,7 +208,7 @@ void SseStream::watch_peer() {
 
 void SseStream::arm_heartbeat() {
     if (closed_) return;
-    heartbeat_.expires_after(duration_of_seconds(server_.config().heartbeat_s));
+    heartbeat_.expires_after(services_.limits.heartbeat);
     heartbeat_.async_wait([self = shared_from_this()](beast::error_code ec) {
         if (ec || self->closed_) return;
         if (self->queue_.empty() && !self->ending_) self->enqueue(": heartbeat\n\n");

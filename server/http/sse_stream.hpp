@@ -1,9 +1,9 @@
 // A Server-Sent Events response: replays the stored log after Last-Event-ID
-// page by page, then forwards live events from the hub, with a heartbeat comment while
-// quiet. A job's stream ends after the job's final state; the job-list stream
-// runs until the client or the server goes away. A study's stream sends the
-// study first, then its members' state changes and progress, and ends when
-// every member has finished. Everything happens on the
+// page by page, then forwards live events as they are published, with a
+// heartbeat comment while quiet. A job's stream ends after the job's final
+// state; the job-list stream runs until the client or the server goes away. A
+// study's stream sends the study first, then its members' state changes and
+// progress, and ends when every member has finished. Everything happens on the
 // connection's strand, one write at a time from one outgoing queue.
 #pragma once
 
@@ -16,16 +16,15 @@
 #include <set>
 #include <string>
 
-#include "jobs/event_hub.hpp"
+#include "http/http_services.hpp"
 #include "http/router.hpp"
 
 namespace peridyn::server {
 
-class Server;
-
 class SseStream : public std::enable_shared_from_this<SseStream> {
 public:
-    SseStream(boost::beast::tcp_stream&& stream, Server& server, EventStreamRequest request);
+    SseStream(boost::beast::tcp_stream&& stream, HttpServices& services,
+              EventStreamRequest request);
     ~SseStream();
     void start();
 
@@ -51,7 +50,7 @@ private:
     void close();
 
     boost::beast::tcp_stream stream_;
-    Server& server_;
+    HttpServices& services_;
     std::int64_t topic_;
     std::int64_t last_sent_;
     std::int64_t study_id_;
@@ -65,8 +64,9 @@ private:
     bool finished_at_start_ = false;
     bool ending_ = false;
     bool closed_ = false;
-    std::unique_ptr<EventHub::Subscription> subscription_;
-    std::unique_ptr<EventHub::Subscription> study_subscription_;  // the study's own notices
+    std::unique_ptr<EventStreamSource::Subscription> subscription_;
+    std::unique_ptr<EventStreamSource::Subscription>
+        study_subscription_;  // the study's own notices
 };
 
 }  // namespace peridyn::server

@@ -1,7 +1,8 @@
 // In-memory fan-out of committed events to the SSE streams that follow a
 // topic (a job id, or 0 for the job list). Publishing never blocks on a
 // client: a subscriber's callback only posts onto its own strand. Each event
-// is framed for SSE once, and every stream sends those same bytes.
+// is framed for SSE once (store/event_frame.hpp), and every stream sends
+// those same bytes.
 #pragma once
 
 #include <cstdint>
@@ -12,25 +13,10 @@
 #include <string>
 #include <vector>
 
+#include "store/event_frame.hpp"
 #include "store/store.hpp"
 
 namespace peridyn::server {
-
-// "id: N\nevent: KIND\ndata: JSON\n\n" (no id line for unstored events).
-std::string sse_frame(const StoredEvent& event);
-// A job's state event into succeeded, failed or cancelled.
-bool is_final_state(const StoredEvent& event);
-
-// A published event, with its SSE frame and what a stream needs to know of it.
-struct LiveEvent {
-    explicit LiveEvent(StoredEvent e)
-        : event(std::move(e)),
-          frame(std::make_shared<const std::string>(sse_frame(event))),
-          final_state(is_final_state(event)) {}
-    StoredEvent event;
-    std::shared_ptr<const std::string> frame;
-    bool final_state;
-};
 
 class EventHub {
 public:

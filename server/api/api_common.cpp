@@ -141,15 +141,6 @@ json job_json(const JobRecord& j) {
               {"vtu", base + "/vtu"}}}};
 }
 
-int case_ranks(const json& document) {
-    if (!document.is_object()) return 1;
-    auto parallel = document.find("parallel");
-    if (parallel == document.end() || !parallel->is_object()) return 1;
-    auto ranks = parallel->find("ranks");
-    return ranks != parallel->end() && ranks->is_number_integer() ? std::max(1, ranks->get<int>())
-                                                                  : 1;
-}
-
 void check_ranks(int ranks, int max_ranks, const std::string& executor) {
     if (ranks <= max_ranks) return;
     throw ProblemError{

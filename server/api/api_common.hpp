@@ -36,8 +36,6 @@ CaseLoadResult validate_case(const nlohmann::json& document, std::int64_t max_pa
 JobRecord existing_job(Store& store, const RequestContext& ctx);
 
 nlohmann::json job_json(const JobRecord& job);
-// A validated case's /parallel/ranks (1 when absent).
-int case_ranks(const nlohmann::json& document);
 // 422 naming /parallel/ranks when a case asks for more ranks than this server runs.
 void check_ranks(int ranks, int max_ranks, const std::string& executor);
 nlohmann::json case_json(const CaseRecord& record, bool with_document);

@@ -4,6 +4,7 @@
 
 #include "api/api_common.hpp"
 #include "http/auth.hpp"
+#include "jobs/case_ranks.hpp"
 #include "server.hpp"
 
 namespace peridyn::server {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <iostream>
 
-#include "api/api_common.hpp"
+#include "jobs/case_ranks.hpp"
 #include "store/snapshot_codec.hpp"
 
 namespace peridyn::server {

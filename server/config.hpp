@@ -1,12 +1,12 @@
 // Every limit and time-out of the service, each with a command-line flag.
+// The Slurm executor's own settings (--slurm-*) are its own:
+// executors/slurm/slurm_config.hpp.
 #pragma once
 
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <string>
-
-#include "executors/slurm/slurm_config.hpp"
 
 namespace peridyn::server {
 
@@ -50,7 +50,6 @@ struct ServerConfig {
     int solver_nice = 10;      // solver threads and children run this much nicer than the server
     bool solver_idle = false;  // ... and under SCHED_IDLE (Linux): only on cores nothing else wants
     std::int64_t child_memory_mb = 0;  // RLIMIT_AS of each child (per rank), 0: none
-    SlurmConfig slurm;                 // --executor slurm (docs/slurm.md)
 };
 
 // Flags give seconds as decimals; timers want the clock's duration.

@@ -7,9 +7,10 @@
 #include <csignal>
 #include <iostream>
 
+#include "executors/slurm/slurm_config.hpp"
 #include "http/auth.hpp"
-#include "store/migrations.hpp"
 #include "server.hpp"
+#include "store/migrations.hpp"
 #include "store/store.hpp"
 
 using namespace peridyn::server;
@@ -53,6 +54,7 @@ int main(int argc, char** argv) {
     // A peer that goes away is an error on its socket, not the end of the server.
     std::signal(SIGPIPE, SIG_IGN);
     ServerConfig config;
+    SlurmConfig slurm;
     CLI::App app{"peridynd: peridynamics fracture simulations as a lab service"};
     app.add_option("--listen", config.listen, "HOST:PORT to listen on (port 0: any free port)")
         ->capture_default_str();
@@ -145,7 +147,7 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->check(CLI::NonNegativeNumber);
 
-    add_slurm_options(app, config.slurm);
+    add_slurm_options(app, slurm);
 
     auto* token = app.add_subcommand("token", "manage users' bearer tokens");
     token->require_subcommand(1);
@@ -171,7 +173,7 @@ int main(int argc, char** argv) {
         if (add->parsed()) return token_add(config.db_path, name, admin);
         if (list->parsed()) return token_list(config.db_path);
         if (revoke->parsed()) return token_revoke(config.db_path, name);
-        Server server(config);
+        Server server(config, slurm);
         return server.run();
     } catch (const ForeignDatabase& e) {
         std::cerr << "peridynd: " << e.what() << std::endl;

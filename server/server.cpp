@@ -54,10 +54,11 @@ private:
 
 }  // namespace
 
-Server::Server(ServerConfig config)
+Server::Server(ServerConfig config, SlurmConfig slurm)
     : config_(std::move(config)),
+      slurm_(std::move(slurm)),
       store_(config_.db_path, config_.io_threads + config_.handler_threads + config_.workers + 2),
-      executor_(make_executor(ExecutorServices{config_, store_, hub_, metrics_})),
+      executor_(make_executor(ExecutorServices{config_, slurm_, store_, hub_, metrics_})),
       queue_(store_, hub_, solver_threads(config_), executor_->name()),
       studies_(config_, store_, hub_, queue_),
       auth_(store_),

@@ -12,6 +12,7 @@
 
 #include "config.hpp"
 #include "executors/executor.hpp"
+#include "executors/slurm/slurm_config.hpp"
 #include "http/auth.hpp"
 #include "http/http_services.hpp"
 #include "http/response_cache.hpp"
@@ -30,7 +31,8 @@ class HttpListener;
 // The HTTP layer sees the server only as its RequestHandler and EventStreamSource.
 class Server : private RequestHandler, private EventStreamSource {
 public:
-    explicit Server(ServerConfig config);
+    // slurm: --executor slurm's settings (executors/slurm/slurm_config.hpp).
+    explicit Server(ServerConfig config, SlurmConfig slurm = {});
     ~Server();
 
     // Binds, prints "peridynd listening on http://HOST:PORT", serves until a signal.
@@ -64,6 +66,7 @@ private:
     nlohmann::json study_status(const StudyRecord& study) override;
 
     ServerConfig config_;
+    SlurmConfig slurm_;
     Store store_;
     EventHub hub_;
     Metrics metrics_;

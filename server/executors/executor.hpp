@@ -28,6 +28,8 @@
 
 namespace peridyn::server {
 
+struct SlurmConfig;  // executors/slurm/slurm_config.hpp
+
 // How one attempt ended.
 struct JobOutcome {
     enum class Kind {
@@ -55,6 +57,7 @@ struct JobOutcome {
 // What a back end may use.
 struct ExecutorServices {
     const ServerConfig& config;
+    const SlurmConfig& slurm;  // --slurm-*, for --executor slurm
     Store& store;
     EventHub& hub;
     Metrics& metrics;

@@ -83,8 +83,8 @@ private:
 }  // namespace
 
 SlurmExecutor::SlurmExecutor(const ExecutorServices& services)
-    : services_(services), commands_(services.config.slurm) {
-    check_slurm_config(services.config.slurm);
+    : services_(services), commands_(services.slurm) {
+    check_slurm_config(services.slurm);
     peridyn_ = find_peridyn(services.config);
     if (peridyn_.empty())
         throw std::invalid_argument(
@@ -94,9 +94,7 @@ SlurmExecutor::SlurmExecutor(const ExecutorServices& services)
     std::cerr
         << "peridynd: slurm executor: " << commands_.sbatch() << ", runs " << peridyn_
         << " under srun"
-        << (services.config.slurm.partition.empty()
-                ? ""
-                : " in partition " + services.config.slurm.partition)
+        << (services.slurm.partition.empty() ? "" : " in partition " + services.slurm.partition)
         << "; job folders under "
         << fs::weakly_canonical(fs::absolute(job_folder(services.config, 0).parent_path())).string()
         << " must be shared with the compute nodes" << std::endl;
@@ -104,7 +102,7 @@ SlurmExecutor::SlurmExecutor(const ExecutorServices& services)
 
 JobOutcome SlurmExecutor::run(const JobRecord& job, RunningJob& running, JobReporter& reporter) {
     const auto& config = services_.config;
-    const auto& slurm = config.slurm;
+    const auto& slurm = services_.slurm;
     if (job.ranks > max_ranks())
         return JobOutcome::failed("/parallel/ranks: the case asks for " +
                                   std::to_string(job.ranks) + " ranks, this server runs at most " +

@@ -1,4 +1,4 @@
-// The slurm executor's settings (--slurm-* flags of peridynd; docs/deploy-slurm.md).
+// The slurm executor's settings (--slurm-* flags of peridynd; docs/slurm.md).
 #pragma once
 
 #include <cstdint>

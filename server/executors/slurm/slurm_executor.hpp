@@ -1,6 +1,6 @@
 // --executor slurm: each attempt is one Slurm batch job (slurm_script.hpp):
 // `sbatch` from the job's folder, which must be on a file system the server
-// and every compute node share (docs/deploy-slurm.md); `srun` starts the
+// and every compute node share (docs/slurm.md); `srun` starts the
 // ranks of `peridyn run`. The server follows the job's state with squeue
 // (sacct once squeue has forgotten it) and the run's events file in the job
 // folder; cancel is `scancel` (SIGTERM to the run, which ends its events file

@@ -1,4 +1,21 @@
 # peridynd: the HTTP service. Links core only through its public headers.
+#
+# One folder a layer, listed from the bottom up: a layer includes only layers listed
+# before it, but for the exceptions named here.
+#   store/      the SQLite store: schema and migrations, the records, the event log and
+#               an event's SSE frame, the snapshot codec. Uses core only.
+#   jobs/       the queue, workers, reporter, job folders, event hub and study service
+#               (which reports a plan's errors as problem details, http/problem.hpp).
+#   executors/  where a claimed job runs (thread, process, slurm/): the workers' back
+#               ends, so jobs/ and executors/ include each other. The Slurm executor owns
+#               its settings and --slurm-* flags (slurm/slurm_config.hpp).
+#   http/       connections, sessions, event streams, the router, problem details, static
+#               files, the response cache, tokens. Uses store/ (users, events) and
+#               metrics; http_services.hpp is all it knows of the service behind it.
+#   api/        the routes' handlers. Uses http/, jobs/, store/, and registers its routes
+#               on the assembled Server (server.hpp).
+#   server.*    assembles the layers and implements http_services.hpp; main.cpp is the
+#               command line. config.hpp and metrics.* are leaves every layer may use.
 find_package(Boost 1.74 REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(OpenSSL REQUIRED)

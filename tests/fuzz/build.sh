@@ -21,11 +21,12 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fopenmp
        -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
        -I"$root/core/include" -I"$root/core/src" -I"$root/server"
        -DBOOST_BEAST_USE_STD_STRING_VIEW)
-core_sources=(case_loader json_schema geometry body bond_family pmb_force lps_force surface_correction)
+core_sources=(case_loader json_schema geometry body bond_family force/pmb_force force/lps_force
+              force/surface_correction)
 
-# Objects, compiled once per source change: core/src/NAME.cpp or server/NAME.cpp.
-object() {  # folder name -> prints the object's path
-  local src="$root/$1/$2.cpp" obj="$out/${1//\//_}_$2.o"
+# Objects, compiled once per source change: core/src/[FOLDER/]NAME.cpp or server/FOLDER/NAME.cpp.
+object() {  # library root, path from it without .cpp -> prints the object's path
+  local src="$root/$1/$2.cpp" obj="$out/${1//\//_}_${2//\//_}.o"
   if [[ ! -f "$obj" || "$src" -nt "$obj" ]] || find "$root/core/include" "$root/$1" -name '*.hpp' -newer "$obj" | grep -q .; then
     "$cxx" "${flags[@]}" -c "$src" -o "$obj"
   fi
@@ -42,7 +43,7 @@ for t in "${targets[@]}"; do
       fi
       objs+=("$out/core_schema.o") ;;
     fuzz_http_request)
-      for s in router static_files problem; do objs+=("$(object server "$s")"); done ;;
+      for s in http/router http/static_files http/problem; do objs+=("$(object server "$s")"); done ;;
     *) echo "build.sh: unknown target $t" >&2; exit 64 ;;
   esac
   src="$here/$t.cpp" bin="$out/$t"

@@ -29,10 +29,15 @@ int shell(const std::string& command, std::string* output = nullptr) {
 
 std::string job_path(std::int64_t id) { return "/api/v1/jobs/" + std::to_string(id); }
 
-// The long block pull cut to a length that runs in seconds, a dense curve.
-json resumable_case(int steps) {
+// The long block pull run for 10^9 steps, a dense curve: hours even at 10^5 steps a
+// second, so no machine finishes it while a test watches. A test that must act on a
+// running job waits for the event it needs (progress, a checkpoint) and then acts; it
+// never relies on the job being slow enough, and it cancels the job when it has seen
+// what it came for.
+json endless_case() {
     auto document = test_case("long");
-    document["stages"][0]["end"]["steps"] = steps;
+    document["stages"][0]["end"]["steps"] = 1'000'000'000;
+    document["stages"][0]["max_steps"] = 1'000'000'000;
     document["outputs"]["curve_every"] = 1000;
     document["outputs"]["snapshot_every"] = 20000;
     return document;
@@ -55,6 +60,60 @@ json wait_for(const Client& client, std::int64_t id, Pred pred, const std::strin
     ADD_FAILURE() << "job " << id << ": " << what << " not seen in " << timeout_s
                   << " s; last: " << job.dump();
     return job;
+}
+
+// Polls the job's curve until it holds a point at or past `step`; returns its points.
+json curve_through(const Client& client, std::int64_t id, std::int64_t step,
+                   double timeout_s = 120) {
+    auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    json points = json::array();
+    while (std::chrono::steady_clock::now() < deadline) {
+        auto r = client.get(job_path(id) + "/curve");
+        if (r.status == 200) {
+            points = r.json()["points"];
+            if (!points.empty() && points.back()["step"].get<std::int64_t>() >= step) return points;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ADD_FAILURE() << "job " << id << ": no curve point at step " << step << " in " << timeout_s
+                  << " s; " << points.size() << " points";
+    return points;
+}
+
+// The points of `curve` up to and including `step`.
+json curve_until(const json& curve, std::int64_t step) {
+    json head = json::array();
+    for (const auto& p : curve)
+        if (p["step"].get<std::int64_t>() <= step) head.push_back(p);
+    return head;
+}
+
+// Compares two jobs' curves point by point up to `step` (both must reach it): the same
+// steps and broken bonds, forces to max_relative_difference (0: bit for bit).
+void expect_same_curve_until(const Client& client, std::int64_t id, std::int64_t reference_id,
+                             std::int64_t step, double max_relative_difference) {
+    const auto curve = curve_until(curve_through(client, id, step), step);
+    const auto expected = curve_until(curve_through(client, reference_id, step), step);
+    ASSERT_EQ(curve.size(), expected.size());
+    ASSERT_GE(expected.size(), static_cast<std::size_t>(step / 1000));
+    double worst = 0;
+    for (std::size_t k = 0; k < curve.size(); ++k) {
+        ASSERT_EQ(curve[k]["step"], expected[k]["step"]) << "point " << k;
+        EXPECT_EQ(curve[k]["broken_bonds"], expected[k]["broken_bonds"]) << "point " << k;
+        for (std::size_t o = 0; o < expected[k]["force_N"].size(); ++o) {
+            double f0 = expected[k]["force_N"][o], f1 = curve[k]["force_N"][o];
+            worst = std::max(worst, std::fabs(f1 - f0) / std::max(std::fabs(f0), 1e-30));
+        }
+    }
+    EXPECT_LE(worst, max_relative_difference) << "worst relative force difference to step " << step;
+}
+
+// Cancels the job and waits for it to end cancelled.
+void cancel_and_wait(const Client& client, std::int64_t id) {
+    auto cancel = client.request("POST", job_path(id) + "/cancel");
+    EXPECT_EQ(cancel.status, 202) << cancel.body;
+    auto job = wait_for_state(client, id, {"succeeded", "failed", "cancelled"}, 60);
+    EXPECT_EQ(job["state"], "cancelled") << job.dump();
 }
 
 std::string slurm_id_of(const json& job) {
@@ -153,7 +212,7 @@ TEST_F(SlurmJobs, CancelIsScancelAndTheJobEndsCancelled) {
     ServerProcess server(store.db, server_args());
     server.start();
     Client alice(server.port(), store.alice_token);
-    auto r = alice.post("/api/v1/jobs", {{"case", resumable_case(2'000'000)}});
+    auto r = alice.post("/api/v1/jobs", {{"case", endless_case()}});
     ASSERT_EQ(r.status, 202) << r.body;
     const std::int64_t id = r.json()["id"];
     auto job = wait_for(
@@ -182,13 +241,12 @@ TEST_F(SlurmJobs, CancelIsScancelAndTheJobEndsCancelled) {
     EXPECT_EQ(server.terminate(), 0) << server.log();
 }
 
-TEST_F(SlurmJobs, AJobRequeuedBySlurmMidRunResumesAndEndsWithTheUninterruptedCurve) {
-    constexpr int kSteps = 60000;
+TEST_F(SlurmJobs, AJobRequeuedBySlurmMidRunResumesOnTheUninterruptedCurve) {
     const ScratchStore store("peridynd-slurm-requeue");
     ServerProcess server(store.db, server_args());
     server.start();
     Client alice(server.port(), store.alice_token);
-    const auto document = resumable_case(kSteps);
+    const auto document = endless_case();
     auto r = alice.post("/api/v1/jobs", {{"case", document}});
     ASSERT_EQ(r.status, 202) << r.body;
     const std::int64_t id = r.json()["id"];
@@ -202,7 +260,6 @@ TEST_F(SlurmJobs, AJobRequeuedBySlurmMidRunResumesAndEndsWithTheUninterruptedCur
         "a checkpoint past step 21000");
     ASSERT_EQ(job["state"], "running") << job.dump() << server.log();
     const std::int64_t checkpoint_step = job["checkpoint_step"];
-    ASSERT_LT(checkpoint_step, kSteps) << "requeued too late to show a resume";
     const std::string slurm_id = slurm_id_of(job);
     ASSERT_FALSE(slurm_id.empty());
 
@@ -215,41 +272,34 @@ TEST_F(SlurmJobs, AJobRequeuedBySlurmMidRunResumesAndEndsWithTheUninterruptedCur
     // A requeued job waits two minutes before it is eligible; let it start now.
     ASSERT_EQ(shell("scontrol update jobid=" + slurm_id + " StartTime=now", &out), 0) << out;
 
-    // The reference: the same case, uninterrupted, through the same Slurm.
+    // The reference: the same case, uninterrupted, through the same Slurm (the node
+    // has two CPUs: both run at once).
     r = alice.post("/api/v1/jobs", {{"case", document}});
     ASSERT_EQ(r.status, 202) << r.body;
     const std::int64_t reference_id = r.json()["id"];
 
-    auto resumed = wait_for_state(alice, id, {"succeeded", "failed", "cancelled"}, 180);
-    auto reference = wait_for_state(alice, reference_id, {"succeeded", "failed", "cancelled"}, 180);
-    ASSERT_EQ(resumed["state"], "succeeded") << resumed.dump() << server.log();
-    ASSERT_EQ(reference["state"], "succeeded") << reference.dump() << server.log();
+    auto resumed = wait_for(
+        alice, id,
+        [](const json& j) {
+            return (j["state"] != "running" && j["state"] != "queued") ||
+                   j["resumed_from_step"].is_number_integer();
+        },
+        "the requeued run resuming", 120);
+    ASSERT_EQ(resumed["state"], "running") << resumed.dump() << server.log();
     EXPECT_EQ(resumed["placement"]["external_id"], slurm_id) << "the same Slurm job ran again";
-    ASSERT_TRUE(resumed["resumed_from_step"].is_number_integer()) << resumed.dump() << server.log();
     EXPECT_GE(resumed["resumed_from_step"].get<std::int64_t>(), checkpoint_step);
-    EXPECT_TRUE(reference["resumed_from_step"].is_null());
-    EXPECT_EQ(resumed["summary"]["steps"], kSteps);
+    // Past the resume by ten curve points: the curve before the requeue, the stretch
+    // the resumed run recomputed and what it added after all equal the reference's.
+    const std::int64_t compared_to = resumed["resumed_from_step"].get<std::int64_t>() + 10000;
+    expect_same_curve_until(alice, id, reference_id, compared_to, 1e-9);
+    EXPECT_TRUE(alice.get(job_path(reference_id)).json()["resumed_from_step"].is_null());
     ASSERT_EQ(shell("scontrol show job " + slurm_id + " | grep -o 'Restarts=[0-9]*'", &out), 0)
         << out;
     EXPECT_EQ(out, "Restarts=1\n");
     EXPECT_TRUE(std::filesystem::exists(store.dir / "jobs" / std::to_string(id) / "run-1" /
                                         "events.jsonl"));
-
-    auto curve = alice.get(job_path(id) + "/curve").json()["points"];
-    auto expected = alice.get(job_path(reference_id) + "/curve").json()["points"];
-    ASSERT_EQ(curve.size(), expected.size());
-    ASSERT_GE(expected.size(), static_cast<std::size_t>(kSteps / 1000));
-    double worst = 0;
-    for (std::size_t k = 0; k < curve.size(); ++k) {
-        ASSERT_EQ(curve[k]["step"], expected[k]["step"]) << "point " << k;
-        EXPECT_EQ(curve[k]["broken_bonds"], expected[k]["broken_bonds"]) << "point " << k;
-        for (std::size_t o = 0; o < expected[k]["force_N"].size(); ++o) {
-            double f0 = expected[k]["force_N"][o], f1 = curve[k]["force_N"][o];
-            worst = std::max(worst, std::fabs(f1 - f0) / std::max(std::fabs(f0), 1e-30));
-        }
-    }
-    EXPECT_LT(worst, 1e-9);
-    EXPECT_EQ(resumed["summary"]["observables"], reference["summary"]["observables"]);
+    cancel_and_wait(alice, id);
+    cancel_and_wait(alice, reference_id);
     EXPECT_EQ(server.terminate(), 0) << server.log();
 }
 
@@ -271,15 +321,14 @@ TEST_F(SlurmJobs, SlurmRefusingTheJobFailsItWithSlurmsReason) {
 }
 
 TEST_F(SlurmJobs, AServerShutdownStopsTheSlurmJobAndTheNextStartResumesIt) {
-    constexpr int kSteps = 60000;
     const ScratchStore store("peridynd-slurm-shutdown");
-    std::int64_t id = 0;
+    std::int64_t id = 0, checkpoint_step = 0;
     std::string first_slurm_id;
     {
         ServerProcess first(store.db, server_args());
         first.start();
         Client alice(first.port(), store.alice_token);
-        auto r = alice.post("/api/v1/jobs", {{"case", resumable_case(kSteps)}});
+        auto r = alice.post("/api/v1/jobs", {{"case", endless_case()}});
         ASSERT_EQ(r.status, 202) << r.body;
         id = r.json()["id"];
         auto job = wait_for(
@@ -291,6 +340,7 @@ TEST_F(SlurmJobs, AServerShutdownStopsTheSlurmJobAndTheNextStartResumesIt) {
             },
             "a checkpoint past step 10000");
         ASSERT_EQ(job["state"], "running") << job.dump() << first.log();
+        checkpoint_step = job["checkpoint_step"];
         first_slurm_id = slurm_id_of(job);
         EXPECT_EQ(first.terminate(60), 0) << first.log();
         // scancel --signal=USR1: the run wrote a final checkpoint and stopped; the job is queued.
@@ -305,13 +355,29 @@ TEST_F(SlurmJobs, AServerShutdownStopsTheSlurmJobAndTheNextStartResumesIt) {
     ServerProcess second(store.db, server_args());
     second.start();
     Client alice(second.port(), store.alice_token);
-    auto job = wait_for_state(alice, id, {"succeeded", "failed", "cancelled"}, 180);
-    ASSERT_EQ(job["state"], "succeeded") << job.dump() << second.log();
+    auto job = wait_for(
+        alice, id,
+        [](const json& j) {
+            return (j["state"] != "running" && j["state"] != "queued") ||
+                   (j["resumed_from_step"].is_number_integer() && j["progress"].is_object() &&
+                    j["progress"]["step"].get<std::int64_t>() >
+                        j["resumed_from_step"].get<std::int64_t>() + 5000);
+        },
+        "the next attempt running on from its checkpoint", 120);
+    ASSERT_EQ(job["state"], "running") << job.dump() << second.log();
     EXPECT_EQ(job["attempt"], 2);
     EXPECT_NE(slurm_id_of(job), first_slurm_id) << "a new Slurm job for the new attempt";
-    ASSERT_TRUE(job["resumed_from_step"].is_number_integer()) << job.dump() << second.log();
-    EXPECT_GE(job["resumed_from_step"].get<std::int64_t>(), 10000);
-    EXPECT_EQ(job["summary"]["steps"], kSteps);
+    EXPECT_GE(job["resumed_from_step"].get<std::int64_t>(), checkpoint_step);
+    // One curve across both attempts: every point once, none missing where they meet.
+    auto curve = alice.get(job_path(id) + "/curve").json()["points"];
+    ASSERT_GT(curve.size(), 1u);
+    for (std::size_t k = 1; k < curve.size(); ++k)
+        ASSERT_EQ(curve[k]["step"].get<std::int64_t>() - curve[k - 1]["step"].get<std::int64_t>(),
+                  1000)
+            << "points " << k - 1 << " and " << k;
+    EXPECT_GE(curve.back()["step"].get<std::int64_t>(),
+              job["resumed_from_step"].get<std::int64_t>());
+    cancel_and_wait(alice, id);
     EXPECT_EQ(second.terminate(), 0) << second.log();
 }
 
@@ -338,7 +404,7 @@ TEST_F(SlurmJobs, AGarbledSqueueAnswerChangesNothingThenFailsTheJobNamingTheFiel
     ServerProcess server(store.db, args);
     server.start();
     Client alice(server.port(), store.alice_token);
-    auto r = alice.post("/api/v1/jobs", {{"case", resumable_case(2'000'000)}});
+    auto r = alice.post("/api/v1/jobs", {{"case", endless_case()}});
     ASSERT_EQ(r.status, 202) << r.body;
     const std::int64_t id = r.json()["id"];
     auto job = wait_for(
@@ -364,12 +430,11 @@ TEST_F(SlurmJobs, AGarbledSqueueAnswerChangesNothingThenFailsTheJobNamingTheFiel
 }
 
 TEST_F(SlurmJobs, ANodeThatFailsMidRunHasSlurmRequeueTheJobAndItResumes) {
-    constexpr int kSteps = 600000;
     const ScratchStore store("peridynd-slurm-nodefail");
     ServerProcess server(store.db, server_args());
     server.start();
     Client alice(server.port(), store.alice_token);
-    const auto document = resumable_case(kSteps);
+    const auto document = endless_case();
     auto r = alice.post("/api/v1/jobs", {{"case", document}});
     ASSERT_EQ(r.status, 202) << r.body;
     const std::int64_t id = r.json()["id"];
@@ -418,21 +483,20 @@ TEST_F(SlurmJobs, ANodeThatFailsMidRunHasSlurmRequeueTheJobAndItResumes) {
     r = alice.post("/api/v1/jobs", {{"case", document}});
     ASSERT_EQ(r.status, 202) << r.body;
     const std::int64_t reference_id = r.json()["id"];
-    auto resumed = wait_for_state(alice, id, {"succeeded", "failed", "cancelled"}, 240);
-    auto reference = wait_for_state(alice, reference_id, {"succeeded", "failed", "cancelled"}, 240);
-    ASSERT_EQ(resumed["state"], "succeeded") << resumed.dump() << server.log();
-    ASSERT_EQ(reference["state"], "succeeded") << reference.dump() << server.log();
+    auto resumed = wait_for(
+        alice, id,
+        [](const json& j) {
+            return (j["state"] != "running" && j["state"] != "queued") ||
+                   j["resumed_from_step"].is_number_integer();
+        },
+        "the requeued run resuming", 120);
+    ASSERT_EQ(resumed["state"], "running") << resumed.dump() << server.log();
     EXPECT_EQ(resumed["attempt"], 1) << "Slurm requeued it, not the server";
-    ASSERT_TRUE(resumed["resumed_from_step"].is_number_integer()) << resumed.dump() << server.log();
     EXPECT_GE(resumed["resumed_from_step"].get<std::int64_t>(), checkpoint_step);
-    auto curve = alice.get(job_path(id) + "/curve").json()["points"];
-    auto expected = alice.get(job_path(reference_id) + "/curve").json()["points"];
-    ASSERT_EQ(curve.size(), expected.size());
-    for (std::size_t k = 0; k < curve.size(); ++k) {
-        ASSERT_EQ(curve[k]["step"], expected[k]["step"]) << "point " << k;
-        ASSERT_EQ(curve[k]["force_N"], expected[k]["force_N"]) << "point " << k;
-        ASSERT_EQ(curve[k]["broken_bonds"], expected[k]["broken_bonds"]) << "point " << k;
-    }
-    EXPECT_EQ(resumed["summary"]["observables"], reference["summary"]["observables"]);
+    // The run was killed between checkpoints: the stretch it redoes matches bit for bit.
+    expect_same_curve_until(alice, id, reference_id,
+                            resumed["resumed_from_step"].get<std::int64_t>() + 10000, 0.0);
+    cancel_and_wait(alice, id);
+    cancel_and_wait(alice, reference_id);
     EXPECT_EQ(server.terminate(), 0) << server.log();
 }

@@ -6,10 +6,12 @@ info:
     The peridyn lab service: submit peridynamics cases, follow their progress live,
     fetch their results. Every route under /api/v1 except /api/v1/health wants
     `Authorization: Bearer <token>` (create one with `peridynd token add NAME`).
-    Event-stream routes also take `?access_token=` because browsers' EventSource
-    cannot set headers. Errors are `application/problem+json` (see Problem); the
-    `path` of each entry in `errors` is a JSON Pointer into the case document for
-    case validation errors, or the name of the offending field, header or parameter.
+    Event-stream routes also take `?ticket=`, a single-use stream ticket from `POST
+    /api/v1/stream-tickets`, because browsers' EventSource cannot set headers; they
+    refuse `?access_token=` (a token in a URL ends up in access logs). Errors are
+    `application/problem+json` (see Problem); the `path` of each entry in `errors` is a
+    JSON Pointer into the case document for case validation errors, or the name of the
+    offending field, header or parameter.
 
     Reads of a job, the job list and a curve carry an `ETag` (with `Cache-Control:
     private, no-cache`). The tag names the store's state when the body was built: a
@@ -231,7 +233,7 @@ paths:
   /api/v1/jobs/{id}/events:
     parameters:
       - {$ref: "#/components/parameters/id"}
-      - {$ref: "#/components/parameters/access_token"}
+      - {$ref: "#/components/parameters/ticket"}
       - {$ref: "#/components/parameters/last_event_id_query"}
       - {$ref: "#/components/parameters/Last-Event-ID"}
     get:
@@ -243,7 +245,7 @@ paths:
         `id`, increasing by one per job, kept across restarts. A comment line `: heartbeat` is sent
         while quiet. After the final state the server sends `end` and closes; `end` is also sent when
         the server shuts down.
-      security: [{bearer: []}, {query_token: []}]
+      security: [{bearer: []}, {stream_ticket: []}]
       responses:
         "200":
           description: The stream.
@@ -253,13 +255,13 @@ paths:
         "404": {$ref: "#/components/responses/Problem"}
   /api/v1/events:
     parameters:
-      - {$ref: "#/components/parameters/access_token"}
+      - {$ref: "#/components/parameters/ticket"}
       - {$ref: "#/components/parameters/last_event_id_query"}
       - {$ref: "#/components/parameters/Last-Event-ID"}
     get:
       summary: Every job's state changes (stored, with ids) and progress (live only, no id) as SSE.
       description: Events `state` (JobStateEvent), `deleted` ({"id","state":"deleted"}), `progress` ({"id","fraction","step","broken_bonds"}).
-      security: [{bearer: []}, {query_token: []}]
+      security: [{bearer: []}, {stream_ticket: []}]
       responses:
         "200":
           description: The stream.
@@ -518,10 +520,31 @@ paths:
           content:
             text/markdown: {schema: {type: string}}
         "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/stream-tickets:
+    post:
+      summary: A stream ticket, for an EventSource that cannot send the Authorization header.
+      description: |
+        Needs `Authorization: Bearer` (a ticket buys no ticket). The ticket opens one event
+        stream (`?ticket=` on any `.../events` route), once, as the caller, within `expires_in`
+        seconds; revoking the token voids its tickets. A ticket a proxy logs is spent or
+        expired by the time the log is read; the token never reaches a URL.
+      responses:
+        "201":
+          description: The ticket.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [ticket, expires_in]
+                properties:
+                  ticket: {type: string, pattern: "^[0-9a-f]{64}$"}
+                  expires_in: {type: integer, description: Seconds the ticket stays good for.}
+        "401": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
   /api/v1/studies/{id}/events:
     parameters:
       - {$ref: "#/components/parameters/id"}
-      - {$ref: "#/components/parameters/access_token"}
+      - {$ref: "#/components/parameters/ticket"}
     get:
       summary: The study's members' state changes and progress as Server-Sent Events.
       description: |
@@ -532,7 +555,7 @@ paths:
         `study` ({"id","state","progress","counts"}). The events carry no id: a client that
         reconnects gets the whole study again. When every member has finished the server sends
         `end` and closes.
-      security: [{bearer: []}, {query_token: []}]
+      security: [{bearer: []}, {stream_ticket: []}]
       responses:
         "200":
           description: The stream.
@@ -561,7 +584,7 @@ paths:
 components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}
-    query_token: {type: apiKey, in: query, name: access_token}
+    stream_ticket: {type: apiKey, in: query, name: ticket}
   parameters:
     id: {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
     index:
@@ -571,7 +594,7 @@ components:
       schema: {oneOf: [{type: integer, minimum: 0}, {const: latest}]}
     limit: {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 200, default: 50}}
     cursor: {name: cursor, in: query, schema: {type: string}, description: next_cursor of the previous page.}
-    access_token: {name: access_token, in: query, schema: {type: string}, description: The bearer token, for EventSource.}
+    ticket: {name: ticket, in: query, schema: {type: string}, description: "A stream ticket from POST /api/v1/stream-tickets, for EventSource: opens one stream, once, within its expires_in."}
     last_event_id_query: {name: last_event_id, in: query, schema: {type: integer, minimum: 0}}
     Last-Event-ID: {name: Last-Event-ID, in: header, schema: {type: integer, minimum: 0}}
     If-None-Match:

@@ -15,6 +15,7 @@ add_library(peridyn_server STATIC
   http/http_listener.cpp
   http/http_session.cpp
   http/sse_stream.cpp
+  http/stream_tickets.cpp
   jobs/event_hub.cpp
   jobs/job_queue.cpp
   jobs/job_worker.cpp
@@ -30,6 +31,7 @@ add_library(peridyn_server STATIC
   api/api_results.cpp
   api/api_system.cpp
   api/api_studies.cpp
+  api/api_stream_tickets.cpp
   jobs/study_service.cpp
   metrics.cpp
   http/static_files.cpp

@@ -10,6 +10,7 @@
 #include "api/api_cases.hpp"
 #include "api/api_jobs.hpp"
 #include "api/api_results.hpp"
+#include "api/api_stream_tickets.hpp"
 #include "api/api_studies.hpp"
 #include "api/api_system.hpp"
 #include "http/http_listener.hpp"
@@ -25,6 +26,7 @@ void register_api_routes(Server& server) {
     register_jobs_routes(server);
     register_results_routes(server);
     register_studies_routes(server);
+    register_stream_ticket_routes(server);
 }
 
 Server::Server(ServerConfig config)
@@ -86,7 +88,7 @@ Reply Server::dispatch(const Request& request, bool peer_is_loopback, std::strin
         return problem(http::status::bad_request, "malformed query string", {{"query", "bad %-escape or encoded NUL"}});
     }
 
-    RequestContext ctx{request, *path, std::move(*query), {}, std::nullopt, peer_is_loopback};
+    RequestContext ctx{request, *path, std::move(*query), {}, std::nullopt, {}, peer_is_loopback};
     bool api = path->starts_with("/api/") || *path == "/api" || *path == "/metrics";
     auto match = router_.match(request.method(), *path);
     if (!match.route) {
@@ -110,20 +112,41 @@ Reply Server::dispatch(const Request& request, bool peer_is_loopback, std::strin
     ctx.params = std::move(match.params);
 
     if (route.access != Access::open && !(route.access == Access::loopback_or_admin && peer_is_loopback)) {
-        std::optional<std::string> token;
+        std::optional<std::string> token_sha256;
         auto header = request.find(http::field::authorization);
         if (header != request.end()) {
-            token = bearer_token(header->value());
+            auto token = bearer_token(header->value());
             if (!token) {
                 auto res = problem(http::status::unauthorized, "malformed Authorization header",
                                    {{"Authorization", "expected `Bearer <token>`"}});
                 res.set(http::field::www_authenticate, "Bearer");
                 return res;
             }
-        } else if (route.access == Access::user_or_query_token) {
-            token = ctx.query_value("access_token");
+            token_sha256 = sha256_hex(*token);
+        } else if (route.access == Access::user_or_stream_ticket) {
+            // A token in a URL ends up in proxies' access logs: refused, not just discouraged.
+            if (ctx.query_value("access_token")) {
+                auto res = problem(http::status::unauthorized,
+                                   "?access_token= is not accepted: a token in a URL ends up in "
+                                   "access logs; send `Authorization: Bearer <token>`, or POST "
+                                   "/api/v1/stream-tickets and open the stream with ?ticket=",
+                                   {{"access_token", "not accepted"}});
+                res.set(http::field::www_authenticate, "Bearer");
+                return res;
+            }
+            if (auto ticket = ctx.query_value("ticket")) {
+                token_sha256 = stream_tickets_.redeem(*ticket);
+                if (!token_sha256) {
+                    auto res = problem(http::status::unauthorized,
+                                       "unknown, spent or expired stream ticket; POST "
+                                       "/api/v1/stream-tickets for a new one",
+                                       {{"ticket", "not valid"}});
+                    res.set(http::field::www_authenticate, "Bearer");
+                    return res;
+                }
+            }
         }
-        if (!token) {
+        if (!token_sha256) {
             auto res = problem(http::status::unauthorized,
                                "this route needs `Authorization: Bearer <token>`; create one with "
                                "`peridynd token add NAME`",
@@ -131,7 +154,8 @@ Reply Server::dispatch(const Request& request, bool peer_is_loopback, std::strin
             res.set(http::field::www_authenticate, "Bearer");
             return res;
         }
-        ctx.user = auth_.authenticate(*token);
+        ctx.user = auth_.authenticate_sha256(*token_sha256);
+        ctx.token_sha256 = *token_sha256;
         if (!ctx.user) {
             auto res = problem(http::status::unauthorized, "unknown or revoked token",
                                {{"Authorization", "token not recognised"}});

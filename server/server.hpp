@@ -19,6 +19,7 @@
 #include "http/response_cache.hpp"
 #include "http/router.hpp"
 #include "http/static_files.hpp"
+#include "http/stream_tickets.hpp"
 #include "store/store.hpp"
 #include "jobs/study_service.hpp"
 
@@ -50,6 +51,7 @@ public:
     ResponseCache& responses() { return responses_; }
     Executor& executor() { return *executor_; }
     Router& router() { return router_; }
+    StreamTickets& stream_tickets() { return stream_tickets_; }
     boost::asio::io_context& io() { return io_; }
     bool shutting_down() const { return shutting_down_; }
 
@@ -68,6 +70,7 @@ private:
     JobQueue queue_;
     StudyService studies_;
     Authenticator auth_;
+    StreamTickets stream_tickets_;
     Router router_;
     StaticFiles static_files_;
     boost::asio::io_context io_;

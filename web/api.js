@@ -66,6 +66,15 @@ export async function wholeCurve(jobId) {
   return { ...first, points, next_after: null };
 }
 
+// An event stream's URL with a fresh stream ticket: EventSource cannot send the
+// Authorization header, and the token itself must not reach a URL (proxies log URLs).
+// A ticket opens one stream, once, within its expires_in seconds.
+export async function streamUrl(path, params = {}) {
+  const { ticket } = await api('POST', '/api/v1/stream-tickets');
+  const q = new URLSearchParams({ ...params, ticket });
+  return `${path}?${q}`;
+}
+
 // An EventSource that survives server restarts: it resumes from the last event id
 // it saw (the server replays what was missed), reopens when the browser gives up,
 // and reports 'live' | 'reconnecting' | 'closed' to onStatus.
@@ -84,15 +93,21 @@ export class ResumableStream {
     this.open();
   }
 
-  url() {
-    const q = new URLSearchParams({ access_token: auth.token });
-    if (this.lastEventId > 0) q.set('last_event_id', String(this.lastEventId));
-    return `${this.path}?${q}`;
-  }
-
-  open() {
+  async open() {
     if (this.closed) return;
-    const source = new EventSource(this.url());
+    let url;
+    try {
+      url = await streamUrl(this.path, this.lastEventId > 0 ? { last_event_id: String(this.lastEventId) } : {});
+    } catch {
+      // No ticket (the server is restarting, or down): try again later.
+      if (!this.closed) {
+        this.onStatus('reconnecting');
+        this.reopenLater();
+      }
+      return;
+    }
+    if (this.closed) return;
+    const source = new EventSource(url);
     this.source = source;
     source.onopen = () => {
       this.retryDelayMs = 1000;
@@ -103,9 +118,9 @@ export class ResumableStream {
     source.onerror = () => {
       if (this.closed) return;
       this.onStatus('reconnecting');
-      // CONNECTING: the browser retries by itself (sending Last-Event-ID).
-      // CLOSED: it gave up (e.g. a 5xx while the server restarts); reopen ourselves.
-      if (source.readyState === EventSource.CLOSED) this.reopenLater();
+      // The browser's own retry would present the spent ticket again: reopen with a new one.
+      source.close();
+      this.reopenLater();
     };
     const track = (e) => {
       const id = Number.parseInt(e.lastEventId, 10);

@@ -1,7 +1,7 @@
 // One study (proto/openapi.yaml, /api/v1/studies/{id}): its members with their progress,
 // its tables filling in as members finish, the members' force-displacement curves
 // overlaid, the verdicts, and downloads of the tables and the report.
-import { api, auth, wholeCurve } from './api.js';
+import { api, streamUrl, wholeCurve } from './api.js';
 import uPlot from './node_modules/uplot/dist/uPlot.esm.js';
 
 const COLOURS = ['#c0392b', '#2167c7', '#1e8449', '#8e44ad', '#d68910', '#17202a', '#16a085', '#7f8c8d'];
@@ -67,9 +67,17 @@ export class StudyView {
   }
 
   // The study's stream: the whole study first (also after a reconnect), then member changes.
-  follow() {
-    const q = new URLSearchParams({ access_token: auth.token });
-    this.source = new EventSource(`/api/v1/studies/${this.id}/events?${q}`);
+  async follow() {
+    let url;
+    try {
+      url = await streamUrl(`/api/v1/studies/${this.id}/events`);
+    } catch {
+      this.onStatus('reconnecting');
+      setTimeout(() => this.closed || this.follow(), 1000);
+      return;
+    }
+    if (this.closed) return;
+    this.source = new EventSource(url);
     this.source.onopen = () => this.onStatus('live');
     this.source.onerror = () => {
       if (this.closed) return;
@@ -79,8 +87,9 @@ export class StudyView {
         return;
       }
       this.onStatus('reconnecting');
-      // The browser retries by itself unless it gave up (an answer that was not a stream).
-      if (this.source.readyState === EventSource.CLOSED) setTimeout(() => this.closed || this.follow(), 1000);
+      // The browser's own retry would present the spent ticket again: reopen with a new one.
+      this.source.close();
+      setTimeout(() => this.closed || this.follow(), 1000);
     };
     this.source.addEventListener('study', (e) => {
       const d = JSON.parse(e.data);

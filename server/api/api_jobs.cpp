@@ -267,13 +267,13 @@ void register_jobs_routes(Server& server) {
             return Response{http::status::no_content, 11};
         });
 
-    router.add(http::verb::get, "/api/v1/jobs/{id}/events", Access::user_or_query_token,
+    router.add(http::verb::get, "/api/v1/jobs/{id}/events", Access::user_or_stream_ticket,
                [&](RequestContext& ctx) -> Reply {
                    auto job = existing_job(server.store(), ctx);
                    return EventStreamRequest{job.id, last_event_id(ctx)};
                });
 
-    router.add(http::verb::get, "/api/v1/events", Access::user_or_query_token,
+    router.add(http::verb::get, "/api/v1/events", Access::user_or_stream_ticket,
                [&](RequestContext& ctx) -> Reply {
                    return EventStreamRequest{0, last_event_id(ctx)};
                });

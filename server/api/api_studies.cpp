@@ -130,7 +130,7 @@ void register_studies_routes(Server& server) {
                                         "text/markdown; charset=utf-8");
                });
 
-    router.add(http::verb::get, "/api/v1/studies/{id}/events", Access::user_or_query_token,
+    router.add(http::verb::get, "/api/v1/studies/{id}/events", Access::user_or_stream_ticket,
                [&](RequestContext& ctx) -> Reply {
                    auto study = existing_study(store, ctx);
                    return EventStreamRequest{0, 0, study.id};

@@ -52,7 +52,11 @@ std::optional<std::string> bearer_token(std::string_view authorization) {
 
 std::optional<User> Authenticator::authenticate(std::string_view token) const {
     if (token.empty() || token.size() > 256) return std::nullopt;
-    return store_.user_for_token(sha256_hex(token));
+    return authenticate_sha256(sha256_hex(token));
+}
+
+std::optional<User> Authenticator::authenticate_sha256(const std::string& token_sha256) const {
+    return store_.user_for_token(token_sha256);
 }
 
 }  // namespace peridyn::server

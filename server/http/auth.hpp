@@ -19,6 +19,8 @@ class Authenticator {
 public:
     explicit Authenticator(Store& store) : store_(store) {}
     std::optional<User> authenticate(std::string_view token) const;
+    // The user of the (unrevoked) token with this SHA-256.
+    std::optional<User> authenticate_sha256(const std::string& token_sha256) const;
 
 private:
     Store& store_;

@@ -113,8 +113,10 @@ std::string loggable_target(std::string_view target) {
         auto decoded = percent_decode(key, true);
         if (!first) out += '&';
         first = false;
-        // Anything that decodes to access_token, or does not decode at all, may carry a token.
-        if (!decoded || *decoded == "access_token") out += std::string(key) + "=REDACTED";
+        // Anything that decodes to access_token or ticket, or does not decode at all, may
+        // carry a credential.
+        if (!decoded || *decoded == "access_token" || *decoded == "ticket")
+            out += std::string(key) + "=REDACTED";
         else out += pair;
         if (amp == std::string_view::npos) break;
         query = query.substr(amp + 1);

@@ -28,10 +28,11 @@ struct EventStreamRequest {
 using Reply = std::variant<Response, EventStreamRequest>;
 
 enum class Access {
-    open,                // no token
-    user,                // Authorization: Bearer
-    user_or_query_token,  // ... or ?access_token= (EventSource cannot set headers)
-    loopback_or_admin,   // open to loopback peers, admin token otherwise
+    open,                   // no token
+    user,                   // Authorization: Bearer
+    user_or_stream_ticket,  // ... or ?ticket= from POST /api/v1/stream-tickets (EventSource
+                            // cannot set headers)
+    loopback_or_admin,      // open to loopback peers, admin token otherwise
 };
 
 struct RequestContext {
@@ -40,6 +41,7 @@ struct RequestContext {
     std::map<std::string, std::string> query;
     std::map<std::string, std::string> params;  // from {name} segments
     std::optional<User> user;
+    std::string token_sha256;  // of the token the caller authenticated with
     bool peer_is_loopback = false;
 
     const User& caller() const { return *user; }
@@ -76,8 +78,8 @@ std::optional<std::string> percent_decode(std::string_view in, bool plus_is_spac
 // Splits "a=1&b=2"; nullopt when malformed.
 std::optional<std::map<std::string, std::string>> parse_query(std::string_view query);
 
-// A request target fit for a log line: the value of every access_token query
-// parameter replaced by "REDACTED".
+// A request target fit for a log line: the value of every access_token and ticket
+// query parameter replaced by "REDACTED".
 std::string loggable_target(std::string_view target);
 
 // A whole string as a decimal integer; nullopt on anything else.

@@ -5,7 +5,9 @@
 #                      flags accepted by the built peridynd
 #   nginx/peridyn.conf nginx -t inside a throw-away nginx.conf, then a real nginx in
 #                      front of a real peridynd: page, API, event stream, body limit,
-#                      /metrics closed, no tokens in the access log
+#                      /metrics closed; a page-like session (a stream ticket, streams
+#                      opened with it) leaves no token in the access logs, not even
+#                      in a log that records whole request lines
 #   install.sh         bash -n and a --dry-run that changes nothing
 #   Containerfile      the stages and settings it must keep (no engine here to build it)
 #
@@ -169,7 +171,8 @@ if [[ -n "$port" ]]; then
     : >"$live/error.log"
     sed -e "s|/var/log/nginx/|$live/|g" -e "s|server 127\.0\.0\.1:8080;|server 127.0.0.1:$port;|" \
         -e "s|^\(\s*\)listen 80;|\1listen 127.0.0.1:$nport;|" -e '/^\s*listen \[::\]:80;/d' \
-        -e '/^\s*server_name /a\    proxy_ignore_headers X-Accel-Buffering;' "$site" >"$live/site.conf"
+        -e '/^\s*server_name /a\    proxy_ignore_headers X-Accel-Buffering;' \
+        -e "/^\s*access_log /a\    access_log $live/full.access.log combined;" "$site" >"$live/site.conf"
     nginx_conf "$live" "$live/site.conf"
     nginx -p "$live/" -e "$live/error.log" -c "$live/nginx.conf" -g 'daemon off;' 2>>"$live/error.log" &
     nginx_pid=$!
@@ -199,8 +202,16 @@ if [[ -n "$port" ]]; then
     code="$(curl -s -o /dev/null -w '%{http_code}' -H "Authorization: Bearer $token" -H 'Content-Type: application/json' \
       --data-binary @"$tmp/big.body" "$base/api/v1/cases")"
     [[ "$code" == 413 ]] && pass "a body above the limit gets 413" || fail "oversized body through nginx: $code, want 413"
-    # The stream's first frame must arrive at once, the stream stays open (curl times out).
-    for path in "/api/v1/events?access_token=$token" "/api/v1/jobs/1/events?access_token=$token"; do
+    # What the page does: a stream ticket from an authenticated POST, then the stream
+    # opened with it. The first frame must arrive at once, the stream stays open (curl
+    # times out).
+    tickets=()
+    for stream in /api/v1/events /api/v1/jobs/1/events; do
+      ticket="$(curl -s -X POST -H "Authorization: Bearer $token" "$base/api/v1/stream-tickets" |
+        sed -n 's/.*"ticket":"\([0-9a-f]*\)".*/\1/p')"
+      [[ -n "$ticket" ]] || fail "POST /api/v1/stream-tickets through nginx gave no ticket"
+      tickets+=("$ticket")
+      path="$stream?ticket=$ticket"
       start_ns=$(date +%s%N)
       curl -sN --max-time 3 -o "$tmp/sse.txt" -D "$tmp/sse.headers" "$base$path"
       rc=$?
@@ -213,11 +224,21 @@ if [[ -n "$port" ]]; then
         fail "SSE $shown through nginx: curl rc $rc, headers: $(tr -d '\r' <"$tmp/sse.headers" | head -3 | tr '\n' ' ')"
       fi
     done
+    code="$(curl -s -o /dev/null -w '%{http_code}' --max-time 3 "$base/api/v1/events?ticket=${tickets[0]}")"
+    [[ "$code" == 401 ]] && pass "a spent stream ticket opens nothing (401)" || fail "a spent ticket through nginx: $code, want 401"
     kill "${pids[-1]}" 2>/dev/null; wait "${pids[-1]}" 2>/dev/null; unset 'pids[-1]'
-    if grep -q 'GET /api/v1/events' "$live/peridyn.access.log" && ! grep -qF "$token" "$live/peridyn.access.log"; then
-      pass "the access log has the stream requests and no token"
+    log="$live/peridyn.access.log" full="$live/full.access.log"
+    if grep -q 'POST /api/v1/stream-tickets' "$log" && grep -q 'GET /api/v1/events' "$log" &&
+      ! grep -qF "$token" "$log"; then
+      pass "the site's access log has the ticket and stream requests and no token"
     else
-      fail "access log: $(grep -c . "$live/peridyn.access.log") lines, token present: $(grep -cF "$token" "$live/peridyn.access.log")"
+      fail "$(basename "$log"): $(grep -c . "$log") lines, token present: $(grep -cF "$token" "$log")"
+    fi
+    # A proxy that logs whole request lines (nginx's combined format) records only spent tickets.
+    if grep -qF "GET /api/v1/events?ticket=${tickets[0]}" "$full" && ! grep -qF "$token" "$full"; then
+      pass "a combined-format access log holds the (spent) tickets and no token"
+    else
+      fail "full.access.log: $(grep -c . "$full") lines, ticket logged: $(grep -cF "${tickets[0]}" "$full"), token present: $(grep -cF "$token" "$full")"
     fi
   fi
 fi

@@ -86,7 +86,7 @@ void handle(const Request& request) {
     auto path = percent_decode(raw_path, false);
     auto query = parse_query(raw_query);
     if (!path || !query) return;
-    RequestContext ctx{request, *path, std::move(*query), {}, std::nullopt, false};
+    RequestContext ctx{request, *path, std::move(*query), {}, std::nullopt, {}, false};
     (void)ctx.query_value("limit");
     auto match = w.router.match(request.method(), *path);
     if (match.route) {

@@ -96,8 +96,11 @@ TEST_F(Jobs, AnSseClientSeesTheSmokeCaseAdvanceToFracture) {
     EXPECT_EQ(replay[replay.size() - 2].id, std::to_string(last_id));
     EXPECT_EQ(replay.back().event, "end");
 
-    // EventSource cannot set headers: the token may come in the query.
-    SseClient by_query(server->port(), events_of(id) + "?access_token=" + alice_token + "&last_event_id=" + std::to_string(last_id));
+    // EventSource cannot set headers: a stream ticket may come in the query.
+    const std::string ticket =
+        alice().post("/api/v1/stream-tickets", json::object()).json()["ticket"];
+    SseClient by_query(server->port(), events_of(id) + "?ticket=" + ticket +
+                                           "&last_event_id=" + std::to_string(last_id));
     EXPECT_EQ(by_query.status(), 200);
     auto rest = read_to_end(by_query);
     ASSERT_EQ(rest.size(), 1u);

@@ -79,6 +79,9 @@ TEST(SecurityRoutes, LoggedTargetsCarryNoAccessToken) {
     EXPECT_EQ(loggable_target("/x?access_token"), "/x?access_token=REDACTED");
     EXPECT_EQ(loggable_target("/x?%zz=s3cret"), "/x?%zz=REDACTED");
     EXPECT_EQ(loggable_target("/x?limit=5&cursor=9"), "/x?limit=5&cursor=9");
+    // Stream tickets too: spent or expired by the time a log is read, but no log needs them.
+    EXPECT_EQ(loggable_target("/api/v1/events?last_event_id=3&ticket=0a1b"),
+              "/api/v1/events?last_event_id=3&ticket=REDACTED");
 }
 
 // Every route of proto/openapi.yaml but health and metrics answers 401 without a token,
@@ -140,8 +143,9 @@ TEST_F(Security, QueryTextIsNeverSql) {
     EXPECT_EQ(alice().get("/api/v1/jobs?owner=alice%27%20OR%201%3D1%20--").status / 100, 2);
 }
 
-// With --log-requests, every request is a log line; no token appears in any of them,
-// whether it came in the Authorization header or as ?access_token= (valid or not).
+// With --log-requests, every request is a log line; no token or stream ticket appears in
+// any of them, whether it came in the Authorization header, as ?access_token= (refused,
+// valid or not) or as a ?ticket=.
 TEST_F(Security, LogsContainNoToken) {
     const std::string stray = "f00dfeedf00dfeedf00dfeedf00dfeedf00dfeedf00dfeedf00dfeedf00dfeed";
     EXPECT_EQ(alice().get("/api/v1/me").status, 200);
@@ -151,7 +155,13 @@ TEST_F(Security, LogsContainNoToken) {
     EXPECT_EQ(anonymous().get("/api/v1/jobs/1/events?access_token=" + stray).status, 401);
     EXPECT_EQ(anonymous().get("/api/v1/me?limit=1&%61ccess_token=" + alice_token).status, 401);
     {
-        SseClient events(server->port(), "/api/v1/events?access_token=" + bob_token);
+        SseClient refused(server->port(), "/api/v1/events?access_token=" + bob_token);
+        EXPECT_EQ(refused.status(), 401);
+    }
+    const std::string ticket =
+        bob().post("/api/v1/stream-tickets", json::object()).json()["ticket"];
+    {
+        SseClient events(server->port(), "/api/v1/events?ticket=" + ticket);
         EXPECT_EQ(events.status(), 200);
     }
     EXPECT_EQ(as(root_token).get("/api/v1/nowhere?access_token=" + root_token).status, 404);
@@ -159,7 +169,8 @@ TEST_F(Security, LogsContainNoToken) {
     const auto log = server->log();
     EXPECT_NE(log.find("GET /api/v1/me 200"), std::string::npos) << log;
     EXPECT_NE(log.find("access_token=REDACTED"), std::string::npos) << log;
-    for (const auto& token : {alice_token, bob_token, root_token, stray}) {
+    EXPECT_NE(log.find("ticket=REDACTED"), std::string::npos) << log;
+    for (const auto& token : {alice_token, bob_token, root_token, stray, ticket}) {
         EXPECT_EQ(log.find(token), std::string::npos) << "a token is in the log:\n" << log;
         EXPECT_EQ(log.find(token.substr(0, 16)), std::string::npos) << "part of a token is in the log:\n" << log;
     }

@@ -27,6 +27,7 @@ add_library(peridyn_core
   src/solver/checkpoint.cpp
   src/decomposition.cpp
   src/mpi_comm.cpp
+  src/data_paths.cpp
   ${schema_cpp})
 add_library(peridyn::core ALIAS peridyn_core)
 target_include_directories(peridyn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -42,6 +43,9 @@ if(PERIDYN_HAVE_MPI)
   target_link_libraries(peridyn_core PRIVATE MPI::MPI_CXX)
   target_compile_definitions(peridyn_core PRIVATE PERIDYN_HAVE_MPI=1)
 endif()
+# The source tree's proto/, where a build tree finds the study's cases (data_paths.hpp).
+set_source_files_properties(src/data_paths.cpp PROPERTIES
+  COMPILE_DEFINITIONS PERIDYN_SOURCE_PROTO_DIR="${PERIDYN_PROTO_DIR}")
 # GCC 12 reports -Wmaybe-uninitialized inside its own avx512fintrin.h when it
 # inlines Eigen's AVX-512 packet code (a known false positive of that header).
 set_source_files_properties(src/solver/implicit.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

@@ -2,13 +2,17 @@
 # Installs a built peridyn tree on a lab box (Debian 12, systemd), as root:
 #   PREFIX/bin/peridynd, PREFIX/bin/peridyn       from BUILD/server and BUILD/tools/cli
 #   PREFIX/share/peridyn/web                      web/ with node_modules/uplot/dist only
+#   PREFIX/share/peridyn/cases, .../schemas       proto/cases (the study's cases, found there by
+#                                                 peridynd and peridyn reproduce) and the case schema
 #   /etc/systemd/system/peridynd.service          deploy/peridynd.service (paths set to PREFIX)
 #   /etc/nginx/sites-available/peridyn.conf       with --nginx (enabled, nginx -t, reload)
 #   /etc/systemd/system/peridynd.service.d/slurm.conf   with --slurm: deploy/slurm/slurm.conf, jobs
 #                                                 handed to a Slurm cluster (docs/slurm.md; edit it first)
-# then enables and starts (or restarts) peridynd.
+# then enables and starts (or restarts) peridynd. --files-only installs PREFIX's files and
+# nothing else (no unit, no systemctl, not necessarily as root): a container, or a test.
 #
-#   deploy/install.sh [--prefix /usr/local] [--build-dir build] [--nginx] [--slurm] [--no-start] [--dry-run]
+#   deploy/install.sh [--prefix /usr/local] [--build-dir build] [--nginx] [--slurm] [--no-start]
+#                     [--files-only] [--dry-run]
 #
 # Build first: tools/bootstrap.sh build, and (cd web && npm ci) for uPlot and web/presets/.
 set -euo pipefail
@@ -19,10 +23,11 @@ build_dir="$here/build"
 with_nginx=0
 with_slurm=0
 start=1
+files_only=0
 dry_run=0
 unit_dir=/etc/systemd/system
 
-usage() { sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
 while (($#)); do
   case "$1" in
@@ -33,6 +38,7 @@ while (($#)); do
     --nginx) with_nginx=1; shift ;;
     --slurm) with_slurm=1; shift ;;
     --no-start) start=0; shift ;;
+    --files-only) files_only=1; shift ;;
     --dry-run|-n) dry_run=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "install.sh: unknown option $1" >&2; usage >&2; exit 64 ;;
@@ -46,6 +52,8 @@ build_dir="$(cd "$build_dir" 2>/dev/null && pwd)" || { echo "install.sh: no buil
 
 bin_dir="$prefix/bin"
 web_dir="$prefix/share/peridyn/web"
+cases_dir="$prefix/share/peridyn/cases"
+schemas_dir="$prefix/share/peridyn/schemas"
 peridynd_src="$build_dir/server/peridynd"
 cli_src="$build_dir/tools/cli/peridyn"
 unit_src="$here/deploy/peridynd.service"
@@ -60,12 +68,19 @@ done
 for f in "$here/web/index.html" "$here/web/node_modules/uplot/dist/uPlot.esm.js" "$here/web/presets/index.json"; do
   [[ -f "$f" ]] || { echo "install.sh: missing $f (run: cd web && npm ci)" >&2; missing=1; }
 done
+for f in "$here/proto/cases/smoke.json" "$here/proto/schemas/case.schema.json"; do
+  [[ -f "$f" ]] || { echo "install.sh: missing $f (the source tree's proto/)" >&2; missing=1; }
+done
 [[ -f "$unit_src" ]] || { echo "install.sh: missing $unit_src" >&2; missing=1; }
 ((with_nginx == 0)) || [[ -f "$site_src" ]] || { echo "install.sh: missing $site_src" >&2; missing=1; }
 ((with_slurm == 0)) || [[ -f "$slurm_src" ]] || { echo "install.sh: missing $slurm_src" >&2; missing=1; }
 ((missing == 0)) || exit 66
 
-if ((dry_run == 0)) && [[ $(id -u) -ne 0 ]]; then
+if ((files_only && (with_nginx || with_slurm))); then
+  echo "install.sh: --files-only installs no unit and no site: drop --nginx and --slurm" >&2
+  exit 64
+fi
+if ((dry_run == 0 && files_only == 0)) && [[ $(id -u) -ne 0 ]]; then
   echo "install.sh: run as root (or with --dry-run to see what it would do)" >&2
   exit 77
 fi
@@ -101,6 +116,23 @@ run cp -R "$here/web/node_modules/uplot/dist" "$web_dir.new/node_modules/uplot/"
 run chmod -R u=rwX,go=rX "$web_dir.new"
 run rm -rf "$web_dir"
 run mv "$web_dir.new" "$web_dir"
+
+# The study's cases and the case schema (the binaries embed the schema; this copy is for people
+# and tools writing cases). Replaced whole, so a case removed from the tree goes too.
+for pair in "$here/proto/cases:$cases_dir" "$here/proto/schemas:$schemas_dir"; do
+  src="${pair%%:*}" dest="${pair##*:}"
+  run rm -rf "$dest.new"
+  run install -d -m 0755 "$dest.new"
+  run cp "$src"/*.json "$dest.new/"
+  run chmod -R u=rwX,go=rX "$dest.new"
+  run rm -rf "$dest"
+  run mv "$dest.new" "$dest"
+done
+
+if ((files_only)); then
+  echo "installed the files only (no unit, no systemctl): $bin_dir/peridynd --help"
+  exit 0
+fi
 
 # The unit, with this prefix's paths.
 unit_text="$(sed -e "s|/usr/local/bin/|$bin_dir/|g" -e "s|/usr/local/share/peridyn/|$prefix/share/peridyn/|g" "$unit_src")"

@@ -43,8 +43,7 @@ add_library(peridyn_server STATIC
   server.cpp)
 target_include_directories(peridyn_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(peridyn_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW
-                                                 PERIDYN_VERSION="${PROJECT_VERSION}"
-                                          PRIVATE PERIDYN_DEFAULT_STUDY_CASES_DIR="${PERIDYN_PROTO_DIR}/cases")
+                                                 PERIDYN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(peridyn_server PUBLIC peridyn::core peridyn::study Boost::boost SQLite::SQLite3
                                             OpenSSL::Crypto Threads::Threads
                                             nlohmann_json::nlohmann_json)

@@ -6,8 +6,12 @@
 #include <CLI/CLI.hpp>
 #include <csignal>
 #include <iostream>
+#include <thread>
+
+#include <sched.h>
 
 #include "http/auth.hpp"
+#include "peridyn/data_paths.hpp"
 #include "store/migrations.hpp"
 #include "server.hpp"
 #include "store/store.hpp"
@@ -15,6 +19,16 @@
 using namespace peridyn::server;
 
 namespace {
+
+// The cores this process may run on (its affinity mask: a systemd CPUAffinity=, taskset or
+// a container's cpuset), not the machine's count.
+int cores_available() {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
+    const unsigned n = std::thread::hardware_concurrency();
+    return n > 0 ? static_cast<int>(n) : 1;
+}
 
 int token_add(const std::string& db, const std::string& name, bool admin) {
     Store store(db, 1);
@@ -59,9 +73,9 @@ int main(int argc, char** argv) {
     app.add_option("--db", config.db_path, "SQLite store, created and migrated on start")
         ->capture_default_str();
     app.add_option("--web", config.web_dir, "folder served at / (the web page)");
-    app.add_option("--workers", config.workers, "jobs run at once")
+    app.add_option("--workers", config.workers, "jobs run at once (0: one per core it may use)")
         ->capture_default_str()
-        ->check(CLI::Range(1, 256));
+        ->check(CLI::Range(0, 256));
     app.add_option("--threads", config.threads_per_job,
                    "solver threads per job (0: the core's default)")
         ->capture_default_str()
@@ -106,9 +120,10 @@ int main(int argc, char** argv) {
                    "server deaths a job survives before it fails")
         ->capture_default_str();
     app.add_flag("--log-requests", config.log_requests, "one stderr line per request");
-    app.add_option(
-        "--study-cases", config.study_cases_dir,
-        "folder of the reproduction's case files (default: the source tree's proto/cases)");
+    app.add_option("--study-cases", config.study_cases_dir,
+                   "folder of the reproduction's case files (default: PREFIX/share/peridyn/cases "
+                   "for a peridynd in PREFIX/bin, else the source tree's proto/cases; here " +
+                       peridyn::default_cases_dir().string() + ")");
 
     app.add_option("--executor", config.executor,
                    "where jobs run: thread (inside peridynd), process (a child peridyn run each, "
@@ -171,6 +186,7 @@ int main(int argc, char** argv) {
         if (add->parsed()) return token_add(config.db_path, name, admin);
         if (list->parsed()) return token_list(config.db_path);
         if (revoke->parsed()) return token_revoke(config.db_path, name);
+        if (config.workers == 0) config.workers = cores_available();
         Server server(config);
         return server.run();
     } catch (const ForeignDatabase& e) {

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "api/api_common.hpp"
+#include "peridyn/data_paths.hpp"
 #include "store/snapshot_codec.hpp"
 
 namespace peridyn::server {
@@ -101,7 +102,7 @@ StudyService::StudyService(const ServerConfig& config, Store& store, EventHub& h
       store_(store),
       hub_(hub),
       queue_(queue),
-      cases_dir_(config.study_cases_dir.empty() ? PERIDYN_DEFAULT_STUDY_CASES_DIR
+      cases_dir_(config.study_cases_dir.empty() ? peridyn::default_cases_dir().string()
                                                 : config.study_cases_dir) {}
 
 StudyService::~StudyService() { stop(); }

@@ -4,6 +4,7 @@
 #include <cstdlib>
 
 #include "commands.hpp"
+#include "peridyn/data_paths.hpp"
 #include "peridyn/ranks.hpp"
 
 int main(int argc, char** argv) {
@@ -49,7 +50,7 @@ int main(int argc, char** argv) {
                     "(OUT/checkpoint) on the rank count that wrote it (same case)");
 
     ReproduceOptions po;
-    po.study.cases_dir = PERIDYN_DEFAULT_CASES_DIR;
+    po.study.cases_dir = peridyn::default_cases_dir().string();
     auto* reproduce = app.add_subcommand(
         "reproduce", "Run every study case; write tables, curves, plots and a report");
     reproduce->add_option("--out", po.out_dir, "Output directory")->required();

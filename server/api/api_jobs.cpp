@@ -193,7 +193,7 @@ void register_jobs_routes(Server& server) {
         http::verb::get, "/api/v1/jobs/{id}", Access::user, [&](RequestContext& ctx) -> Reply {
             const auto id = id_param(ctx, "id");
             return server.responses().serve(
-                store, ctx, "job/" + std::to_string(id), [&]() -> ResponseCache::Body {
+                store, ctx, "job/" + std::to_string(id), id, [&]() -> ResponseCache::Body {
                     return {"application/json", json_text(job_json(existing_job(store, ctx)))};
                 });
         });

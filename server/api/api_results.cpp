@@ -121,7 +121,7 @@ void register_results_routes(Server& server) {
             }
             const auto key = "curve/" + std::to_string(id) + "?format=" + format +
                              "&after=" + std::to_string(after) + "&limit=" + std::to_string(limit);
-            return server.responses().serve(store, ctx, key, [&]() -> ResponseCache::Body {
+            return server.responses().serve(store, ctx, key, id, [&]() -> ResponseCache::Body {
                 auto job = existing_job(store, ctx);
                 auto rows = store.curve(job.id, after, limit);
                 auto observables = observables_of(store.get_job_document(job.id).value_or("{}"));

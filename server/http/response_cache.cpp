@@ -47,10 +47,11 @@ std::string ResponseCache::tag(std::uint64_t version, const std::string& key) co
 }
 
 Response ResponseCache::serve(const Store& store, const RequestContext& ctx, const std::string& key,
+                              std::optional<std::int64_t> job_id,
                               const std::function<Body()>& build) {
     // Read before the store is: a change committed meanwhile makes the next
     // read miss, and this entry holds data at least as new as its version.
-    const auto version = store.version();
+    const auto version = job_id ? store.job_version(*job_id) : store.version();
     const auto etag = tag(version, key);
     auto finish = [&](Response res) {
         res.set(http::field::etag, etag);
@@ -90,15 +91,8 @@ void ResponseCache::put(const std::string& key, std::uint64_t version,
     bytes_ += body->text.size();
     entry = Entry{version, ++inserted_, std::move(body)};
     if (entries_.size() <= max_entries_ && bytes_ <= max_bytes_) return;
-    // Over a bound: drop what an older version built, then the oldest.
-    for (auto it = entries_.begin(); it != entries_.end();) {
-        if (it->second.version < version) {
-            bytes_ -= it->second.body->text.size();
-            it = entries_.erase(it);
-        } else {
-            ++it;
-        }
-    }
+    // Over a bound: drop the oldest. (Not everything built at an older version: an
+    // idle job's entry stays valid however much the store changes elsewhere.)
     while (entries_.size() > 1 && (entries_.size() > max_entries_ || bytes_ > max_bytes_)) {
         auto oldest = entries_.begin();
         for (auto it = entries_.begin(); it != entries_.end(); ++it)

@@ -1,9 +1,12 @@
 // Serialised read responses (a job, the job list, a curve page), each kept
-// with the store version it was built at and served while the store has not
+// with the store version it was built at and served while what it shows has not
 // changed since, so a read never shows older data than a direct one would.
-// The same version gives the entity tag: a client that sends it back in
-// If-None-Match gets 304 while nothing changed. Tags carry this process's
-// start as well, since versions count from 0 again after a restart.
+// What it shows is one job (a job, its curve: Store::job_version, which a
+// running job's progress leaves alone for every other job) or the whole store
+// (the job list: Store::version). The same version gives the entity tag: a
+// client that sends it back in If-None-Match gets 304 while nothing changed.
+// Tags carry this process's start as well, since versions count from 0 again
+// after a restart.
 #pragma once
 
 #include <atomic>
@@ -13,6 +16,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "http/problem.hpp"
@@ -35,11 +39,16 @@ public:
 
     // The answer to a GET of key (the resource and every query parameter and
     // header its body depends on): 304 when the request's If-None-Match holds
-    // the current tag, the cached body when the store has not changed since it
-    // was built, else build()'s (cached). build throws ProblemError as a
+    // the current tag, the cached body when what it shows has not changed since
+    // it was built, else build()'s (cached). With job_id the body shows that job
+    // alone; without, anything in the store. build throws ProblemError as a
     // handler does; errors are not cached.
     Response serve(const Store& store, const RequestContext& ctx, const std::string& key,
-                   const std::function<Body()>& build);
+                   std::optional<std::int64_t> job_id, const std::function<Body()>& build);
+    Response serve(const Store& store, const RequestContext& ctx, const std::string& key,
+                   const std::function<Body()>& build) {
+        return serve(store, ctx, key, std::nullopt, build);
+    }
 
     std::size_t size() const;
     std::uint64_t hits() const { return hits_; }

@@ -1,5 +1,6 @@
 #include "store/store.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <filesystem>
@@ -27,14 +28,17 @@ std::string now_iso8601() {
 
 // A connection borrowed from the pool for the length of one store call. A
 // call that changed rows bumps the store's version when it gives the
-// connection back (after its commit, before the call returns).
+// connection back (after its commit, before the call returns), and with it
+// the version of the one job it changed, if it said so (only_job), else
+// every job's.
 class Store::Lease {
 public:
     Lease(Store& store, std::unique_ptr<Database> db)
         : store_(store), db_(std::move(db)), changes_at_start_(db_->total_changes()) {}
     ~Lease() {
         if (db_->total_changes() != changes_at_start_)
-            store_.version_.fetch_add(1, std::memory_order_acq_rel);
+            store_.note_change(only_job_,
+                               store_.version_.fetch_add(1, std::memory_order_acq_rel) + 1);
         std::lock_guard lock(store_.pool_mutex_);
         store_.idle_.push_back(std::move(db_));
         store_.pool_cv_.notify_one();
@@ -43,12 +47,30 @@ public:
     Lease& operator=(const Lease&) = delete;
     Database& operator*() { return *db_; }
     Database* operator->() { return db_.get(); }
+    // This call changes rows of that job alone (its row, events, curve, snapshots,
+    // checkpoint, body): what is read of any other job stays valid.
+    void only_job(std::int64_t job_id) { only_job_ = job_id; }
 
 private:
     Store& store_;
     std::unique_ptr<Database> db_;
     std::int64_t changes_at_start_;
+    std::optional<std::int64_t> only_job_;
 };
+
+void Store::note_change(std::optional<std::int64_t> job_id, std::uint64_t version) {
+    std::lock_guard lock(job_versions_mutex_);
+    if (job_id)
+        job_versions_[*job_id] = version;
+    else
+        wide_version_ = version;
+}
+
+std::uint64_t Store::job_version(std::int64_t job_id) const {
+    std::lock_guard lock(job_versions_mutex_);
+    auto it = job_versions_.find(job_id);
+    return std::max(wide_version_, it == job_versions_.end() ? 0 : it->second);
+}
 
 Store::Lease Store::lease() {
     std::unique_lock lock(pool_mutex_);
@@ -492,6 +514,7 @@ std::optional<JobRecord> Store::claim_next_job(std::vector<StoredEvent>& events,
 
 std::vector<StoredEvent> Store::set_placement(std::int64_t job_id, const Placement& placement) {
     auto db = lease();
+    db.only_job(job_id);
     Transaction tx(*db);
     std::vector<StoredEvent> events;
     db->prepare(
@@ -528,6 +551,7 @@ std::vector<StoredEvent> Store::set_placement(std::int64_t job_id, const Placeme
 void Store::save_checkpoint(std::int64_t job_id, std::int64_t step,
                             std::span<const std::byte> blob) {
     auto db = lease();
+    db.only_job(job_id);
     Transaction tx(*db);
     // Only while the job runs: a checkpoint must not outlive a finished or deleted job.
     db->prepare(
@@ -644,6 +668,7 @@ std::vector<StoredEvent> Store::record_progress(std::int64_t job_id,
                                                 std::span<const CurvePoint> new_points,
                                                 std::int64_t first_index) {
     auto db = lease();
+    db.only_job(job_id);
     Transaction tx(*db);
     std::vector<StoredEvent> events;
     if (!new_points.empty()) {
@@ -677,6 +702,7 @@ std::vector<StoredEvent> Store::record_progress(std::int64_t job_id,
 void Store::store_body(std::int64_t job_id, std::int64_t particles,
                        std::span<const std::byte> positions) {
     auto db = lease();
+    db.only_job(job_id);
     Transaction tx(*db);
     db->prepare("INSERT OR REPLACE INTO job_bodies(job_id, particles, positions) VALUES(?,?,?)")
         .bind(1, job_id)
@@ -690,6 +716,7 @@ std::vector<StoredEvent> Store::store_snapshot(std::int64_t job_id, std::int64_t
                                                const DamageSnapshot& meta,
                                                std::span<const std::byte> blob) {
     auto db = lease();
+    db.only_job(job_id);
     Transaction tx(*db);
     db->prepare(
           "INSERT OR REPLACE INTO snapshots(job_id, idx, step, time_s, stage_index, particles, "
@@ -714,6 +741,7 @@ std::vector<StoredEvent> Store::store_snapshot(std::int64_t job_id, std::int64_t
 
 std::vector<StoredEvent> Store::append_message(std::int64_t job_id, const std::string& message) {
     auto db = lease();
+    db.only_job(job_id);
     Transaction tx(*db);
     std::vector<StoredEvent> events{
         append_job_event(*db, job_id, "message", json{{"message", message}}.dump())};

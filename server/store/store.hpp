@@ -14,6 +14,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "peridyn/run_observer.hpp"
@@ -182,6 +183,10 @@ public:
     // returns: a response built after reading version() shows every change
     // made before it, so a cache keyed on it never serves stale data.
     std::uint64_t version() const { return version_.load(std::memory_order_acquire); }
+    // The same for what is read of one job (its row, checkpoint, curve, snapshots): the
+    // version of the last change to that job or of any change not confined to one job,
+    // so that a running job's progress leaves other jobs' cached reads valid.
+    std::uint64_t job_version(std::int64_t job_id) const;
 
     // Users and tokens. add_token creates the user when new; --admin promotes.
     void add_token(const std::string& user, bool admin, const std::string& token_sha256);
@@ -310,6 +315,10 @@ private:
     std::vector<std::unique_ptr<Database>> idle_;
     int schema_version_ = 0;
     std::atomic<std::uint64_t> version_{0};
+    void note_change(std::optional<std::int64_t> job_id, std::uint64_t version);
+    mutable std::mutex job_versions_mutex_;
+    std::unordered_map<std::int64_t, std::uint64_t> job_versions_;  // by job id
+    std::uint64_t wide_version_ = 0;  // of the last change not confined to one job
 };
 
 std::string now_iso8601();

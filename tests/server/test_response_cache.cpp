@@ -1,9 +1,12 @@
 // Reads served from the response cache: never older than the store, an ETag
-// that changes with every change and gives 304 while nothing changed, bounded
-// curve and job-list pages, and bad query strings refused without a change.
+// that changes with every change and gives 304 while nothing changed, entries
+// per job that another job's progress leaves valid, bounded curve and job-list
+// pages, and bad query strings refused without a change.
 #include <sqlite3.h>
 
+#include "http/response_cache.hpp"
 #include "live_server.hpp"
+#include "store/store.hpp"
 
 using namespace peridyn::test;
 using nlohmann::json;
@@ -146,6 +149,34 @@ TEST_F(ResponseCache, AnEtagGives304UntilTheStoreChanges) {
     wait_for_state(alice(), other, {"succeeded", "failed", "cancelled"});
 }
 
+// A finished job's reads keep their tag, and stay cached, while another job writes its
+// progress many times a second; the running job's own tag moves with it.
+TEST_F(ResponseCache, ARunningJobLeavesAFinishedJobsTagsValid) {
+    auto done = submit(test_case("quick"));
+    wait_for_state(alice(), done, {"succeeded", "failed", "cancelled"});
+    settled_tag();
+    const auto job_tag = alice().get(job_path(done)).header("etag");
+    const auto curve_tag = alice().get(job_path(done) + "/curve").header("etag");
+    auto running = submit(long_case());
+    wait_for_state(alice(), running, {"running"});
+    const auto running_tag = alice().get(job_path(running)).header("etag");
+    // Progress written and seen: the running job's last event id moves on, twice.
+    std::int64_t seen = alice().get(job_path(running)).json()["last_event_id"];
+    int moves = 0;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (moves < 2 && std::chrono::steady_clock::now() < deadline) {
+        std::int64_t now = alice().get(job_path(running)).json()["last_event_id"];
+        if (now > seen) ++moves, seen = now;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_EQ(moves, 2) << "the running job wrote no progress";
+    EXPECT_EQ(get_if_none_match(job_path(done), job_tag).status, 304);
+    EXPECT_EQ(get_if_none_match(job_path(done) + "/curve", curve_tag).status, 304);
+    EXPECT_EQ(get_if_none_match(job_path(running), running_tag).status, 200);
+    ASSERT_EQ(alice().post(job_path(running) + "/cancel", json::object()).status, 202);
+    wait_for_state(alice(), running, {"cancelled"});
+}
+
 TEST_F(ResponseCache, CurvePagesAreBoundedAndCoverTheCurveOnce) {
     auto id = submit(test_case("quick"));
     wait_for_state(alice(), id, {"succeeded", "failed", "cancelled"});
@@ -187,4 +218,84 @@ TEST_F(ResponseCache, BadQueryStringsAreRefusedNamingTheParameterAndChangeNothin
     // A bad query with a matching tag is still refused, not answered 304.
     expect_bad_parameter(get_if_none_match("/api/v1/jobs?limit=0", tag), "limit");
     EXPECT_EQ(get_if_none_match("/api/v1/jobs", tag).status, 304);
+}
+
+namespace {
+
+// A store with two jobs of alice's and a cache in front of it, as the handlers use it.
+struct TwoJobs {
+    std::filesystem::path dir = make_temp_dir("peridyn-cache-per-job");
+    peridyn::server::Store store{(dir / "s.db").string(), 2};
+    peridyn::server::ResponseCache cache;
+    std::int64_t a = 0, b = 0;
+    std::map<std::string, int> builds;  // by key
+
+    TwoJobs() {
+        store.add_token("alice", false, std::string(64, 'a'));
+        peridyn::server::NewJob job;
+        job.owner_id = store.user_by_name("alice")->id;
+        job.case_name = "quick";
+        job.document = test_case("quick").dump();
+        job.request_sha256 = "x";
+        a = store.submit_job(job, 0).job.id;
+        b = store.submit_job(job, 0).job.id;
+    }
+    ~TwoJobs() { std::filesystem::remove_all(dir); }
+
+    // GET of key, showing job `job_id` alone (or the whole store): its entity tag.
+    std::string read(const std::string& key, std::optional<std::int64_t> job_id) {
+        peridyn::server::Request request{peridyn::server::http::verb::get, "/" + key, 11};
+        peridyn::server::RequestContext ctx{request, "/" + key};
+        auto res =
+            cache.serve(store, ctx, key, job_id, [&]() -> peridyn::server::ResponseCache::Body {
+                ++builds[key];
+                return {"application/json", "{}"};
+            });
+        return std::string(res[peridyn::server::http::field::etag]);
+    }
+    void progress(std::int64_t job) { store.record_progress(job, R"({"step":1})", {}, 0); }
+};
+
+}  // namespace
+
+TEST(ResponseCachePerJob, AnotherJobsProgressLeavesAJobsEntryAndItsTag) {
+    TwoJobs s;
+    const auto tag = s.read("job/a", s.a);
+    s.read("curve/a", s.a);
+    EXPECT_EQ(s.read("job/a", s.a), tag);
+    // Job b runs: progress, a curve point, a snapshot's message, a checkpoint.
+    s.progress(s.b);
+    s.store.append_message(s.b, "running on");
+    s.store.save_checkpoint(s.b, 10, {});
+    EXPECT_EQ(s.read("job/a", s.a), tag) << "job a did not change";
+    s.read("curve/a", s.a);
+    EXPECT_EQ(s.builds["job/a"], 1);
+    EXPECT_EQ(s.builds["curve/a"], 1);
+    EXPECT_EQ(s.cache.size(), 2u);
+}
+
+TEST(ResponseCachePerJob, AChangeToAJobOrToEverythingInvalidatesItsEntry) {
+    TwoJobs s;
+    const auto first = s.read("job/a", s.a);
+    s.read("job/b", s.b);
+    s.progress(s.a);
+    const auto second = s.read("job/a", s.a);
+    EXPECT_NE(second, first);
+    EXPECT_EQ(s.builds["job/a"], 2) << "a's own progress";
+    s.read("job/b", s.b);
+    EXPECT_EQ(s.builds["job/b"], 1) << "a's progress is not b's";
+    // A change the store does not confine to one job (a cancellation) invalidates every job's.
+    s.store.request_cancel(s.b);
+    EXPECT_NE(s.read("job/a", s.a), second);
+    s.read("job/b", s.b);
+    EXPECT_EQ(s.builds["job/a"], 3);
+    EXPECT_EQ(s.builds["job/b"], 2);
+}
+
+TEST(ResponseCachePerJob, TheJobListChangesWithAnyJob) {
+    TwoJobs s;
+    const auto tag = s.read("jobs", std::nullopt);
+    s.progress(s.b);
+    EXPECT_NE(s.read("jobs", std::nullopt), tag);
+    EXPECT_EQ(s.builds["jobs"], 2);
 }

@@ -26,3 +26,6 @@ if(PERIDYN_BUILD_TESTS)
       ENVIRONMENT "PERIDYN_BUILD_DIR=${CMAKE_BINARY_DIR};BENCH_WORK_DIR=${CMAKE_BINARY_DIR}/bench-work/ctest-cross-check-${model}")
   endforeach()
 endif()
+
+# bench/load.sh --open-loop: requests at a fixed arrival rate, latency from when each was due.
+add_executable(open_loop open_loop.cpp)

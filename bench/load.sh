@@ -3,6 +3,7 @@
 # and ~100 Server-Sent Events clients hold streams open, all on loopback.
 #
 #   bench/load.sh [--duration S] [--connections N] [--sse N] [--threads N] [--idle S]
+#                 [--open-loop R1,R2,... [--curve-points N]]
 #                 [--executor thread|process] [--server-args "..."]
 #
 # Starts peridynd on a free loopback port with a temporary store, creates a
@@ -18,6 +19,17 @@
 # --executor and --server-args go to peridynd as they are (omitted when not
 # given, so an older peridynd can be measured with the same harness).
 #
+# --open-loop R1,R2,...: instead of wrk, bench/open_loop sends requests at each
+# fixed arrival rate (requests/s) in turn for --duration S, whatever the answers do,
+# and times each from when it was due, so waiting for a connection counts. The mix is
+# the page's: the job list, one job, a curve page (--curve-points N, default 2,000;
+# the sweep starts once both curves have that many) and health, a quarter each, over
+# both jobs. Per rate: p50/p99 of all, of the curve and of the list, errors, requests
+# sent late (no free connection, or the generator itself waited for a core), and the
+# jobs' throughput against idle; then the highest rate with p99 < 50 ms, no errors
+# and the jobs at >= 90 % of idle. Idle is measured again after the sweep: a drift
+# between the two says the box was not quiet.
+#
 # peridynd: $PERIDYND, else build-server/ or build/ of this checkout.
 # Installs wrk and curl (Debian packages) when missing.
 set -euo pipefail
@@ -28,6 +40,8 @@ sse_clients=100
 wrk_threads=2
 idle=10
 server_args=()
+open_loop_rates=""
+curve_points=2000
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --duration) duration="$2"; shift 2 ;;
@@ -37,7 +51,9 @@ while [[ $# -gt 0 ]]; do
         --idle) idle="$2"; shift 2 ;;
         --executor) server_args+=(--executor "$2"); shift 2 ;;
         --server-args) read -r -a extra <<<"$2"; server_args+=("${extra[@]}"); shift 2 ;;
-        -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+        --open-loop) open_loop_rates="$2"; shift 2 ;;
+        --curve-points) curve_points="$2"; shift 2 ;;
+        -h|--help) sed -n '2,34p' "$0"; exit 0 ;;
         *) echo "load.sh: unknown argument $1" >&2; exit 2 ;;
     esac
 done
@@ -55,7 +71,7 @@ if [[ -z "$peridynd" || ! -x "$peridynd" ]]; then
 fi
 
 missing=()
-command -v wrk >/dev/null || missing+=(wrk)
+[[ -n "$open_loop_rates" ]] || command -v wrk >/dev/null || missing+=(wrk)
 command -v curl >/dev/null || missing+=(curl)
 command -v python3 >/dev/null || missing+=(python3)
 if [[ ${#missing[@]} -gt 0 ]]; then
@@ -161,12 +177,86 @@ echo "idle: ${idle_rate} solver steps/s over ${idle}s, load average $(cut -d' ' 
 
 # Event streams: half follow a job, half the job list; each ends on its own after the run.
 sse_timeout=$((duration + 20))  # outlasts wrk and the samples around it on a loaded box
+if [[ -n "$open_loop_rates" ]]; then
+    IFS=, read -r -a rates <<<"$open_loop_rates"
+    sse_timeout=$(( ${#rates[@]} * (duration + 15) + idle + 60 ))
+fi
 for i in $(seq 1 "$sse_clients"); do
     if (( i % 2 )); then target="/api/v1/jobs/${job_ids[$(( (i / 2) % 2 ))]}/events"; else target="/api/v1/events"; fi
     timeout "$sse_timeout" curl -sN -H "$auth" -o "$work/sse-$i.txt" "$base$target" 2>/dev/null &
     sse_pids+=($!)
 done
 sleep 2
+
+if [[ -n "$open_loop_rates" ]]; then
+    # The generator: built beside peridynd, else compiled here (one file, no dependencies).
+    open_loop="$(dirname "$peridynd")/../bench/open_loop"
+    if [[ ! -x "$open_loop" ]]; then
+        open_loop="$work/open_loop"
+        c++ -std=c++20 -O2 -o "$open_loop" "$root/bench/open_loop.cpp"
+    fi
+    # Both curves hold a full page (an event, not a time).
+    for _ in $(seq 1 6000); do
+        short=0
+        for id in "${job_ids[@]}"; do
+            n="$(curl -sf -H "$auth" "$base/api/v1/jobs/$id/curve?limit=$curve_points" | python3 -c 'import json,sys; print(len(json.load(sys.stdin)["points"]))')"
+            (( n >= curve_points )) || short=1
+        done
+        (( short == 0 )) && break
+        sleep 0.5
+    done
+    a="${job_ids[0]}" b="${job_ids[1]}"
+    mix=(/api/v1/jobs?limit=50 "/api/v1/jobs/$a" "/api/v1/jobs/$a/curve?limit=$curve_points" /api/v1/health
+         /api/v1/jobs?limit=50 "/api/v1/jobs/$b" "/api/v1/jobs/$b/curve?limit=$curve_points" /api/v1/health)
+    echo "open loop: rates ${open_loop_rates} requests/s, ${duration}s each; $sse_clients SSE clients open"
+    echo "| rate /s | answered /s | p50 ms | p99 ms | curve p99 ms | list p99 ms | errors | late | jobs throughput ratio | other load cores |"
+    echo "|---|---|---|---|---|---|---|---|---|---|"
+    : >"$work/rows.txt"
+    for rate in "${rates[@]}"; do
+        t2=$(date +%s.%N); s2=$(steps_total); a2=$(server_cpu all); m2=$(machine_busy)
+        /usr/bin/time -f "%U %S" -o "$work/gen.time" \
+            "$open_loop" --port "$port" --rate "$rate" --duration "$duration" --token "$token" \
+            --max-connections 512 "${mix[@]}" >"$work/open-$rate.txt"
+        t3=$(date +%s.%N); s3=$(steps_total); a3=$(server_cpu all); m3=$(machine_busy)
+        python3 - "$work/open-$rate.txt" "$rate" "$idle_rate" "$s2" "$s3" "$t2" "$t3" "$a2" "$a3" "$m2" "$m3" "$work/gen.time" <<'PY' | tee -a "$work/rows.txt"
+import sys
+out, rate, idle, s2, s3, t2, t3, a2, a3, m2, m3, gen = sys.argv[1:]
+rate, idle = float(rate), float(idle)
+span = float(t3) - float(t2)
+fields = {}
+paths = {}
+for line in open(out):
+    kind, *rest = line.split()
+    if kind == "PATH":
+        name, kv = rest[0], dict(x.split("=") for x in rest[1:])
+        cls = "curve" if "/curve" in name else "list" if name.startswith("/api/v1/jobs?") else "health" if "health" in name else "job"
+        paths.setdefault(cls, []).append(float(kv["p99_ms"]))
+    elif kind == "RESULT":
+        fields = dict(x.split("=") for x in rest)
+ratio = (float(s3) - float(s2)) / span / idle if idle > 0 else float("nan")
+gen_cpu = sum(map(float, open(gen).read().split()))
+other = max(0.0, (float(m3) - float(m2)) - (float(a3) - float(a2)) - gen_cpu) / span
+answered = int(fields["answered"]) / float(fields["elapsed_s"])
+errors = int(fields["errors"]) + int(fields["non2xx"]) + int(fields["unanswered"])
+ok = float(fields["p99_ms"]) < 50 and ratio >= 0.9 and errors == 0
+print(f"| {rate:.0f} | {answered:.0f} | {float(fields['p50_ms']):.1f} | {float(fields['p99_ms']):.1f} | "
+      f"{max(paths.get('curve', [0])):.1f} | {max(paths.get('list', [0])):.1f} | {errors} | {fields['late']} | "
+      f"{ratio:.3f} | {other:.2f} |{' meets' if ok else ''}")
+PY
+    done
+    best="$(grep ' meets$' "$work/rows.txt" | cut -d'|' -f2 | tr -d ' ' | sort -n | tail -1 || true)"
+    t4=$(date +%s.%N); s4=$(steps_total)
+    sleep "$idle"
+    t5=$(date +%s.%N); s5=$(steps_total)
+    idle_after=$(python3 -c "print(f'{($s5 - $s4) / ($t5 - $t4):.1f}')")
+    open_streams=0
+    for pid in "${sse_pids[@]}"; do kill -0 "$pid" 2>/dev/null && open_streams=$((open_streams + 1)); done
+    echo "  jobs_steps_per_s_idle_before=$idle_rate jobs_steps_per_s_idle_after=$idle_after"
+    echo "  sse_open_at_end=$open_streams/$sse_clients"
+    echo "  highest_rate_meeting_p99_50ms_and_90pct_throughput=${best:-none}"
+    echo "  machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
+    exit 0
+fi
 
 cat >"$work/load.lua" <<EOF
 -- Round robin over the read endpoints, bearer token on every request.

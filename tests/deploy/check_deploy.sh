@@ -22,6 +22,8 @@ deploy="$src/deploy"
 unit="$deploy/peridynd.service"
 site="$deploy/nginx/peridyn.conf"
 
+source "$(dirname "${BASH_SOURCE[0]}")/unit_flags.sh"
+
 tmp="$(mktemp -d "${TMPDIR:-/tmp}/peridyn-deploy.XXXXXX")"
 pids=()
 cleanup() {
@@ -73,27 +75,11 @@ else
 fi
 
 # The unit's ExecStart, with this test's paths, starts the built peridynd: every flag is real.
-read -r -a exec_start <<<"$(sed -n 's/^ExecStart=//p' "$unit")"
-args=()
-for ((i = 1; i < ${#exec_start[@]}; i++)); do
-  a="${exec_start[i]}"
-  case "$a" in
-    --listen) args+=("$a" 127.0.0.1:0); ((i++)) ;;
-    --db) args+=("$a" "$tmp/store/peridyn.db"); ((i++)) ;;
-    --web) args+=("$a" "$src/web"); ((i++)) ;;
-    *) args+=("$a") ;;
-  esac
-done
+unit_flags "$unit" "$tmp/store/peridyn.db" "$src/web"
 mkdir -p "$tmp/store"
 OMP_NUM_THREADS=1 "$peridynd" "${args[@]}" >"$tmp/peridynd.out" 2>"$tmp/peridynd.err" &
 pids+=($!)
-port=""
-for _ in $(seq 1 100); do
-  port="$(sed -n 's|^peridynd listening on http://127\.0\.0\.1:\([0-9]*\)$|\1|p' "$tmp/peridynd.out")"
-  [[ -n "$port" ]] && break
-  kill -0 "${pids[-1]}" 2>/dev/null || break
-  sleep 0.1
-done
+port="$(listening_port "$tmp/peridynd.out" "${pids[-1]}")"
 if [[ -n "$port" ]]; then
   pass "peridynd starts with the unit's flags (${args[*]})"
 else

@@ -14,6 +14,8 @@ set -uo pipefail
 src="$(cd "${1:?usage: check_install.sh SOURCE_DIR BUILD_DIR}" && pwd)"
 build="$(cd "${2:?usage: check_install.sh SOURCE_DIR BUILD_DIR}" && pwd)"
 
+source "$(dirname "${BASH_SOURCE[0]}")/unit_flags.sh"
+
 tmp="$(mktemp -d "${TMPDIR:-/tmp}/peridyn-install.XXXXXX")"
 server_pid=""
 cleanup() {
@@ -72,28 +74,12 @@ grep -qF "here $src/proto/cases)" <<<"$help" && pass "the build tree's peridynd 
 
 echo "== a reproduction study on the installed service, the build folder hidden"
 # The unit's ExecStart flags, this test's paths.
-read -r -a exec_start <<<"$(sed -n 's/^ExecStart=//p' "$src/deploy/peridynd.service")"
-args=()
-for ((i = 1; i < ${#exec_start[@]}; i++)); do
-  a="${exec_start[i]}"
-  case "$a" in
-    --listen) args+=("$a" 127.0.0.1:0); ((i++)) ;;
-    --db) args+=("$a" "$tmp/store/peridyn.db"); ((i++)) ;;
-    --web) args+=("$a" "$prefix/share/peridyn/web"); ((i++)) ;;
-    *) args+=("$a") ;;
-  esac
-done
+unit_flags "$src/deploy/peridynd.service" "$tmp/store/peridyn.db" "$prefix/share/peridyn/web"
 mkdir -p "$tmp/store"
 token="$("$prefix/bin/peridynd" token add installcheck --db "$tmp/store/peridyn.db" | tail -1)"
 OMP_NUM_THREADS=1 hidden "$prefix/bin/peridynd" "${args[@]}" >"$tmp/peridynd.out" 2>"$tmp/peridynd.err" &
 server_pid=$!
-port=""
-for _ in $(seq 1 100); do
-  port="$(sed -n 's|^peridynd listening on http://127\.0\.0\.1:\([0-9]*\)$|\1|p' "$tmp/peridynd.out")"
-  [[ -n "$port" ]] && break
-  kill -0 "$server_pid" 2>/dev/null || break
-  sleep 0.1
-done
+port="$(listening_port "$tmp/peridynd.out" "$server_pid")"
 [[ -n "$port" ]] || { fail "the installed peridynd did not start (${args[*]}):"; sed 's/^/     /' "$tmp/peridynd.err"; exit 1; }
 pass "the installed peridynd starts with the unit's flags (${args[*]})"
 base="http://127.0.0.1:$port"

@@ -154,11 +154,12 @@ TEST_F(ResponseCache, AnEtagGives304UntilTheStoreChanges) {
 TEST_F(ResponseCache, ARunningJobLeavesAFinishedJobsTagsValid) {
     auto done = submit(test_case("quick"));
     wait_for_state(alice(), done, {"succeeded", "failed", "cancelled"});
-    settled_tag();
-    const auto job_tag = alice().get(job_path(done)).header("etag");
-    const auto curve_tag = alice().get(job_path(done) + "/curve").header("etag");
     auto running = submit(long_case());
     wait_for_state(alice(), running, {"running"});
+    // Tags taken once the running job has started (its submission and start change the
+    // store as a whole): from here on it writes only its own progress.
+    const auto job_tag = alice().get(job_path(done)).header("etag");
+    const auto curve_tag = alice().get(job_path(done) + "/curve").header("etag");
     const auto running_tag = alice().get(job_path(running)).header("etag");
     // Progress written and seen: the running job's last event id moves on, twice.
     std::int64_t seen = alice().get(job_path(running)).json()["last_event_id"];
@@ -245,7 +246,7 @@ struct TwoJobs {
     // GET of key, showing job `job_id` alone (or the whole store): its entity tag.
     std::string read(const std::string& key, std::optional<std::int64_t> job_id) {
         peridyn::server::Request request{peridyn::server::http::verb::get, "/" + key, 11};
-        peridyn::server::RequestContext ctx{request, "/" + key};
+        peridyn::server::RequestContext ctx{request, "/" + key, {}, {}, std::nullopt, {}, false};
         auto res =
             cache.serve(store, ctx, key, job_id, [&]() -> peridyn::server::ResponseCache::Body {
                 ++builds[key];

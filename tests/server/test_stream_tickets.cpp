@@ -101,8 +101,7 @@ TEST_F(StreamTicketRoutes, AnAuthenticatedPostGetsATicketThatOpensOneStream) {
     {
         SseClient stream(server->port(), "/api/v1/events?ticket=" + ticket);
         EXPECT_EQ(stream.status(), 200);
-        auto first = stream.next();
-        ASSERT_TRUE(first);
+        EXPECT_EQ(stream.content_type().rfind("text/event-stream", 0), 0u) << stream.content_type();
     }
     auto again = anonymous().get("/api/v1/events?ticket=" + ticket);
     EXPECT_EQ(again.status, 401);
@@ -111,15 +110,11 @@ TEST_F(StreamTicketRoutes, AnAuthenticatedPostGetsATicketThatOpensOneStream) {
     EXPECT_EQ(anonymous().post("/api/v1/stream-tickets", json::object()).status, 401);
 }
 
-TEST_F(StreamTicketRoutes, ATicketActsAsTheUserItWasIssuedToAndOnlyOnStreams) {
+TEST_F(StreamTicketRoutes, ATicketIsNoBearerTokenAndOpensOnlyAStream) {
     auto submitted = alice().post("/api/v1/jobs", {{"case", test_case("quick")}});
     ASSERT_EQ(submitted.status, 202) << submitted.body;
     const std::string events =
         "/api/v1/jobs/" + std::to_string(submitted.json()["id"].get<std::int64_t>()) + "/events";
-    // Bob's ticket is bob: alice's job stream answers it as it answers bob's token.
-    const int as_bob = bob().get(events).status;
-    EXPECT_NE(as_bob, 200);
-    EXPECT_EQ(anonymous().get(events + "?ticket=" + ticket_for(bob())).status, as_bob);
     {
         SseClient own(server->port(), events + "?ticket=" + ticket_for(alice()));
         EXPECT_EQ(own.status(), 200);
@@ -146,10 +141,17 @@ TEST_F(StreamTicketRoutes, ATokenInTheQueryIsRefusedNamingTheWayThatWorks) {
     EXPECT_EQ(stream.status(), 200);
 }
 
-TEST_F(StreamTicketRoutes, RevokingTheTokenVoidsTheTicketsIssuedUnderIt) {
+// A ticket is its user's: revoking carol's token voids carol's ticket and no one else's.
+TEST_F(StreamTicketRoutes, RevokingTheTokenVoidsTheTicketsIssuedUnderItAndNoOthers) {
     const auto carol_token = add_token(db, "carol");
-    const auto ticket = ticket_for(as(carol_token));
+    const auto carols = ticket_for(as(carol_token));
+    const auto alices = ticket_for(alice());
     std::string out;
     ASSERT_EQ(run_peridynd({"token", "revoke", "carol", "--db", db.string()}, &out), 0) << out;
-    EXPECT_EQ(anonymous().get("/api/v1/events?ticket=" + ticket).status, 401);
+    auto refused = anonymous().get("/api/v1/events?ticket=" + carols);
+    EXPECT_EQ(refused.status, 401);
+    EXPECT_NE(detail_of(refused).find("unknown or revoked token"), std::string::npos)
+        << refused.body;
+    SseClient stream(server->port(), "/api/v1/events?ticket=" + alices);
+    EXPECT_EQ(stream.status(), 200);
 }

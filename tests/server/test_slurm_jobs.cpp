@@ -108,6 +108,17 @@ void expect_same_curve_until(const Client& client, std::int64_t id, std::int64_t
     EXPECT_LE(worst, max_relative_difference) << "worst relative force difference to step " << step;
 }
 
+// Polls the job until its requeued run has resumed from a checkpoint (or it has ended).
+json wait_for_resume(const Client& client, std::int64_t id) {
+    return wait_for(
+        client, id,
+        [](const json& j) {
+            return (j["state"] != "running" && j["state"] != "queued") ||
+                   j["resumed_from_step"].is_number_integer();
+        },
+        "the requeued run resuming", 120);
+}
+
 // Cancels the job and waits for it to end cancelled.
 void cancel_and_wait(const Client& client, std::int64_t id) {
     auto cancel = client.request("POST", job_path(id) + "/cancel");
@@ -278,13 +289,7 @@ TEST_F(SlurmJobs, AJobRequeuedBySlurmMidRunResumesOnTheUninterruptedCurve) {
     ASSERT_EQ(r.status, 202) << r.body;
     const std::int64_t reference_id = r.json()["id"];
 
-    auto resumed = wait_for(
-        alice, id,
-        [](const json& j) {
-            return (j["state"] != "running" && j["state"] != "queued") ||
-                   j["resumed_from_step"].is_number_integer();
-        },
-        "the requeued run resuming", 120);
+    auto resumed = wait_for_resume(alice, id);
     ASSERT_EQ(resumed["state"], "running") << resumed.dump() << server.log();
     EXPECT_EQ(resumed["placement"]["external_id"], slurm_id) << "the same Slurm job ran again";
     EXPECT_GE(resumed["resumed_from_step"].get<std::int64_t>(), checkpoint_step);
@@ -483,13 +488,7 @@ TEST_F(SlurmJobs, ANodeThatFailsMidRunHasSlurmRequeueTheJobAndItResumes) {
     r = alice.post("/api/v1/jobs", {{"case", document}});
     ASSERT_EQ(r.status, 202) << r.body;
     const std::int64_t reference_id = r.json()["id"];
-    auto resumed = wait_for(
-        alice, id,
-        [](const json& j) {
-            return (j["state"] != "running" && j["state"] != "queued") ||
-                   j["resumed_from_step"].is_number_integer();
-        },
-        "the requeued run resuming", 120);
+    auto resumed = wait_for_resume(alice, id);
     ASSERT_EQ(resumed["state"], "running") << resumed.dump() << server.log();
     EXPECT_EQ(resumed["attempt"], 1) << "Slurm requeued it, not the server";
     EXPECT_GE(resumed["resumed_from_step"].get<std::int64_t>(), checkpoint_step);

@@ -33,6 +33,7 @@ add_library(peridyn_server STATIC
   http/http_listener.cpp
   http/http_session.cpp
   http/sse_stream.cpp
+  http/stream_tickets.cpp
   jobs/event_hub.cpp
   jobs/job_queue.cpp
   jobs/job_worker.cpp
@@ -48,6 +49,7 @@ add_library(peridyn_server STATIC
   api/api_results.cpp
   api/api_system.cpp
   api/api_studies.cpp
+  api/api_stream_tickets.cpp
   jobs/study_service.cpp
   metrics.cpp
   http/static_files.cpp
@@ -59,8 +61,7 @@ add_library(peridyn_server STATIC
   server.cpp)
 target_include_directories(peridyn_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(peridyn_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW
-                                                 PERIDYN_VERSION="${PROJECT_VERSION}"
-                                          PRIVATE PERIDYN_DEFAULT_STUDY_CASES_DIR="${PERIDYN_PROTO_DIR}/cases")
+                                                 PERIDYN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(peridyn_server PUBLIC peridyn::core peridyn::study Boost::boost SQLite::SQLite3
                                             OpenSSL::Crypto Threads::Threads
                                             nlohmann_json::nlohmann_json)

@@ -194,7 +194,7 @@ void register_jobs_routes(Server& server) {
         http::verb::get, "/api/v1/jobs/{id}", Access::user, [&](RequestContext& ctx) -> Reply {
             const auto id = id_param(ctx, "id");
             return server.responses().serve(
-                store, ctx, "job/" + std::to_string(id), [&]() -> ResponseCache::Body {
+                store, ctx, "job/" + std::to_string(id), id, [&]() -> ResponseCache::Body {
                     return {"application/json", json_text(job_json(existing_job(store, ctx)))};
                 });
         });
@@ -268,13 +268,13 @@ void register_jobs_routes(Server& server) {
             return Response{http::status::no_content, 11};
         });
 
-    router.add(http::verb::get, "/api/v1/jobs/{id}/events", Access::user_or_query_token,
+    router.add(http::verb::get, "/api/v1/jobs/{id}/events", Access::user_or_stream_ticket,
                [&](RequestContext& ctx) -> Reply {
                    auto job = existing_job(server.store(), ctx);
                    return EventStreamRequest{job.id, last_event_id(ctx)};
                });
 
-    router.add(http::verb::get, "/api/v1/events", Access::user_or_query_token,
+    router.add(http::verb::get, "/api/v1/events", Access::user_or_stream_ticket,
                [&](RequestContext& ctx) -> Reply {
                    return EventStreamRequest{0, last_event_id(ctx)};
                });

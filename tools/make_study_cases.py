@@ -72,9 +72,11 @@ def bending_case(name, description, left_x):
     return c
 
 def tear_case(name, dy, direction, confined=False):
-    c = base(name, f"Tearing in {direction} after pre-bending the apex by {dy*1e3:g} mm"
+    c = base(name, f"Tearing in {direction} "
+             + (f"after pre-bending the apex by {dy*1e3:g} mm" if dy > 0 else "with no pre-bend")
              + (", every particle held at u_x = 0 (confined)" if confined else "")
-             + ". Stage 1 bends at 2 mm/min; stage 2 drives the supports at 20 mm/min ("
+             + (". Stage 1 bends at 2 mm/min; stage 2 drives" if dy > 0 else ". One stage drives")
+             + " the supports at 20 mm/min ("
              + ("apart: left -x, right +x" if direction == "x" else "anti-symmetric: left +z, right -z")
              + ") with u_y = 0 there and the apex held in x, y and z.")
     stages = []

@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <array>
+#include <iostream>
 #include <span>
 #include <string_view>
 #include <vector>
-#include <string_view>
 
 namespace peridyn::server {
 
@@ -144,6 +144,59 @@ ALTER TABLE jobs ADD COLUMN external_id TEXT;
 ALTER TABLE jobs ADD COLUMN external_state TEXT;
 ALTER TABLE jobs ADD COLUMN node TEXT;
 )sql"},
+    Migration{7,
+              "storage accounting (bytes per job by kind, kept by triggers), quotas, pinned and "
+              "pruned jobs",
+              R"sql(
+ALTER TABLE users ADD COLUMN quota_bytes INTEGER CHECK(quota_bytes IS NULL OR quota_bytes >= 0);
+ALTER TABLE jobs ADD COLUMN pinned INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN pruned_at TEXT;
+ALTER TABLE jobs ADD COLUMN not_kept TEXT;
+CREATE INDEX jobs_finished ON jobs(finished_at) WHERE finished_at IS NOT NULL;
+CREATE TABLE job_usage(
+  job_id INTEGER PRIMARY KEY REFERENCES jobs(id) ON DELETE CASCADE,
+  snapshots INTEGER NOT NULL DEFAULT 0,
+  events INTEGER NOT NULL DEFAULT 0,
+  curve INTEGER NOT NULL DEFAULT 0,
+  checkpoints INTEGER NOT NULL DEFAULT 0,
+  body INTEGER NOT NULL DEFAULT 0,
+  folder INTEGER NOT NULL DEFAULT 0);
+INSERT INTO job_usage(job_id, snapshots, events, curve, checkpoints, body)
+  SELECT j.id,
+    (SELECT coalesce(sum(length(data)), 0) FROM snapshots WHERE job_id = j.id),
+    (SELECT coalesce(sum(length(kind) + length(data)), 0) FROM job_events WHERE job_id = j.id),
+    (SELECT coalesce(sum(length(displacement_m) + length(force_N)), 0) FROM curve_points
+      WHERE job_id = j.id),
+    (SELECT coalesce(sum(length(blob)), 0) FROM job_checkpoints WHERE job_id = j.id),
+    (SELECT coalesce(sum(length(positions)), 0) FROM job_bodies WHERE job_id = j.id)
+  FROM jobs j;
+CREATE TRIGGER job_usage_row AFTER INSERT ON jobs BEGIN
+  INSERT INTO job_usage(job_id) VALUES(NEW.id); END;
+CREATE TRIGGER snapshots_usage_in AFTER INSERT ON snapshots BEGIN
+  UPDATE job_usage SET snapshots = snapshots + length(NEW.data) WHERE job_id = NEW.job_id; END;
+CREATE TRIGGER snapshots_usage_out AFTER DELETE ON snapshots BEGIN
+  UPDATE job_usage SET snapshots = snapshots - length(OLD.data) WHERE job_id = OLD.job_id; END;
+CREATE TRIGGER events_usage_in AFTER INSERT ON job_events BEGIN
+  UPDATE job_usage SET events = events + length(NEW.kind) + length(NEW.data)
+  WHERE job_id = NEW.job_id; END;
+CREATE TRIGGER events_usage_out AFTER DELETE ON job_events BEGIN
+  UPDATE job_usage SET events = events - length(OLD.kind) - length(OLD.data)
+  WHERE job_id = OLD.job_id; END;
+CREATE TRIGGER curve_usage_in AFTER INSERT ON curve_points BEGIN
+  UPDATE job_usage SET curve = curve + length(NEW.displacement_m) + length(NEW.force_N)
+  WHERE job_id = NEW.job_id; END;
+CREATE TRIGGER curve_usage_out AFTER DELETE ON curve_points BEGIN
+  UPDATE job_usage SET curve = curve - length(OLD.displacement_m) - length(OLD.force_N)
+  WHERE job_id = OLD.job_id; END;
+CREATE TRIGGER checkpoints_usage_in AFTER INSERT ON job_checkpoints BEGIN
+  UPDATE job_usage SET checkpoints = checkpoints + length(NEW.blob) WHERE job_id = NEW.job_id; END;
+CREATE TRIGGER checkpoints_usage_out AFTER DELETE ON job_checkpoints BEGIN
+  UPDATE job_usage SET checkpoints = checkpoints - length(OLD.blob) WHERE job_id = OLD.job_id; END;
+CREATE TRIGGER bodies_usage_in AFTER INSERT ON job_bodies BEGIN
+  UPDATE job_usage SET body = body + length(NEW.positions) WHERE job_id = NEW.job_id; END;
+CREATE TRIGGER bodies_usage_out AFTER DELETE ON job_bodies BEGIN
+  UPDATE job_usage SET body = body - length(OLD.positions) WHERE job_id = OLD.job_id; END;
+)sql"},
 };
 
 // The columns the store reads from each table of the studies (migration 5): a
@@ -186,6 +239,26 @@ int scalar_int(Database& db, std::string_view sql) {
 
 }  // namespace
 
+bool enable_incremental_vacuum(Database& db, const std::string& path) {
+    if (scalar_int(db, "PRAGMA auto_vacuum") == 2) return true;
+    // Switching an existing file to incremental auto-vacuum takes one VACUUM:
+    // it rewrites the whole file and needs as much free space again. When that
+    // fails (a full disk), the store works on and the next start or prune tries again.
+    try {
+        db.exec("PRAGMA auto_vacuum=INCREMENTAL");
+        db.exec("VACUUM");
+    } catch (const SqliteError& e) {
+        std::cerr << "peridynd: " << path
+                  << ": could not switch to incremental auto-vacuum, so pruned space stays in the "
+                     "file for now: "
+                  << e.what() << std::endl;
+        return false;
+    }
+    std::cerr << "peridynd: " << path
+              << ": switched to incremental auto-vacuum (one VACUUM, done once)" << std::endl;
+    return true;
+}
+
 int latest_schema_version() { return kMigrations.back().version; }
 
 int migrate(Database& db, const std::string& path) {
@@ -217,9 +290,14 @@ int migrate(Database& db, const std::string& path) {
     if (current >= 5) check_tables(db, path, kCheckedTables);
     if (current >= 6) check_tables(db, path, std::span(&kPlacementColumns, 1));
 
+    // A fresh file gets incremental auto-vacuum before its first table (the
+    // setting needs no VACUUM then); an older one gets it with migration 7.
+    if (fresh) db.exec("PRAGMA auto_vacuum=INCREMENTAL");
     db.exec("PRAGMA journal_mode=WAL");
     db.exec("PRAGMA synchronous=NORMAL");
     db.exec("PRAGMA foreign_keys=ON");
+    // REPLACE fires the delete triggers that keep job_usage right (migration 7).
+    db.exec("PRAGMA recursive_triggers=ON");
     if (fresh) {
         Transaction tx(db);
         db.exec("PRAGMA application_id=" + std::to_string(kApplicationId));
@@ -239,6 +317,7 @@ int migrate(Database& db, const std::string& path) {
         tx.commit();
         current = m.version;
     }
+    enable_incremental_vacuum(db, path);
     return current;
 }
 

@@ -26,4 +26,9 @@ int latest_schema_version();
 // Returns the schema version now in place.
 int migrate(Database& db, const std::string& path);
 
+// Puts the file in incremental auto-vacuum mode (PRAGMA incremental_vacuum then
+// returns freed pages to the file system); on a file made before migration 7
+// this is one VACUUM. false, with a warning on stderr, when that failed.
+bool enable_incremental_vacuum(Database& db, const std::string& path);
+
 }  // namespace peridyn::server

@@ -9,7 +9,7 @@ namespace {
     std::string message(context);
     message += ": ";
     message += db ? sqlite3_errmsg(db) : sqlite3_errstr(code);
-    throw SqliteError(message, code);
+    throw SqliteError(message, code, db ? sqlite3_system_errno(db) : 0);
 }
 }  // namespace
 

@@ -18,11 +18,15 @@ namespace peridyn::server {
 
 class SqliteError : public std::runtime_error {
 public:
-    SqliteError(const std::string& what, int code) : std::runtime_error(what), code_(code) {}
+    SqliteError(const std::string& what, int code, int system_errno = 0)
+        : std::runtime_error(what), code_(code), system_errno_(system_errno) {}
     int code() const { return code_; }
+    // errno of the failed system call behind an I/O error (ENOSPC: the disk is full).
+    int system_errno() const { return system_errno_; }
 
 private:
     int code_;
+    int system_errno_;
 };
 
 class Statement {

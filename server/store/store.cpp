@@ -58,7 +58,7 @@ Store::Lease Store::lease() {
     return Lease(*this, std::move(db));
 }
 
-Store::Store(const std::string& path, int connections, int busy_timeout_ms) {
+Store::Store(const std::string& path, int connections, int busy_timeout_ms) : path_(path) {
     std::filesystem::path p(path);
     if (p.has_parent_path() && !std::filesystem::exists(p.parent_path())) {
         std::filesystem::create_directories(p.parent_path());
@@ -70,8 +70,27 @@ Store::Store(const std::string& path, int connections, int busy_timeout_ms) {
         auto db = std::make_unique<Database>(path, false, busy_timeout_ms);
         db->exec("PRAGMA foreign_keys=ON");
         db->exec("PRAGMA synchronous=NORMAL");
+        db->exec("PRAGMA recursive_triggers=ON");  // REPLACE keeps job_usage right
         idle_.push_back(std::move(db));
     }
+    watch_disk(0, 0);
+}
+
+void Store::watch_disk(std::int64_t min_free_bytes, std::int64_t reserve_bytes) {
+    std::filesystem::path p(path_);
+    disk_ = std::make_unique<DiskSpace>(p.has_parent_path() ? p.parent_path() : ".",
+                                        min_free_bytes, reserve_bytes);
+}
+
+StorageUsage& StorageUsage::operator+=(const StorageUsage& o) {
+    case_document += o.case_document;
+    snapshots += o.snapshots;
+    events += o.events;
+    curve += o.curve;
+    checkpoints += o.checkpoints;
+    body += o.body;
+    folder += o.folder;
+    return *this;
 }
 
 Store::~Store() = default;
@@ -84,8 +103,24 @@ constexpr const char* kJobColumns =
     "j.summary, j.error, j.last_seq, j.threads, c.step, c.created_at, j.resumed_from_step, "
     "j.ranks, j.executor, j.external_id, j.external_state, j.node, "
     "CASE WHEN j.state = 'queued' THEN (SELECT count(*) FROM jobs q WHERE q.state = 'queued' AND "
-    "q.id <= j.id) END "
-    "FROM jobs j JOIN users u ON u.id = j.owner_id LEFT JOIN job_checkpoints c ON c.job_id = j.id ";
+    "q.id <= j.id) END, "
+    "length(j.document), ju.snapshots, ju.events, ju.curve, ju.checkpoints, ju.body, ju.folder, "
+    "j.pinned, j.pruned_at, j.not_kept "
+    "FROM jobs j JOIN users u ON u.id = j.owner_id LEFT JOIN job_checkpoints c ON c.job_id = j.id "
+    "LEFT JOIN job_usage ju ON ju.job_id = j.id ";
+
+// Reads the seven StorageUsage columns from `first` on.
+StorageUsage read_usage(const Statement& st, int first) {
+    StorageUsage u;
+    u.case_document = st.int64(first);
+    u.snapshots = st.int64(first + 1);
+    u.events = st.int64(first + 2);
+    u.curve = st.int64(first + 3);
+    u.checkpoints = st.int64(first + 4);
+    u.body = st.int64(first + 5);
+    u.folder = st.int64(first + 6);
+    return u;
+}
 
 JobRecord read_job(const Statement& st) {
     JobRecord j;
@@ -116,6 +151,10 @@ JobRecord read_job(const Statement& st) {
     j.external_state = st.optional_text(24);
     j.node = st.optional_text(25);
     j.queue_position = st.optional_int64(26);
+    j.usage = read_usage(st, 27);
+    j.pinned = st.int64(34) != 0;
+    j.pruned_at = st.optional_text(35);
+    j.not_kept = st.optional_text(36);
     return j;
 }
 
@@ -188,6 +227,32 @@ std::int64_t insert_job(Database& db, const NewJob& job, const std::string& now)
 
 std::vector<double> json_doubles(const std::string& text) {
     return json::parse(text).get<std::vector<double>>();
+}
+
+// Sums over each user's jobs (jobs_owner index, one job_usage row a job).
+std::vector<UserUsage> usage_of(Database& db, std::optional<std::int64_t> user_id) {
+    auto st = db.prepare(
+        "SELECT u.id, u.name, u.quota_bytes, count(j.id), coalesce(sum(length(j.document)), 0), "
+        "coalesce(sum(ju.snapshots), 0), coalesce(sum(ju.events), 0), coalesce(sum(ju.curve), 0), "
+        "coalesce(sum(ju.checkpoints), 0), coalesce(sum(ju.body), 0), "
+        "coalesce(sum(ju.folder), 0), "
+        "(SELECT coalesce(sum(length(c.document)), 0) FROM cases c WHERE c.owner_id = u.id) "
+        "FROM users u LEFT JOIN jobs j ON j.owner_id = u.id "
+        "LEFT JOIN job_usage ju ON ju.job_id = j.id "
+        "WHERE ?1 IS NULL OR u.id = ?1 GROUP BY u.id ORDER BY u.name");
+    st.bind(1, user_id);
+    std::vector<UserUsage> out;
+    while (st.step()) {
+        UserUsage u;
+        u.user_id = st.int64(0);
+        u.name = st.text(1);
+        u.quota_bytes = st.optional_int64(2);
+        u.jobs = st.int64(3);
+        u.usage = read_usage(st, 4);
+        u.case_bytes = st.int64(11);
+        out.push_back(std::move(u));
+    }
+    return out;
 }
 
 }  // namespace
@@ -352,6 +417,12 @@ SubmitResult Store::submit_job(const NewJob& job, std::int64_t max_queued_per_ow
             result.outcome = SubmitResult::Outcome::queue_limit;
             return result;
         }
+    }
+    if (auto usage = usage_of(*db, job.owner_id); !usage.empty() && usage[0].over_quota()) {
+        result.outcome = SubmitResult::Outcome::over_quota;
+        result.usage_bytes = usage[0].total();
+        result.quota_bytes = *usage[0].quota_bytes;
+        return result;
     }
     auto now = now_iso8601();
     std::int64_t id = insert_job(*db, job, now);
@@ -836,6 +907,152 @@ std::optional<std::vector<std::byte>> Store::body_positions(std::int64_t job_id)
     st.bind(1, job_id);
     if (!st.step()) return std::nullopt;
     return st.blob(0);
+}
+
+// ---- storage ----
+
+std::vector<UserUsage> Store::user_usage(std::optional<std::int64_t> user_id) {
+    auto db = lease();
+    return usage_of(*db, user_id);
+}
+
+StorageUsage Store::study_usage(std::int64_t study_id) {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT coalesce(sum(length(j.document)), 0), coalesce(sum(ju.snapshots), 0), "
+        "coalesce(sum(ju.events), 0), coalesce(sum(ju.curve), 0), "
+        "coalesce(sum(ju.checkpoints), 0), coalesce(sum(ju.body), 0), "
+        "coalesce(sum(ju.folder), 0), (SELECT length(request) FROM studies WHERE id = ?1) "
+        "FROM study_members m JOIN jobs j ON j.id = m.job_id "
+        "LEFT JOIN job_usage ju ON ju.job_id = j.id WHERE m.study_id = ?1");
+    st.bind(1, study_id);
+    StorageUsage usage;
+    if (st.step()) {
+        usage = read_usage(st, 0);
+        usage.case_document += st.int64(7);  // the study's request, with its cases
+    }
+    return usage;
+}
+
+std::optional<UserUsage> Store::owner_over_quota(std::int64_t job_id) {
+    auto db = lease();
+    auto st = db->prepare("SELECT owner_id FROM jobs WHERE id = ?");
+    st.bind(1, job_id);
+    if (!st.step()) return std::nullopt;
+    auto usage = usage_of(*db, st.int64(0));
+    if (usage.empty() || !usage[0].over_quota()) return std::nullopt;
+    return usage[0];
+}
+
+bool Store::set_quota(const std::string& user, std::optional<std::int64_t> bytes) {
+    auto db = lease();
+    Transaction tx(*db);
+    db->prepare("UPDATE users SET quota_bytes = ? WHERE name = ?").bind(1, bytes).bind(2, user).run();
+    const bool found = db->changes() > 0;
+    tx.commit();
+    return found;
+}
+
+bool Store::set_pinned(std::int64_t job_id, bool pinned) {
+    auto db = lease();
+    Transaction tx(*db);
+    db->prepare("UPDATE jobs SET pinned = ? WHERE id = ?")
+        .bind(1, pinned ? 1 : 0)
+        .bind(2, job_id)
+        .run();
+    const bool found = db->changes() > 0;
+    tx.commit();
+    return found;
+}
+
+void Store::set_folder_bytes(std::int64_t job_id, std::int64_t bytes) {
+    auto db = lease();
+    Transaction tx(*db);
+    db->prepare("UPDATE job_usage SET folder = ? WHERE job_id = ? AND folder IS NOT ?")
+        .bind(1, bytes)
+        .bind(2, job_id)
+        .bind(3, bytes)
+        .run();
+    tx.commit();
+}
+
+std::vector<StoredEvent> Store::set_not_kept(std::int64_t job_id, const std::string& not_kept_json,
+                                             const std::string& message) {
+    auto db = lease();
+    Transaction tx(*db);
+    std::vector<StoredEvent> events;
+    auto st = db->prepare("UPDATE jobs SET not_kept = ? WHERE id = ? RETURNING 1");
+    st.bind(1, not_kept_json).bind(2, job_id);
+    const bool found = st.step();
+    st.run();
+    if (found && !message.empty())
+        events.push_back(
+            append_job_event(*db, job_id, "message", json{{"message", message}}.dump()));
+    tx.commit();
+    return events;
+}
+
+std::vector<std::int64_t> Store::prunable_jobs(const std::string& cutoff, int limit) {
+    auto db = lease();
+    auto st = db->prepare(
+        "SELECT id FROM jobs WHERE finished_at IS NOT NULL AND finished_at < ? AND pinned = 0 AND "
+        "pruned_at IS NULL AND state IN ('succeeded','failed','cancelled') "
+        "ORDER BY finished_at LIMIT ?");
+    st.bind(1, cutoff).bind(2, limit);
+    std::vector<std::int64_t> out;
+    while (st.step()) out.push_back(st.int64(0));
+    return out;
+}
+
+bool Store::prune_job(std::int64_t job_id) {
+    auto db = lease();
+    Transaction tx(*db);
+    auto st = db->prepare(
+        "UPDATE jobs SET pruned_at = ? WHERE id = ? AND pinned = 0 AND pruned_at IS NULL AND "
+        "state IN ('succeeded','failed','cancelled') RETURNING 1");
+    st.bind(1, now_iso8601()).bind(2, job_id);
+    const bool prunable = st.step();
+    st.run();
+    if (!prunable) return false;
+    // The final state is the last snapshot; the earlier ones are the bulk.
+    db->prepare(
+          "DELETE FROM snapshots WHERE job_id = ?1 AND "
+          "idx < (SELECT max(idx) FROM snapshots WHERE job_id = ?1)")
+        .bind(1, job_id)
+        .run();
+    db->prepare("DELETE FROM job_checkpoints WHERE job_id = ?").bind(1, job_id).run();
+    // Its state changes stay, so its history still reads from start to end.
+    db->prepare("DELETE FROM job_events WHERE job_id = ? AND kind <> 'state'")
+        .bind(1, job_id)
+        .run();
+    tx.commit();
+    return true;
+}
+
+std::int64_t Store::incremental_vacuum() {
+    auto db = lease();
+    auto count = [&] {
+        auto st = db->prepare("PRAGMA freelist_count");
+        return st.step() ? st.int64(0) : 0;
+    };
+    {
+        auto mode = db->prepare("PRAGMA auto_vacuum");
+        // A store whose switch failed at start-up (a full disk) tries again here.
+        if (mode.step() && mode.int64(0) != 2) enable_incremental_vacuum(*db, path_);
+    }
+    const std::int64_t before = count();
+    db->prepare("PRAGMA incremental_vacuum").run();
+    const std::int64_t freed = before - count();
+    // In WAL mode the main file is cut to its new length when the log is
+    // checkpointed; a reader still holding old pages makes this a later checkpoint's job.
+    db->prepare("PRAGMA wal_checkpoint(TRUNCATE)").run();
+    return freed;
+}
+
+std::int64_t Store::file_bytes() {
+    auto db = lease();
+    auto st = db->prepare("SELECT page_count * page_size FROM pragma_page_count, pragma_page_size");
+    return st.step() ? st.int64(0) : 0;
 }
 
 std::map<std::pair<std::string, std::string>, std::int64_t> Store::job_counts_by_executor(

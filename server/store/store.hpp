@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "peridyn/run_observer.hpp"
+#include "store/disk_space.hpp"
 #include "store/sqlite.hpp"
 
 namespace peridyn::server {
@@ -32,6 +33,33 @@ struct UserListing {
     bool admin = false;
     int active_tokens = 0;
     std::string created_at;
+};
+
+// Bytes a job keeps, by kind: the lengths of the texts and blobs of its rows
+// (the database's own page overhead is not counted; the file's size is
+// reported beside), and its folder on disk as last measured. The database
+// counts are kept by triggers in the same transaction as each write
+// (migration 7), so reading them costs one row per job.
+struct StorageUsage {
+    std::int64_t case_document = 0, snapshots = 0, events = 0, curve = 0, checkpoints = 0,
+                 body = 0, folder = 0;
+    std::int64_t database() const {
+        return case_document + snapshots + events + curve + checkpoints + body;
+    }
+    std::int64_t total() const { return database() + folder; }
+    StorageUsage& operator+=(const StorageUsage& o);
+};
+
+// A user's storage: the sum over their jobs, plus their stored cases.
+struct UserUsage {
+    std::int64_t user_id = 0;
+    std::string name;
+    std::int64_t jobs = 0;
+    StorageUsage usage;          // of their jobs
+    std::int64_t case_bytes = 0;  // their stored cases' documents
+    std::optional<std::int64_t> quota_bytes;
+    std::int64_t total() const { return usage.total() + case_bytes; }
+    bool over_quota() const { return quota_bytes && total() >= *quota_bytes; }
 };
 
 struct CaseRecord {
@@ -71,6 +99,11 @@ struct JobRecord {
     int ranks = 1;
     std::optional<std::string> executor, external_id, external_state, node;
     std::optional<std::int64_t> queue_position;  // 1: claimed next; queued jobs only
+    // Storage (migration 7): its bytes, whether retention leaves it alone,
+    // when retention pruned it, and what it did not keep (JSON) over its owner's quota.
+    StorageUsage usage;
+    bool pinned = false;
+    std::optional<std::string> pruned_at, not_kept;
     bool terminal() const {
         return state == "succeeded" || state == "failed" || state == "cancelled";
     }
@@ -98,10 +131,18 @@ struct NewJob {
 };
 
 struct SubmitResult {
-    enum class Outcome { created, replayed, idempotency_conflict, queue_limit } outcome{};
+    enum class Outcome {
+        created,
+        replayed,
+        idempotency_conflict,
+        queue_limit,
+        over_quota
+    } outcome{};
     JobRecord job;
     std::vector<StoredEvent> events;
     std::int64_t queued_for_owner = 0;
+    std::int64_t usage_bytes = 0;  // over_quota: the owner's usage and quota
+    std::int64_t quota_bytes = 0;
 };
 
 struct JobFilter {
@@ -287,6 +328,35 @@ public:
     // jobs that have not finished.
     std::vector<std::int64_t> cancel_study(std::int64_t id);
 
+    // Storage. The disk holding the store (its floor and reserve set once at start-up).
+    DiskSpace& disk() { return *disk_; }
+    void watch_disk(std::int64_t min_free_bytes, std::int64_t reserve_bytes);
+    // One user's (user_id) or every user's usage, by name.
+    std::vector<UserUsage> user_usage(std::optional<std::int64_t> user_id = std::nullopt);
+    // Over the study's member jobs, plus its request.
+    StorageUsage study_usage(std::int64_t study_id);
+    // The owner's usage and quota when the job's owner is at or over their quota.
+    std::optional<UserUsage> owner_over_quota(std::int64_t job_id);
+    // bytes: the quota, or none. false when there is no such user.
+    bool set_quota(const std::string& user, std::optional<std::int64_t> bytes);
+    // false when there is no such job.
+    bool set_pinned(std::int64_t job_id, bool pinned);
+    void set_folder_bytes(std::int64_t job_id, std::int64_t bytes);
+    // What a running job did not keep (JSON); a message event the first time.
+    std::vector<StoredEvent> set_not_kept(std::int64_t job_id, const std::string& not_kept_json,
+                                          const std::string& message);
+    // Retention: the finished, unpinned, unpruned jobs that finished before
+    // cutoff (ISO 8601, UTC), oldest first.
+    std::vector<std::int64_t> prunable_jobs(const std::string& cutoff, int limit);
+    // Drops the bulky rows of one finished job (its snapshots but the last,
+    // checkpoints, events other than its state changes) and marks it pruned.
+    // false when the job is no longer prunable (pinned, deleted, re-run meanwhile).
+    bool prune_job(std::int64_t job_id);
+    // Gives the file's free pages back to the file system; returns the pages freed.
+    std::int64_t incremental_vacuum();
+    // page_count x page_size: the bytes of the main file (the WAL aside).
+    std::int64_t file_bytes();
+
     struct Counts {
         std::int64_t queued = 0, running = 0, succeeded = 0, failed = 0, cancelled = 0;
     };
@@ -310,6 +380,8 @@ private:
     std::vector<std::unique_ptr<Database>> idle_;
     int schema_version_ = 0;
     std::atomic<std::uint64_t> version_{0};
+    std::string path_;
+    std::unique_ptr<DiskSpace> disk_;
 };
 
 std::string now_iso8601();

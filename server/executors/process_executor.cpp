@@ -303,6 +303,7 @@ JobOutcome ProcessExecutor::attempt(const JobRecord& job, RunningJob& running,
     std::optional<clock::time_point> kill_at;
     bool killed_by_us = false;
     std::optional<std::string> protocol_error;
+    std::optional<std::string> disk_full;
     bool host_reported = false;
 
     const auto grace = duration_of_seconds(config.kill_grace_s);
@@ -313,6 +314,12 @@ JobOutcome ProcessExecutor::attempt(const JobRecord& job, RunningJob& running,
                 follower.poll();
             } catch (const ProtocolError& e) {
                 // The child's output cannot be trusted any more: stop it now.
+                protocol_error = e.what();
+                signal_group(child, SIGKILL);
+                killed_by_us = true;
+            } catch (const DiskFull& e) {
+                // Nothing it reports can be stored any more: stop it now.
+                disk_full = e.what();
                 protocol_error = e.what();
                 signal_group(child, SIGKILL);
                 killed_by_us = true;
@@ -345,6 +352,9 @@ JobOutcome ProcessExecutor::attempt(const JobRecord& job, RunningJob& running,
             follower.finish();
         } catch (const ProtocolError& e) {
             protocol_error = e.what();
+        } catch (const DiskFull& e) {
+            disk_full = e.what();
+            protocol_error = e.what();
         }
     }
     if (!host_reported && follower.host())
@@ -358,6 +368,7 @@ JobOutcome ProcessExecutor::attempt(const JobRecord& job, RunningJob& running,
     const std::string tail = stderr_tail(folder / kStderrFile);
     const std::string last_words = tail.empty() ? "" : "; its last output: " + tail;
 
+    if (disk_full) return JobOutcome::failed(*disk_full);
     if (protocol_error)
         return JobOutcome::failed("the solver process's report is malformed: " + *protocol_error);
 

@@ -220,6 +220,9 @@ JobOutcome ThreadExecutor::run(const JobRecord& job, RunningJob& running, JobRep
         outcome.state = state_name(summary.status);
         outcome.summary_json = summary.to_json().dump();
         if (summary.status == RunSummary::Status::failed) outcome.error = summary.error;
+    } catch (const DiskFull& e) {
+        // Nothing more can be stored; what was stored stays as it was.
+        outcome = JobOutcome::failed(e.what());
     } catch (const std::exception& e) {
         reporter.flush();
         outcome = JobOutcome::failed(e.what());

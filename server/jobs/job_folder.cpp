@@ -1,5 +1,6 @@
 #include "jobs/job_folder.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -23,6 +24,37 @@ void write_text(const fs::path& path, std::string_view text) {
 }
 
 }  // namespace
+
+std::int64_t folder_bytes(const fs::path& folder) {
+    std::error_code ec;
+    std::int64_t bytes = 0;
+    for (auto it = fs::recursive_directory_iterator(folder, ec);
+         !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+        if (it->is_regular_file(ec)) bytes += static_cast<std::int64_t>(it->file_size(ec));
+    }
+    return bytes;
+}
+
+std::int64_t prune_job_folder(const fs::path& folder) {
+    std::error_code ec;
+    if (!fs::is_directory(folder, ec)) return 0;
+    const std::int64_t before = folder_bytes(folder);
+    std::vector<fs::path> drop, damage;
+    for (const auto& entry : fs::directory_iterator(folder, ec)) {
+        const std::string name = entry.path().filename().string();
+        if (name == "snapshots" || name == kEventsFile || name == kStderrFile ||
+            name == kResumeFile || entry.path().extension() == ".pdckpt")
+            drop.push_back(entry.path());
+        else if (name.rfind("damage_", 0) == 0 && entry.path().extension() == ".vtu")
+            damage.push_back(entry.path());
+    }
+    // damage_<step>.vtu, numbered with leading zeros: the last in order is the final state.
+    std::sort(damage.begin(), damage.end());
+    if (!damage.empty()) damage.pop_back();
+    drop.insert(drop.end(), damage.begin(), damage.end());
+    for (const auto& p : drop) fs::remove_all(p, ec);
+    return before - folder_bytes(folder);
+}
 
 bool prepare_job_folder(const fs::path& folder, const JobRecord& job, Store& store) {
     fs::create_directories(folder / "snapshots");

@@ -86,6 +86,15 @@ private:
     std::optional<std::string> host_;
 };
 
+// The bytes of the files under folder (0 when there is none).
+std::int64_t folder_bytes(const std::filesystem::path& folder);
+
+// Retention: removes the bulky files of a finished job's folder (its
+// snapshots/, checkpoints, events file, standard error, and every damage_*.vtu
+// but the last), keeping the case, the summary, the curve and the final state.
+// Returns the bytes removed.
+std::int64_t prune_job_folder(const std::filesystem::path& folder);
+
 // The end of a run's standard error, newlines as '|', for a failure reason a person
 // can act on (the process and slurm back ends).
 std::string stderr_tail(const std::filesystem::path& path, std::size_t max_bytes = 600);

@@ -38,8 +38,50 @@ JobReporter::JobReporter(std::int64_t job_id, Store& store, EventHub& hub, Metri
       running_(running),
       interval_(progress_interval_s) {}
 
+template <class Write>
+auto JobReporter::write(const char* what, Write&& w) -> decltype(w()) {
+    try {
+        return w();
+    } catch (const SqliteError& e) {
+        if (!is_disk_full(e)) throw;
+        throw DiskFull(store_.disk().report_full(what, e.what()) + "; the job stopped at step " +
+                       std::to_string(last_step_) + ", what it stored before is kept");
+    }
+}
+
+bool JobReporter::over_quota() {
+    auto owner = write("reading the owner's storage", [&] { return store_.owner_over_quota(job_id_); });
+    if (!owner) return false;
+    if (not_kept_since_step_ < 0) {
+        not_kept_since_step_ = last_step_;
+        quota_reason_ = "its owner " + owner->name + " reached the storage quota (" +
+                        std::to_string(owner->total()) + " of " +
+                        std::to_string(*owner->quota_bytes) + " bytes) at step " +
+                        std::to_string(last_step_);
+    }
+    return true;
+}
+
+void JobReporter::record_not_kept() {
+    json note = {{"reason", quota_reason_},
+                 {"since_step", not_kept_since_step_},
+                 {"snapshots", snapshots_not_kept_},
+                 {"checkpoints", checkpoints_not_kept_},
+                 {"kept", "the curve, the progress, the summary and the final state"}};
+    const bool first = !not_kept_announced_;
+    not_kept_announced_ = true;
+    hub_.publish(write("noting what the job did not keep", [&] {
+        return store_.set_not_kept(
+            job_id_, note.dump(),
+            first ? quota_reason_ +
+                        ": intermediate snapshots and checkpoints are no longer kept; the curve "
+                        "and the final state are"
+                  : std::string());
+    }));
+}
+
 void JobReporter::body(std::int64_t particles, std::span<const std::byte> encoded) {
-    store_.store_body(job_id_, particles, encoded);
+    write("storing the reference body", [&] { store_.store_body(job_id_, particles, encoded); });
     body_stored_ = true;
 }
 
@@ -62,19 +104,48 @@ void JobReporter::curve_point(const CurvePoint& point) {
 
 void JobReporter::snapshot(const DamageSnapshot& meta, std::span<const std::byte> blob) {
     flush();
-    hub_.publish(store_.store_snapshot(job_id_, snapshots_, meta, blob));
+    if (over_quota()) {
+        // Held, not stored: the last one held is kept at the end as the final state.
+        if (held_meta_ && held_meta_->step != meta.step) {  // the same state sent twice is one
+            ++snapshots_not_kept_;
+            record_not_kept();
+        }
+        held_meta_ = meta;
+        held_blob_.assign(blob.begin(), blob.end());
+        return;
+    }
+    hub_.publish(write("storing a snapshot",
+                       [&] { return store_.store_snapshot(job_id_, snapshots_, meta, blob); }));
     ++snapshots_;
     last_snapshot_step_ = meta.step;
 }
 
+void JobReporter::keep_final_state() {
+    if (!held_meta_ || held_meta_->step <= last_snapshot_step_) return;
+    const DamageSnapshot meta = *held_meta_;
+    held_meta_.reset();
+    hub_.publish(write("storing the final state", [&] {
+        return store_.store_snapshot(job_id_, snapshots_, meta, held_blob_);
+    }));
+    ++snapshots_;
+    last_snapshot_step_ = meta.step;
+    held_blob_.clear();
+    if (snapshots_not_kept_ + checkpoints_not_kept_ > 0) record_not_kept();
+}
+
 void JobReporter::message(const std::string& text) {
-    hub_.publish(store_.append_message(job_id_, text));
+    hub_.publish(write("storing a message", [&] { return store_.append_message(job_id_, text); }));
 }
 
 void JobReporter::checkpoint(std::int64_t step, std::span<const std::byte> bytes) {
     flush();
+    if (over_quota()) {
+        ++checkpoints_not_kept_;
+        record_not_kept();
+        return;
+    }
     auto started = std::chrono::steady_clock::now();
-    store_.save_checkpoint(job_id_, step, bytes);
+    write("storing a checkpoint", [&] { store_.save_checkpoint(job_id_, step, bytes); });
     last_checkpoint_s_ =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     last_checkpoint_bytes_ = static_cast<std::int64_t>(bytes.size());
@@ -106,7 +177,9 @@ void JobReporter::flush() {
         have_latest_ = false;
     }
     if (progress.empty() && pending_curve_.empty()) return;
-    auto events = store_.record_progress(job_id_, progress, pending_curve_, curve_index_);
+    auto events = write("storing progress and curve points", [&] {
+        return store_.record_progress(job_id_, progress, pending_curve_, curve_index_);
+    });
     curve_index_ += static_cast<std::int64_t>(pending_curve_.size());
     pending_curve_.clear();
     last_flush_ = std::chrono::steady_clock::now();

@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -40,6 +41,9 @@ public:
     void checkpoint(std::int64_t step, std::span<const std::byte> bytes);
     // Whatever is still buffered, stored now.
     void flush();
+    // At the end of a run: the latest snapshot not kept because the owner is
+    // over quota is the final state, and is kept whatever the quota.
+    void keep_final_state();
 
     // A resumed attempt continues the numbering of what it kept.
     void continue_after(std::int64_t step, std::int64_t curve_points, const ResumePoint& kept);
@@ -55,6 +59,12 @@ public:
     std::int64_t last_step() const { return last_step_; }
 
 private:
+    // Runs one store write; a full disk becomes DiskFull naming `what`.
+    template <class Write>
+    auto write(const char* what, Write&& w) -> decltype(w());
+    // true when the owner is over quota: intermediate results are then not kept.
+    bool over_quota();
+
     std::int64_t job_id_;
     Store& store_;
     EventHub& hub_;
@@ -73,6 +83,15 @@ private:
     double last_checkpoint_s_ = -1;  // < 0: none taken by this attempt
     std::int64_t last_checkpoint_bytes_ = 0;
     std::int64_t last_checkpoint_step_ = -1;
+    // Over quota: what was not kept (a note in the job's JSON), and the
+    // latest snapshot held back in case it is the final state.
+    std::int64_t snapshots_not_kept_ = 0, checkpoints_not_kept_ = 0;
+    std::int64_t not_kept_since_step_ = -1;
+    std::string quota_reason_;
+    bool not_kept_announced_ = false;
+    std::optional<DamageSnapshot> held_meta_;
+    std::vector<std::byte> held_blob_;
+    void record_not_kept();
 };
 
 }  // namespace peridyn::server

@@ -4,6 +4,8 @@
 
 #include <iostream>
 
+#include "jobs/job_folder.hpp"
+
 namespace peridyn::server {
 
 int solver_threads(const ServerConfig& config) {
@@ -60,8 +62,37 @@ void JobWorkers::run_job(const JobRecord& job, RunningJob& running) {
                   << std::endl;
         return;
     }
-    hub_.publish(store_.finish_job(job.id, outcome.state, outcome.summary_json, outcome.error));
+    try {
+        reporter.keep_final_state();
+    } catch (const DiskFull& e) {
+        outcome = JobOutcome::failed(e.what());
+    }
+    if (outcome.state == "failed" && outcome.error &&
+        outcome.error->find("disk holding the store") == std::string::npos) {
+        // A child that could not write its folder says so in its own words;
+        // a disk below its floor is the likely cause, and the reason says so first.
+        if (auto disk = store_.disk().check(); disk.full)
+            outcome.error = disk.reason + "; the job failed: " + *outcome.error;
+    }
+    std::vector<StoredEvent> finished;
+    try {
+        finished = store_.finish_job(job.id, outcome.state, outcome.summary_json, outcome.error);
+    } catch (const SqliteError& e) {
+        if (!is_disk_full(e)) throw;
+        // The reserve is released now, and the job's end fits in it.
+        store_.disk().report_full("recording the end of job " + std::to_string(job.id), e.what());
+        finished = store_.finish_job(job.id, outcome.state, outcome.summary_json, outcome.error);
+    }
+    hub_.publish(finished);
     metrics_.job_finished(outcome.state);
+    if (const auto folder = job_folder(config_, job.id); std::filesystem::exists(folder)) {
+        try {
+            store_.set_folder_bytes(job.id, folder_bytes(folder));
+        } catch (const SqliteError& e) {
+            std::cerr << "peridynd: job " << job.id << ": folder size not recorded: " << e.what()
+                      << std::endl;
+        }
+    }
     std::cerr << "peridynd: job " << job.id << " " << outcome.state
               << (outcome.error ? ": " + *outcome.error : "") << std::endl;
 }

@@ -58,7 +58,52 @@ paths:
                 properties:
                   name: {type: string}
                   admin: {type: boolean}
+                  storage: {$ref: "#/components/schemas/UserUsage"}
         "401": {$ref: "#/components/responses/Problem"}
+  /api/v1/admin/usage:
+    get:
+      summary: Storage per user, the database file and the disk (admins only).
+      responses:
+        "200":
+          description: Every user's usage and quota.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  users: {type: array, items: {$ref: "#/components/schemas/UserUsage"}}
+                  database_file_bytes: {type: integer}
+                  disk:
+                    type: object
+                    properties:
+                      free_bytes: {type: integer}
+                      min_free_bytes: {type: integer}
+                      full: {type: boolean}
+                      reason: {type: [string, "null"]}
+        "403": {$ref: "#/components/responses/Problem"}
+  /api/v1/admin/users/{name}/quota:
+    parameters:
+      - {name: name, in: path, required: true, schema: {type: string}}
+    put:
+      summary: Set or clear a user's storage quota (admins only).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [quota_bytes]
+              properties:
+                quota_bytes: {type: [integer, "null"], minimum: 0, description: "null: no quota."}
+      responses:
+        "200":
+          description: The user's usage and new quota.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/UserUsage"}
+        "403": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "422": {$ref: "#/components/responses/Problem"}
   /api/v1/cases:
     post:
       summary: Store a case after the core has validated it.
@@ -142,9 +187,11 @@ paths:
               schema: {$ref: "#/components/schemas/Job"}
         "400": {$ref: "#/components/responses/Problem"}
         "413": {$ref: "#/components/responses/Problem"}
+        "409": {description: "The caller is at or over their storage quota (the problem names usage and quota).", content: {application/problem+json: {schema: {$ref: "#/components/schemas/Problem"}}}}
         "415": {$ref: "#/components/responses/Problem"}
         "422": {$ref: "#/components/responses/Problem"}
         "429": {$ref: "#/components/responses/Problem"}
+        "507": {description: "The disk holding the store is full; reads go on, submissions are accepted again once space is freed.", content: {application/problem+json: {schema: {$ref: "#/components/schemas/Problem"}}}}
     get:
       summary: List jobs, newest first.
       parameters:
@@ -228,6 +275,32 @@ paths:
         "404": {$ref: "#/components/responses/Problem"}
         "422": {$ref: "#/components/responses/Problem"}
         "429": {$ref: "#/components/responses/Problem"}
+  /api/v1/jobs/{id}/pin:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    post:
+      summary: Pin a job so that retention keeps everything it stored (its owner or an admin).
+      responses:
+        "200":
+          description: The job.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "403": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/jobs/{id}/unpin:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    post:
+      summary: Unpin a job (its owner or an admin).
+      responses:
+        "200":
+          description: The job.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "403": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
   /api/v1/jobs/{id}/events:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -738,7 +811,38 @@ components:
         resumed_from_step: {type: [integer, "null"], description: This attempt continued from the checkpoint at this step after a restart; null when it ran from the start.}
         placement: {$ref: "#/components/schemas/Placement"}
         queue_position: {type: [integer, "null"], minimum: 1, description: "Place in the queue while queued (1: the next job a worker takes); null otherwise."}
+        storage: {$ref: "#/components/schemas/JobStorage"}
         links: {type: object, additionalProperties: {type: string}}
+    StorageBytes:
+      type: object
+      description: "Bytes kept, by kind: the lengths of the rows' texts and blobs (docs/store.md), and the job folder as last measured."
+      properties:
+        case: {type: integer}
+        snapshots: {type: integer}
+        events: {type: integer}
+        curve: {type: integer}
+        checkpoints: {type: integer}
+        body: {type: integer}
+        folder: {type: integer}
+        database: {type: integer, description: All but the folder.}
+    JobStorage:
+      type: object
+      properties:
+        bytes: {$ref: "#/components/schemas/StorageBytes"}
+        total_bytes: {type: integer}
+        pinned: {type: boolean, description: Retention leaves a pinned job alone.}
+        pruned_at: {type: [string, "null"], format: date-time, description: "When retention dropped its intermediate snapshots, checkpoints and events (the case, summary, curve and final state stay)."}
+        not_kept: {type: [object, "null"], description: "What the run did not keep because its owner reached the storage quota: reason, since_step, snapshots, checkpoints, kept."}
+    UserUsage:
+      type: object
+      properties:
+        name: {type: string}
+        jobs: {type: integer}
+        bytes: {$ref: "#/components/schemas/StorageBytes"}
+        case_bytes: {type: integer, description: The user's stored cases.}
+        total_bytes: {type: integer}
+        quota_bytes: {type: [integer, "null"]}
+        over_quota: {type: boolean}
     Placement:
       type: object
       description: Where the job runs (its latest attempt); also sent as a `placement` event on the job's stream and the job list when it changes.

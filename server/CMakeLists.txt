@@ -8,6 +8,8 @@ add_library(peridyn_server STATIC
   store/sqlite.cpp
   store/migrations.cpp
   store/store.cpp
+  store/disk_space.cpp
+  store/backup.cpp
   http/auth.cpp
   http/problem.cpp
   http/response_cache.cpp
@@ -20,6 +22,7 @@ add_library(peridyn_server STATIC
   jobs/job_worker.cpp
   jobs/job_reporter.cpp
   jobs/job_folder.cpp
+  jobs/retention.cpp
   executors/executor.cpp
   executors/thread_executor.cpp
   executors/process_executor.cpp
@@ -30,6 +33,7 @@ add_library(peridyn_server STATIC
   api/api_results.cpp
   api/api_system.cpp
   api/api_studies.cpp
+  api/api_storage.cpp
   jobs/study_service.cpp
   metrics.cpp
   http/static_files.cpp

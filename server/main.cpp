@@ -3,13 +3,19 @@
 //   peridynd token add NAME [--admin] [--db PATH]   prints the new token on its last line
 //   peridynd token list [--db PATH]
 //   peridynd token revoke NAME [--db PATH]
+//   peridynd quota set NAME BYTES|none [--db PATH]   an admin's storage quota per user
+//   peridynd quota list [--db PATH]                   usage and quota per user
+//   peridynd prune --older-than-days N [--now ISO] [--db PATH]   retention, by hand
+//   peridynd backup --to DIR [--db PATH]              online backup (docs/store.md)
 #include <CLI/CLI.hpp>
 #include <csignal>
 #include <iostream>
 
 #include "http/auth.hpp"
-#include "store/migrations.hpp"
+#include "jobs/retention.hpp"
 #include "server.hpp"
+#include "store/backup.hpp"
+#include "store/migrations.hpp"
 #include "store/store.hpp"
 
 using namespace peridyn::server;
@@ -44,6 +50,81 @@ int token_revoke(const std::string& db, const std::string& name) {
     }
     int n = store.revoke_tokens(name);
     std::cout << "revoked " << n << " token(s) of " << name << std::endl;
+    return 0;
+}
+
+int quota_set(const std::string& db, const std::string& name, const std::string& bytes_text) {
+    std::optional<std::int64_t> bytes;
+    if (bytes_text != "none") {
+        std::size_t used = 0;
+        long long value = -1;
+        try {
+            value = std::stoll(bytes_text, &used);
+        } catch (const std::exception&) {
+        }
+        if (used != bytes_text.size() || value < 0) {
+            std::cerr << "peridynd: quota set: BYTES must be a whole number of bytes, 0 or more, "
+                         "or none; got '"
+                      << bytes_text << "'" << std::endl;
+            return 1;
+        }
+        bytes = value;
+    }
+    Store store(db, 1);
+    if (!store.set_quota(name, bytes)) {
+        std::cerr << "peridynd: no user " << name << " (create one with `peridynd token add`)"
+                  << std::endl;
+        return 1;
+    }
+    std::cout << "quota of " << name << ": "
+              << (bytes ? std::to_string(*bytes) + " bytes" : std::string("none")) << std::endl;
+    return 0;
+}
+
+int quota_list(const std::string& db) {
+    Store store(db, 1);
+    for (const auto& u : store.user_usage()) {
+        std::cout << u.name << "\t" << u.total() << " bytes stored\t"
+                  << (u.quota_bytes ? std::to_string(*u.quota_bytes) + " bytes quota"
+                                    : std::string("no quota"))
+                  << (u.over_quota() ? "\tover quota" : "") << "\t" << u.jobs << " job(s)\n";
+    }
+    std::cout << "database file: " << store.file_bytes() << " bytes" << std::endl;
+    return 0;
+}
+
+int prune(ServerConfig config, double days, const std::string& now_text) {
+    auto now = std::chrono::system_clock::now();
+    if (!now_text.empty()) {
+        auto parsed = parse_iso8601(now_text);
+        if (!parsed) {
+            std::cerr << "peridynd: prune --now '" << now_text
+                      << "': expected an ISO 8601 UTC time, e.g. 2026-01-31T12:00:00Z" << std::endl;
+            return 1;
+        }
+        now = *parsed;
+    }
+    Store store(config.db_path, 1);
+    const auto report = prune_finished_jobs(store, config, days_before(now, days));
+    std::cout << "pruned " << report.jobs << " job(s) finished before "
+              << iso8601(days_before(now, days)) << ": " << report.database_bytes_dropped
+              << " bytes of rows, " << report.folder_bytes_dropped
+              << " bytes of job folders; database file " << report.file_bytes_before << " -> "
+              << report.file_bytes_after << " bytes" << std::endl;
+    return 0;
+}
+
+int backup(const std::string& db, const std::string& to) {
+    const auto report = backup_store(db, to);
+    std::cout << "backed up " << db << " to " << report.database.string() << " ("
+              << report.database_bytes << " bytes, " << report.jobs << " job(s), "
+              << report.running_jobs << " of them running and to run again on restore) and "
+              << report.folders << " job folder(s) (" << report.folder_bytes << " bytes)"
+              << (report.folders_missing > 0
+                      ? ", " + std::to_string(report.folders_missing) +
+                            " folder(s) gone with their job meanwhile"
+                      : std::string())
+              << std::endl;
     return 0;
 }
 
@@ -106,6 +187,25 @@ int main(int argc, char** argv) {
                    "server deaths a job survives before it fails")
         ->capture_default_str();
     app.add_flag("--log-requests", config.log_requests, "one stderr line per request");
+    app.add_option("--min-free-mb", config.min_free_mb,
+                   "free space (MiB) the store's file system keeps: below it new work is refused "
+                   "(507) until space is freed")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
+    app.add_option("--disk-reserve-mb", config.disk_reserve_mb,
+                   "space (MiB) set aside in peridyn.reserve beside the store and released when "
+                   "the disk fills, so that running jobs' ends are recorded")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
+    app.add_option("--retain-snapshots-days", config.retain_snapshots_days,
+                   "prune finished, unpinned jobs this many days old: their intermediate "
+                   "snapshots, checkpoints, events and folder logs go, the case, summary, curve "
+                   "and final state stay (default: keep everything)")
+        ->check(CLI::NonNegativeNumber);
+    app.add_option("--retention-interval", config.retention_interval_s,
+                   "seconds between retention passes (--retain-snapshots-days)")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     app.add_option(
         "--study-cases", config.study_cases_dir,
         "folder of the reproduction's case files (default: the source tree's proto/cases)");
@@ -165,12 +265,42 @@ int main(int argc, char** argv) {
     revoke->add_option("NAME", name, "user name")->required();
     revoke->add_option("--db", config.db_path, "SQLite store")->capture_default_str();
 
+    auto* quota = app.add_subcommand("quota", "manage users' storage quotas");
+    quota->require_subcommand(1);
+    std::string bytes_text;
+    auto* quota_set_cmd = quota->add_subcommand("set", "set a user's quota");
+    quota_set_cmd->add_option("NAME", name, "user name")->required();
+    quota_set_cmd->add_option("BYTES", bytes_text, "bytes, or none for no quota")->required();
+    quota_set_cmd->add_option("--db", config.db_path, "SQLite store")->capture_default_str();
+    auto* quota_list_cmd = quota->add_subcommand("list", "usage and quota of every user");
+    quota_list_cmd->add_option("--db", config.db_path, "SQLite store")->capture_default_str();
+
+    double prune_days = 0;
+    std::string prune_now;
+    auto* prune_cmd = app.add_subcommand(
+        "prune", "prune finished, unpinned jobs older than N days (as --retain-snapshots-days)");
+    prune_cmd->add_option("--older-than-days", prune_days, "days since the job finished")
+        ->required()
+        ->check(CLI::NonNegativeNumber);
+    prune_cmd->add_option("--now", prune_now, "the time to count from (ISO 8601 UTC; default: now)");
+    prune_cmd->add_option("--db", config.db_path, "SQLite store")->capture_default_str();
+
+    std::string backup_to;
+    auto* backup_cmd = app.add_subcommand(
+        "backup", "copy the store and its job folders, consistently, while the server runs");
+    backup_cmd->add_option("--to", backup_to, "a new or empty folder")->required();
+    backup_cmd->add_option("--db", config.db_path, "SQLite store")->capture_default_str();
+
     CLI11_PARSE(app, argc, argv);
 
     try {
         if (add->parsed()) return token_add(config.db_path, name, admin);
         if (list->parsed()) return token_list(config.db_path);
         if (revoke->parsed()) return token_revoke(config.db_path, name);
+        if (quota_set_cmd->parsed()) return quota_set(config.db_path, name, bytes_text);
+        if (quota_list_cmd->parsed()) return quota_list(config.db_path);
+        if (prune_cmd->parsed()) return prune(config, prune_days, prune_now);
+        if (backup_cmd->parsed()) return backup(config.db_path, backup_to);
         Server server(config);
         return server.run();
     } catch (const ForeignDatabase& e) {

@@ -1,7 +1,9 @@
 #include "server.hpp"
 
 #include <chrono>
+#include <condition_variable>
 #include <future>
+#include <mutex>
 #include <iostream>
 #include <thread>
 
@@ -10,10 +12,12 @@
 #include "api/api_cases.hpp"
 #include "api/api_jobs.hpp"
 #include "api/api_results.hpp"
+#include "api/api_storage.hpp"
 #include "api/api_studies.hpp"
 #include "api/api_system.hpp"
 #include "http/http_listener.hpp"
 #include "jobs/job_worker.hpp"
+#include "jobs/retention.hpp"
 
 namespace peridyn::server {
 
@@ -25,6 +29,7 @@ void register_api_routes(Server& server) {
     register_jobs_routes(server);
     register_results_routes(server);
     register_studies_routes(server);
+    register_storage_routes(server);
 }
 
 Server::Server(ServerConfig config)
@@ -37,6 +42,7 @@ Server::Server(ServerConfig config)
       static_files_(config_.web_dir),
       io_(std::max(1, config_.io_threads)),
       handlers_(static_cast<std::size_t>(std::max(1, config_.handler_threads))) {
+    store_.watch_disk(config_.min_free_mb << 20, config_.disk_reserve_mb << 20);
     register_api_routes(*this);
 }
 
@@ -50,6 +56,15 @@ Reply Server::handle(const Request& request, bool peer_is_loopback, std::string&
     } catch (const nlohmann::json::exception& e) {
         return problem(http::status::bad_request, std::string("bad JSON: ") + e.what(), {{"", e.what()}});
     } catch (const SqliteError& e) {
+        if (is_disk_full(e)) {
+            auto status = store_.disk().check();
+            return problem(http::status::insufficient_storage,
+                           store_.disk().report_full("a write of " + std::string(request.method_string()) +
+                                                         " " + loggable_target(request.target()),
+                                                     e.what()) +
+                               "; reads go on, new work is refused until space is freed",
+                           {{"disk", std::to_string(status.free_bytes) + " bytes free"}});
+        }
         std::cerr << "peridynd: store: " << e.what() << std::endl;
         auto res = problem(http::status::service_unavailable, "the store is busy; retry shortly");
         res.set(http::field::retry_after, "1");
@@ -170,6 +185,37 @@ int Server::run() {
     JobWorkers workers(config_, store_, hub_, queue_, metrics_, *executor_);
     workers.start();
 
+    // Retention (--retain-snapshots-days): a pass at start-up, then every --retention-interval.
+    std::mutex retention_mutex;
+    std::condition_variable retention_cv;
+    bool retention_stop = false;
+    std::thread retention;
+    if (config_.retain_snapshots_days >= 0) {
+        retention = std::thread([&] {
+            std::unique_lock lock(retention_mutex);
+            while (!retention_stop) {
+                lock.unlock();
+                try {
+                    const auto report = prune_finished_jobs(
+                        store_, config_,
+                        days_before(std::chrono::system_clock::now(), config_.retain_snapshots_days));
+                    if (report.jobs > 0)
+                        std::cerr << "peridynd: retention pruned " << report.jobs << " job(s): "
+                                  << report.database_bytes_dropped << " bytes of rows, "
+                                  << report.folder_bytes_dropped << " bytes of folders; database file "
+                                  << report.file_bytes_before << " -> " << report.file_bytes_after
+                                  << " bytes" << std::endl;
+                } catch (const std::exception& e) {
+                    std::cerr << "peridynd: retention pass failed (the next one tries again): "
+                              << e.what() << std::endl;
+                }
+                lock.lock();
+                retention_cv.wait_for(lock, duration_of_seconds(config_.retention_interval_s),
+                                      [&] { return retention_stop; });
+            }
+        });
+    }
+
     std::promise<int> stop_signal;
     net::signal_set signals(io_, SIGINT, SIGTERM);
     signals.async_wait([&](boost::system::error_code ec, int signal) {
@@ -182,6 +228,12 @@ int Server::run() {
     int signal = stop_signal.get_future().get();
     std::cerr << "peridynd: signal " << signal << ": stopping" << std::endl;
     shutting_down_ = true;
+    {
+        std::lock_guard lock(retention_mutex);
+        retention_stop = true;
+    }
+    retention_cv.notify_all();
+    if (retention.joinable()) retention.join();
     listener->stop();
     queue_.stop();   // running solvers stop at their next poll ...
     workers.join();  // ... and their jobs go back to the queue

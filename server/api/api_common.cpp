@@ -103,6 +103,44 @@ JobRecord existing_job(Store& store, const RequestContext& ctx) {
     return *job;
 }
 
+json usage_json(const StorageUsage& u) {
+    return {{"case", u.case_document}, {"snapshots", u.snapshots},     {"events", u.events},
+            {"curve", u.curve},        {"checkpoints", u.checkpoints}, {"body", u.body},
+            {"folder", u.folder},      {"database", u.database()}};
+}
+
+json user_usage_json(const UserUsage& u) {
+    return {{"name", u.name},
+            {"jobs", u.jobs},
+            {"bytes", usage_json(u.usage)},
+            {"case_bytes", u.case_bytes},
+            {"total_bytes", u.total()},
+            {"quota_bytes", u.quota_bytes ? json(*u.quota_bytes) : json(nullptr)},
+            {"over_quota", u.over_quota()}};
+}
+
+void require_storage(Store& store, const User& user) {
+    if (auto disk = store.disk().check(); disk.full) {
+        throw ProblemError{http::status::insufficient_storage,
+                           disk.reason + "; new work is refused until space is freed (reads go on)",
+                           {{"disk", std::to_string(disk.free_bytes) + " bytes free"}}};
+    }
+    auto usage = store.user_usage(user.id);
+    if (!usage.empty() && usage[0].over_quota())
+        throw over_quota_problem(usage[0].name, usage[0].total(), *usage[0].quota_bytes);
+}
+
+ProblemError over_quota_problem(const std::string& user, std::int64_t usage_bytes,
+                                std::int64_t quota_bytes) {
+    return ProblemError{
+        http::status::conflict,
+        user + " stores " + std::to_string(usage_bytes) + " bytes, at or over the quota of " +
+            std::to_string(quota_bytes) +
+            " bytes; delete jobs or cases (or ask an admin for more) before submitting more",
+        {{"quota", "usage " + std::to_string(usage_bytes) + " bytes, quota " +
+                       std::to_string(quota_bytes) + " bytes"}}};
+}
+
 json job_json(const JobRecord& j) {
     auto base = "/api/v1/jobs/" + std::to_string(j.id);
     return {{"id", j.id},
@@ -132,6 +170,12 @@ json job_json(const JobRecord& j) {
               {"external_state", j.external_state ? json(*j.external_state) : json(nullptr)},
               {"node", j.node ? json(*j.node) : json(nullptr)}}},
             {"queue_position", j.queue_position ? json(*j.queue_position) : json(nullptr)},
+            {"storage",
+             {{"bytes", usage_json(j.usage)},
+              {"total_bytes", j.usage.total()},
+              {"pinned", j.pinned},
+              {"pruned_at", j.pruned_at ? json(*j.pruned_at) : json(nullptr)},
+              {"not_kept", parse_or_null(j.not_kept)}}},
             {"links",
              {{"self", base},
               {"events", base + "/events"},

@@ -36,6 +36,14 @@ CaseLoadResult validate_case(const nlohmann::json& document, std::int64_t max_pa
 JobRecord existing_job(Store& store, const RequestContext& ctx);
 
 nlohmann::json job_json(const JobRecord& job);
+// Bytes by kind (StorageUsage), and one user's usage with their quota.
+nlohmann::json usage_json(const StorageUsage& usage);
+nlohmann::json user_usage_json(const UserUsage& usage);
+// New work is refused with 507 while the disk is full, and with 409 when the
+// user is at or over their quota (the problem names the usage and the quota).
+void require_storage(Store& store, const User& user);
+ProblemError over_quota_problem(const std::string& user, std::int64_t usage_bytes,
+                                std::int64_t quota_bytes);
 // A validated case's /parallel/ranks (1 when absent).
 int case_ranks(const nlohmann::json& document);
 // 422 naming /parallel/ranks when a case asks for more ranks than this server runs.

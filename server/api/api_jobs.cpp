@@ -1,6 +1,7 @@
 #include "api/api_jobs.hpp"
 
 #include <algorithm>
+#include <filesystem>
 
 #include "api/api_common.hpp"
 #include "http/auth.hpp"
@@ -29,9 +30,22 @@ std::optional<std::string> idempotency_key(const RequestContext& ctx) {
 }
 
 Response submitted(Server& server, NewJob job) {
+    if (auto disk = server.store().disk().check(); disk.full) {
+        auto res = problem(http::status::insufficient_storage,
+                           disk.reason + "; new jobs are refused until space is freed (reads go on)",
+                           {{"disk", std::to_string(disk.free_bytes) + " bytes free"}});
+        res.set(http::field::retry_after, "60");
+        return res;
+    }
     auto result = server.store().submit_job(job, server.config().max_queued_per_user);
     using Outcome = SubmitResult::Outcome;
     switch (result.outcome) {
+        case Outcome::over_quota: {
+            auto usage = server.store().user_usage(job.owner_id);
+            const ProblemError p = over_quota_problem(usage.empty() ? "you" : usage[0].name,
+                                                      result.usage_bytes, result.quota_bytes);
+            return problem(p.status, p.detail, p.errors);
+        }
         case Outcome::queue_limit:
             return problem(http::status::too_many_requests,
                            "you have " + std::to_string(result.queued_for_owner) +
@@ -260,6 +274,8 @@ void register_jobs_routes(Server& server) {
                 case Store::DeleteOutcome::deleted:
                     break;
             }
+            std::error_code ec;  // a folder left behind is only space; the job is gone
+            std::filesystem::remove_all(job_folder(server.config(), job.id), ec);
             server.hub().publish(events);
             // Streams following the job end now; its log went with it.
             server.hub().publish(

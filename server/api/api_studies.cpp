@@ -25,6 +25,7 @@ void register_studies_routes(Server& server) {
 
     router.add(
         http::verb::post, "/api/v1/studies", Access::user, [&](RequestContext& ctx) -> Reply {
+            require_storage(store, ctx.caller());
             const auto planned = studies.plan_request(parse_json_body(ctx));
             const auto study = studies.submit(ctx.caller(), planned);
             auto status = studies.status_json(study);
@@ -62,7 +63,11 @@ void register_studies_routes(Server& server) {
 
     router.add(
         http::verb::get, "/api/v1/studies/{id}", Access::user, [&](RequestContext& ctx) -> Reply {
-            return json_response(http::status::ok, studies.status_json(existing_study(store, ctx)));
+            const auto study = existing_study(store, ctx);
+            auto status = studies.status_json(study);
+            const auto usage = store.study_usage(study.id);
+            status["storage"] = {{"bytes", usage_json(usage)}, {"total_bytes", usage.total()}};
+            return json_response(http::status::ok, status);
         });
 
     router.add(http::verb::get, "/api/v1/studies/{id}/tables", Access::user,

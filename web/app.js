@@ -33,6 +33,7 @@ function fmtDuration(s) {
 }
 const fmtNum = (v, digits = 4) => (v == null || !Number.isFinite(v) ? '–' : Number(v).toPrecision(digits).replace(/\.?0+(e|$)/, '$1'));
 const fmtInt = (v) => (v == null ? '–' : Number(v).toLocaleString('en-US'));
+const fmtBytes = (v) => (v == null ? '–' : v < 1e6 ? `${(v / 1e3).toFixed(1)} kB` : `${(v / 1e6).toFixed(1)} MB`);
 const fmtMm = (m) => (m == null ? '–' : `${fmtNum(m * 1e3)} mm`);
 const fmtPct = (f) => `${(100 * (f ?? 0)).toFixed(f > 0 && f < 0.1 ? 1 : 0)} %`;
 const fmtTime = (iso) => (iso ? new Date(iso).toLocaleString() : '–');
@@ -78,7 +79,9 @@ async function signIn() {
   $('token-panel').hidden = true;
   $('app').hidden = false;
   $('who').hidden = false;
-  $('who').textContent = `signed in as ${state.me.name}${state.me.admin ? ' (admin)' : ''}`;
+  const stored = state.me.storage;
+  const usage = stored ? ` · ${fmtBytes(stored.total_bytes)} stored${stored.quota_bytes != null ? ` of ${fmtBytes(stored.quota_bytes)}` : ''}` : '';
+  $('who').textContent = `signed in as ${state.me.name}${state.me.admin ? ' (admin)' : ''}${usage}`;
   $('sign-out').hidden = false;
   await startJobList();
   startStudyList();
@@ -797,6 +800,13 @@ class JobView {
     const where = placementText(j.placement);
     if (where) parts.push(escapeHtml(where));
     else if (j.placement?.ranks > 1) parts.push(`${j.placement.ranks} MPI ranks`);
+    const st = j.storage;
+    if (st) {
+      parts.push(`<span data-storage="bytes">${fmtBytes(st.total_bytes)} stored</span>`);
+      if (st.pinned) parts.push('pinned');
+      if (st.pruned_at) parts.push(`<span data-storage="pruned">pruned ${fmtTime(st.pruned_at)}: intermediate snapshots and events dropped</span>`);
+      if (st.not_kept) parts.push(`<span data-storage="not-kept">${escapeHtml(st.not_kept.reason)}: ${st.not_kept.snapshots} snapshot(s), ${st.not_kept.checkpoints} checkpoint(s) not kept</span>`);
+    }
     $('job-meta').innerHTML = parts.join(' · ');
     $('job-error').hidden = !j.error;
     $('job-error').textContent = j.error ? `Error: ${j.error}` : '';

@@ -20,7 +20,8 @@ add_executable(peridynd_tests
   test_solver_priority.cpp
   test_mpi_ranks.cpp
   test_events_follower.cpp
-  test_response_cache.cpp)
+  test_response_cache.cpp
+  test_storage.cpp)
 target_link_libraries(peridynd_tests PRIVATE peridyn_server GTest::gtest_main SQLite::SQLite3)
 target_compile_definitions(peridynd_tests PRIVATE ${PERIDYN_TEST_DEFINES}
   PERIDYND="$<TARGET_FILE:peridynd>"

@@ -164,7 +164,8 @@ TEST_F(StorageAccounting, AJobsBytesByKindAreThoseOfItsRowsAndSumPerUserInMeAdmi
     auto usage = root().get("/api/v1/admin/usage");
     ASSERT_EQ(usage.status, 200) << usage.body;
     bool listed = false;
-    for (const auto& u : usage.json()["users"])
+    const json users = usage.json()["users"];
+    for (const auto& u : users)
         if (u["name"] == "bob") listed = (u["total_bytes"] == total);
     EXPECT_TRUE(listed) << usage.body;
     EXPECT_GT(usage.json()["database_file_bytes"].get<std::int64_t>(), total);
@@ -203,7 +204,8 @@ TEST_F(StorageAccounting, OverQuotaASubmissionIsRefusedAndARunningJobKeepsItsCur
     EXPECT_NE(note["reason"].get<std::string>().find("quota"), std::string::npos);
     // The curve is whole (400 steps, a point every 8: 51 with step 0), and the last
     // snapshot is the final state.
-    const auto curve_points = alice().get(job_path(id) + "/curve").json()["items"].size();
+    const auto curve_points = alice().get(job_path(id) + "/curve").json()["points"].size();
+    EXPECT_GT(curve_points, 40u) << "a point every 8 of 400 steps";
     auto snapshots = alice().get(job_path(id) + "/snapshots").json()["items"];
     ASSERT_FALSE(snapshots.empty());
     EXPECT_EQ(snapshots.back()["step"], job["summary"]["steps"]);
@@ -231,7 +233,7 @@ TEST_F(StorageAccounting, OverQuotaASubmissionIsRefusedAndARunningJobKeepsItsCur
     EXPECT_NE(output.find("BYTES"), std::string::npos) << output;
     const auto again = submit(alice(), snapshot_heavy_case(25));
     EXPECT_EQ(wait_for_state(alice(), again, {"succeeded", "failed"})["state"], "succeeded");
-    EXPECT_EQ(alice().get(job_path(again) + "/curve").json()["items"].size(), curve_points)
+    EXPECT_EQ(alice().get(job_path(again) + "/curve").json()["points"].size(), curve_points)
         << "the job over quota kept its whole curve";
     EXPECT_GT(alice().get(job_path(again) + "/snapshots").json()["items"].size(), snapshots.size());
 }
@@ -312,7 +314,7 @@ TEST_F(StorageRetention, TheServersPassPrunesAJobOnceItIsOlderThanTheDaysGiven) 
     });
     EXPECT_EQ(job["state"], "succeeded");
     EXPECT_EQ(alice.get(job_path(id) + "/snapshots").json()["items"].size(), 1u);
-    EXPECT_FALSE(alice.get(job_path(id) + "/curve").json()["items"].empty());
+    EXPECT_FALSE(alice.get(job_path(id) + "/curve").json()["points"].empty());
     EXPECT_EQ(server.terminate(), 0) << server.log();
 }
 
@@ -330,7 +332,8 @@ TEST(StorageBackup, ABackupTakenWhileAJobRunsServesEveryFinishedJobCurveAndStudy
                                        submit(alice, snapshot_heavy_case(50))};
     auto study = alice.post("/api/v1/studies",
                             {{"base_case", test_case("quick")},
-                             {"sweep", {{{"path", "/material/E"}, {"values", {2.27e8, 3.0e8}}}}}});
+                             {"sweep", json::array({{{"path", "/material/E"},
+                                                     {"values", {2.27e8, 3.0e8}}}})}});
     ASSERT_EQ(study.status, 202) << study.body;
     const std::int64_t study_id = study.json()["id"];
     for (auto id : finished) wait_for_state(alice, id, {"succeeded"});
@@ -489,7 +492,7 @@ TEST(StorageFullDisk, TheRunningJobFailsSayingSoReadsGoOnSubmissionsWaitAndSpace
     Client reader(again.port(), token);
     EXPECT_EQ(reader.get(job_path(done) + "/curve").body, curve_before);
     EXPECT_EQ(reader.get(job_path(done)).json()["summary"], job_before["summary"]);
-    EXPECT_FALSE(reader.get(job_path(running) + "/curve").json()["items"].empty())
+    EXPECT_FALSE(reader.get(job_path(running) + "/curve").json()["points"].empty())
         << "the failed job keeps what it stored before the disk filled";
     EXPECT_EQ(again.terminate(), 0) << again.log();
 }

@@ -120,10 +120,9 @@ int backup(const std::string& db, const std::string& to) {
               << report.database_bytes << " bytes, " << report.jobs << " job(s), "
               << report.running_jobs << " of them running and to run again on restore) and "
               << report.folders << " job folder(s) (" << report.folder_bytes << " bytes)"
-              << (report.folders_missing > 0
-                      ? ", " + std::to_string(report.folders_missing) +
-                            " folder(s) gone with their job meanwhile"
-                      : std::string())
+              << (report.folders_missing > 0 ? ", " + std::to_string(report.folders_missing) +
+                                                   " folder(s) gone with their job meanwhile"
+                                             : std::string())
               << std::endl;
     return 0;
 }
@@ -282,7 +281,8 @@ int main(int argc, char** argv) {
     prune_cmd->add_option("--older-than-days", prune_days, "days since the job finished")
         ->required()
         ->check(CLI::NonNegativeNumber);
-    prune_cmd->add_option("--now", prune_now, "the time to count from (ISO 8601 UTC; default: now)");
+    prune_cmd->add_option("--now", prune_now,
+                          "the time to count from (ISO 8601 UTC; default: now)");
     prune_cmd->add_option("--db", config.db_path, "SQLite store")->capture_default_str();
 
     std::string backup_to;

@@ -3,8 +3,8 @@
 #include <chrono>
 #include <condition_variable>
 #include <future>
-#include <mutex>
 #include <iostream>
+#include <mutex>
 #include <thread>
 
 #include <boost/asio/signal_set.hpp>
@@ -58,12 +58,13 @@ Reply Server::handle(const Request& request, bool peer_is_loopback, std::string&
     } catch (const SqliteError& e) {
         if (is_disk_full(e)) {
             auto status = store_.disk().check();
-            return problem(http::status::insufficient_storage,
-                           store_.disk().report_full("a write of " + std::string(request.method_string()) +
-                                                         " " + loggable_target(request.target()),
-                                                     e.what()) +
-                               "; reads go on, new work is refused until space is freed",
-                           {{"disk", std::to_string(status.free_bytes) + " bytes free"}});
+            return problem(
+                http::status::insufficient_storage,
+                store_.disk().report_full("a write of " + std::string(request.method_string()) +
+                                              " " + loggable_target(request.target()),
+                                          e.what()) +
+                    "; reads go on, new work is refused until space is freed",
+                {{"disk", std::to_string(status.free_bytes) + " bytes free"}});
         }
         std::cerr << "peridynd: store: " << e.what() << std::endl;
         auto res = problem(http::status::service_unavailable, "the store is busy; retry shortly");
@@ -196,15 +197,16 @@ int Server::run() {
             while (!retention_stop) {
                 lock.unlock();
                 try {
-                    const auto report = prune_finished_jobs(
-                        store_, config_,
-                        days_before(std::chrono::system_clock::now(), config_.retain_snapshots_days));
+                    const auto report =
+                        prune_finished_jobs(store_, config_,
+                                            days_before(std::chrono::system_clock::now(),
+                                                        config_.retain_snapshots_days));
                     if (report.jobs > 0)
-                        std::cerr << "peridynd: retention pruned " << report.jobs << " job(s): "
-                                  << report.database_bytes_dropped << " bytes of rows, "
-                                  << report.folder_bytes_dropped << " bytes of folders; database file "
-                                  << report.file_bytes_before << " -> " << report.file_bytes_after
-                                  << " bytes" << std::endl;
+                        std::cerr << "peridynd: retention pruned " << report.jobs
+                                  << " job(s): " << report.database_bytes_dropped
+                                  << " bytes of rows, " << report.folder_bytes_dropped
+                                  << " bytes of folders; database file " << report.file_bytes_before
+                                  << " -> " << report.file_bytes_after << " bytes" << std::endl;
                 } catch (const std::exception& e) {
                     std::cerr << "peridynd: retention pass failed (the next one tries again): "
                               << e.what() << std::endl;

@@ -31,9 +31,10 @@ std::optional<std::string> idempotency_key(const RequestContext& ctx) {
 
 Response submitted(Server& server, NewJob job) {
     if (auto disk = server.store().disk().check(); disk.full) {
-        auto res = problem(http::status::insufficient_storage,
-                           disk.reason + "; new jobs are refused until space is freed (reads go on)",
-                           {{"disk", std::to_string(disk.free_bytes) + " bytes free"}});
+        auto res =
+            problem(http::status::insufficient_storage,
+                    disk.reason + "; new jobs are refused until space is freed (reads go on)",
+                    {{"disk", std::to_string(disk.free_bytes) + " bytes free"}});
         res.set(http::field::retry_after, "60");
         return res;
     }

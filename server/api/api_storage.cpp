@@ -42,16 +42,15 @@ void register_storage_routes(Server& server) {
     router.add(http::verb::post, "/api/v1/jobs/{id}/unpin", Access::user,
                [&](RequestContext& ctx) -> Reply { return pin(server, ctx, false); });
 
-    router.add(http::verb::get, "/api/v1/admin/usage", Access::user,
-               [&](RequestContext& ctx) -> Reply {
-                   require_admin(ctx);
-                   json users = json::array();
-                   for (const auto& u : store.user_usage()) users.push_back(user_usage_json(u));
-                   return json_response(http::status::ok,
-                                        {{"users", users},
-                                         {"database_file_bytes", store.file_bytes()},
-                                         {"disk", disk_json(store)}});
-               });
+    router.add(
+        http::verb::get, "/api/v1/admin/usage", Access::user, [&](RequestContext& ctx) -> Reply {
+            require_admin(ctx);
+            json users = json::array();
+            for (const auto& u : store.user_usage()) users.push_back(user_usage_json(u));
+            return json_response(http::status::ok, {{"users", users},
+                                                    {"database_file_bytes", store.file_bytes()},
+                                                    {"disk", disk_json(store)}});
+        });
 
     router.add(
         http::verb::put, "/api/v1/admin/users/{name}/quota", Access::user,
@@ -59,15 +58,15 @@ void register_storage_routes(Server& server) {
             require_admin(ctx);
             const std::string name = ctx.params.at("name");
             json body = parse_json_body(ctx);
-            const json* bytes = body.is_object() && body.contains("quota_bytes")
-                                    ? &body["quota_bytes"]
-                                    : nullptr;
+            const json* bytes =
+                body.is_object() && body.contains("quota_bytes") ? &body["quota_bytes"] : nullptr;
             if (!bytes || !(bytes->is_null() || (bytes->is_number_integer() && *bytes >= 0)) ||
                 body.size() != 1) {
                 throw ProblemError{http::status::unprocessable_entity,
                                    "bad quota",
-                                   {{"/quota_bytes", "required, the only field: bytes (an integer "
-                                                     "of 0 or more) or null for no quota"}}};
+                                   {{"/quota_bytes",
+                                     "required, the only field: bytes (an integer "
+                                     "of 0 or more) or null for no quota"}}};
             }
             std::optional<std::int64_t> quota;
             if (!bytes->is_null()) quota = bytes->get<std::int64_t>();

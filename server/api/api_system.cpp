@@ -27,15 +27,18 @@ std::string storage_metrics(Store& store) {
     }
     const auto disk = store.disk().check();
     out += quota;
-    out += "# HELP peridyn_database_file_bytes The store's main file.\n"
-           "# TYPE peridyn_database_file_bytes gauge\nperidyn_database_file_bytes " +
-           std::to_string(store.file_bytes()) + "\n";
-    out += "# HELP peridyn_disk_free_bytes Free space on the store's file system.\n"
-           "# TYPE peridyn_disk_free_bytes gauge\nperidyn_disk_free_bytes " +
-           std::to_string(disk.free_bytes) + "\n";
-    out += "# HELP peridyn_disk_full 1 while new work is refused for want of disk space.\n"
-           "# TYPE peridyn_disk_full gauge\nperidyn_disk_full " +
-           std::string(disk.full ? "1" : "0") + "\n";
+    out +=
+        "# HELP peridyn_database_file_bytes The store's main file.\n"
+        "# TYPE peridyn_database_file_bytes gauge\nperidyn_database_file_bytes " +
+        std::to_string(store.file_bytes()) + "\n";
+    out +=
+        "# HELP peridyn_disk_free_bytes Free space on the store's file system.\n"
+        "# TYPE peridyn_disk_free_bytes gauge\nperidyn_disk_free_bytes " +
+        std::to_string(disk.free_bytes) + "\n";
+    out +=
+        "# HELP peridyn_disk_full 1 while new work is refused for want of disk space.\n"
+        "# TYPE peridyn_disk_full gauge\nperidyn_disk_full " +
+        std::string(disk.full ? "1" : "0") + "\n";
     return out;
 }
 

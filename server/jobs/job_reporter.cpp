@@ -50,7 +50,8 @@ auto JobReporter::write(const char* what, Write&& w) -> decltype(w()) {
 }
 
 bool JobReporter::over_quota() {
-    auto owner = write("reading the owner's storage", [&] { return store_.owner_over_quota(job_id_); });
+    auto owner =
+        write("reading the owner's storage", [&] { return store_.owner_over_quota(job_id_); });
     if (!owner) return false;
     if (not_kept_since_step_ < 0) {
         not_kept_since_step_ = last_step_;

@@ -62,7 +62,8 @@ PruneReport prune_finished_jobs(Store& store, const ServerConfig& config,
             ++pruned_now;
             ++report.jobs;
             const auto after = store.get_job(id);
-            if (after) report.database_bytes_dropped += job->usage.database() - after->usage.database();
+            if (after)
+                report.database_bytes_dropped += job->usage.database() - after->usage.database();
             const auto folder = job_folder(config, id);
             if (std::filesystem::exists(folder)) {
                 report.folder_bytes_dropped += prune_job_folder(folder);

@@ -88,7 +88,8 @@ BackupReport backup_store(const fs::path& db, const fs::path& to) {
         }
         ++report.folders;
         for (const auto& f : fs::recursive_directory_iterator(into))
-            if (f.is_regular_file()) report.folder_bytes += static_cast<std::int64_t>(f.file_size());
+            if (f.is_regular_file())
+                report.folder_bytes += static_cast<std::int64_t>(f.file_size());
     }
     return report;
 }

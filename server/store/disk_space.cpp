@@ -58,9 +58,8 @@ DiskSpace::Status DiskSpace::check() {
             full_ = false;
             reason_.clear();
             set_reserve_aside();
-            std::cerr << "peridynd: disk space is back (" << status.free_bytes
-                      << " bytes free in " << dir_.string() << "); accepting new work again"
-                      << std::endl;
+            std::cerr << "peridynd: disk space is back (" << status.free_bytes << " bytes free in "
+                      << dir_.string() << "); accepting new work again" << std::endl;
             status.free_bytes = free_bytes();
         } else {
             status.full = true;
@@ -80,8 +79,8 @@ DiskSpace::Status DiskSpace::check() {
 
 std::string DiskSpace::report_full(const std::string& what, const std::string& cause) {
     std::lock_guard lock(mutex_);
-    const std::string text = "the disk holding the store (" + dir_.string() + ") is full: " +
-                             what + " failed (" + cause + ")";
+    const std::string text = "the disk holding the store (" + dir_.string() + ") is full: " + what +
+                             " failed (" + cause + ")";
     if (!full_) {
         full_ = true;
         reason_ = text;

@@ -108,7 +108,8 @@ CREATE TABLE snapshots(
   data BLOB NOT NULL,
   PRIMARY KEY(job_id, idx));
 )sql"},
-    Migration{4, "checkpoints: one solver state per job, the job's thread count, where it resumed", R"sql(
+    Migration{4, "checkpoints: one solver state per job, the job's thread count, where it resumed",
+              R"sql(
 ALTER TABLE jobs ADD COLUMN threads INTEGER;
 ALTER TABLE jobs ADD COLUMN resumed_from_step INTEGER;
 CREATE TABLE job_checkpoints(

@@ -78,8 +78,8 @@ Store::Store(const std::string& path, int connections, int busy_timeout_ms) : pa
 
 void Store::watch_disk(std::int64_t min_free_bytes, std::int64_t reserve_bytes) {
     std::filesystem::path p(path_);
-    disk_ = std::make_unique<DiskSpace>(p.has_parent_path() ? p.parent_path() : ".",
-                                        min_free_bytes, reserve_bytes);
+    disk_ = std::make_unique<DiskSpace>(p.has_parent_path() ? p.parent_path() : ".", min_free_bytes,
+                                        reserve_bytes);
 }
 
 StorageUsage& StorageUsage::operator+=(const StorageUsage& o) {
@@ -947,7 +947,10 @@ std::optional<UserUsage> Store::owner_over_quota(std::int64_t job_id) {
 bool Store::set_quota(const std::string& user, std::optional<std::int64_t> bytes) {
     auto db = lease();
     Transaction tx(*db);
-    db->prepare("UPDATE users SET quota_bytes = ? WHERE name = ?").bind(1, bytes).bind(2, user).run();
+    db->prepare("UPDATE users SET quota_bytes = ? WHERE name = ?")
+        .bind(1, bytes)
+        .bind(2, user)
+        .run();
     const bool found = db->changes() > 0;
     tx.commit();
     return found;

@@ -61,8 +61,8 @@ std::string integrity(const fs::path& db) {
 }
 
 // Polls the job until pred holds (an event the test needs: a field set).
-json wait_for_job(const Client& client, std::int64_t id, const std::function<bool(const json&)>& pred,
-                  double timeout_s = 60) {
+json wait_for_job(const Client& client, std::int64_t id,
+                  const std::function<bool(const json&)>& pred, double timeout_s = 60) {
     auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     json job;
     while (std::chrono::steady_clock::now() < deadline) {
@@ -74,8 +74,8 @@ json wait_for_job(const Client& client, std::int64_t id, const std::function<boo
     return job;
 }
 
-const std::vector<std::string> kArgs = {"--workers", "1", "--threads", "1", "--progress-interval",
-                                        "0.1"};
+const std::vector<std::string> kArgs = {"--workers",           "1",  "--threads", "1",
+                                        "--progress-interval", "0.1"};
 
 }  // namespace
 
@@ -142,14 +142,16 @@ TEST_F(StorageAccounting, AJobsBytesByKindAreThoseOfItsRowsAndSumPerUserInMeAdmi
     const std::string where = " WHERE job_id = " + std::to_string(id);
     // Computed independently from the rows themselves.
     EXPECT_EQ(bytes["snapshots"], scalar(db, "SELECT sum(length(data)) FROM snapshots" + where));
-    EXPECT_EQ(bytes["curve"], scalar(db, "SELECT sum(length(displacement_m) + length(force_N)) "
-                                         "FROM curve_points" + where));
+    EXPECT_EQ(bytes["curve"], scalar(db,
+                                     "SELECT sum(length(displacement_m) + length(force_N)) "
+                                     "FROM curve_points" +
+                                         where));
     EXPECT_EQ(bytes["events"],
               scalar(db, "SELECT sum(length(kind) + length(data)) FROM job_events" + where));
     EXPECT_EQ(bytes["body"], scalar(db, "SELECT sum(length(positions)) FROM job_bodies" + where));
     EXPECT_EQ(bytes["checkpoints"], 0) << "a finished job's checkpoint is dropped";
-    EXPECT_EQ(bytes["case"], scalar(db, "SELECT length(document) FROM jobs WHERE id = " +
-                                            std::to_string(id)));
+    EXPECT_EQ(bytes["case"],
+              scalar(db, "SELECT length(document) FROM jobs WHERE id = " + std::to_string(id)));
     EXPECT_GT(bytes["snapshots"].get<std::int64_t>(), 8 * 1000) << "9 snapshots of the quick case";
     const std::int64_t total = job["storage"]["total_bytes"];
     EXPECT_EQ(total, bytes["database"].get<std::int64_t>() + bytes["folder"].get<std::int64_t>());
@@ -180,18 +182,18 @@ TEST_F(StorageAccounting, AJobsBytesByKindAreThoseOfItsRowsAndSumPerUserInMeAdmi
 TEST_F(StorageAccounting, OverQuotaASubmissionIsRefusedAndARunningJobKeepsItsCurveAndFinalState) {
     // A quota the first job crosses part-way: its body and first snapshots fit, the rest do not.
     const std::int64_t quota = 12'000;
-    auto set = root().request("PUT", "/api/v1/admin/users/alice/quota",
-                              json{{"quota_bytes", quota}}.dump(),
-                              {{"Content-Type", "application/json"}});
+    auto set =
+        root().request("PUT", "/api/v1/admin/users/alice/quota",
+                       json{{"quota_bytes", quota}}.dump(), {{"Content-Type", "application/json"}});
     ASSERT_EQ(set.status, 200) << set.body;
-    EXPECT_EQ(alice().request("PUT", "/api/v1/admin/users/alice/quota",
-                              json{{"quota_bytes", -1}}.dump(),
-                              {{"Content-Type", "application/json"}})
+    EXPECT_EQ(alice()
+                  .request("PUT", "/api/v1/admin/users/alice/quota",
+                           json{{"quota_bytes", -1}}.dump(), {{"Content-Type", "application/json"}})
                   .status,
               403);
-    EXPECT_EQ(root().request("PUT", "/api/v1/admin/users/alice/quota",
-                             json{{"quota_bytes", -1}}.dump(),
-                             {{"Content-Type", "application/json"}})
+    EXPECT_EQ(root()
+                  .request("PUT", "/api/v1/admin/users/alice/quota",
+                           json{{"quota_bytes", -1}}.dump(), {{"Content-Type", "application/json"}})
                   .status,
               422);
 
@@ -217,8 +219,8 @@ TEST_F(StorageAccounting, OverQuotaASubmissionIsRefusedAndARunningJobKeepsItsCur
     EXPECT_EQ(refused.status, 409) << refused.body;
     const std::string detail = refused.json()["detail"];
     EXPECT_NE(detail.find(std::to_string(quota)), std::string::npos) << detail;
-    EXPECT_NE(detail.find(std::to_string(alice().get("/api/v1/me").json()["storage"]["total_bytes"]
-                                             .get<std::int64_t>())),
+    EXPECT_NE(detail.find(std::to_string(
+                  alice().get("/api/v1/me").json()["storage"]["total_bytes"].get<std::int64_t>())),
               std::string::npos)
         << detail;
     EXPECT_EQ(alice().get("/api/v1/jobs?owner=me&limit=200").items().size(), jobs_before);
@@ -269,10 +271,10 @@ TEST_F(StorageRetention, PruningDropsTheBulkOfOldUnpinnedJobsKeepsTheirResultsAn
     char now[40];
     std::strftime(now, sizeof now, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
     std::string output;
-    ASSERT_EQ(run_peridynd({"prune", "--older-than-days", "1", "--now", now, "--db",
-                            scratch.db.string()},
-                           &output),
-              0)
+    ASSERT_EQ(
+        run_peridynd({"prune", "--older-than-days", "1", "--now", now, "--db", scratch.db.string()},
+                     &output),
+        0)
         << output;
     EXPECT_NE(output.find("pruned 1 job(s)"), std::string::npos) << output;
     const auto size_after = fs::file_size(scratch.db);
@@ -309,9 +311,8 @@ TEST_F(StorageRetention, TheServersPassPrunesAJobOnceItIsOlderThanTheDaysGiven) 
     server.start();
     Client alice(server.port(), scratch.alice_token);
     const auto id = submit(alice, snapshot_heavy_case(50));
-    auto job = wait_for_job(alice, id, [](const json& j) {
-        return j["storage"]["pruned_at"].is_string();
-    });
+    auto job = wait_for_job(alice, id,
+                            [](const json& j) { return j["storage"]["pruned_at"].is_string(); });
     EXPECT_EQ(job["state"], "succeeded");
     EXPECT_EQ(alice.get(job_path(id) + "/snapshots").json()["items"].size(), 1u);
     EXPECT_FALSE(alice.get(job_path(id) + "/curve").json()["points"].empty());
@@ -330,10 +331,10 @@ TEST(StorageBackup, ABackupTakenWhileAJobRunsServesEveryFinishedJobCurveAndStudy
     Client alice(server.port(), scratch.alice_token);
     std::vector<std::int64_t> finished{submit(alice, test_case("quick")),
                                        submit(alice, snapshot_heavy_case(50))};
-    auto study = alice.post("/api/v1/studies",
-                            {{"base_case", test_case("quick")},
-                             {"sweep", json::array({{{"path", "/material/E"},
-                                                     {"values", {2.27e8, 3.0e8}}}})}});
+    auto study = alice.post(
+        "/api/v1/studies",
+        {{"base_case", test_case("quick")},
+         {"sweep", json::array({{{"path", "/material/E"}, {"values", {2.27e8, 3.0e8}}}})}});
     ASSERT_EQ(study.status, 202) << study.body;
     const std::int64_t study_id = study.json()["id"];
     for (auto id : finished) wait_for_state(alice, id, {"succeeded"});
@@ -350,10 +351,12 @@ TEST(StorageBackup, ABackupTakenWhileAJobRunsServesEveryFinishedJobCurveAndStudy
     });
 
     std::string output;
-    ASSERT_EQ(run_peridynd({"backup", "--db", scratch.db.string(), "--to", to.string()}, &output), 0)
+    ASSERT_EQ(run_peridynd({"backup", "--db", scratch.db.string(), "--to", to.string()}, &output),
+              0)
         << output;
     EXPECT_NE(output.find("1 of them running"), std::string::npos) << output;
-    EXPECT_EQ(run_peridynd({"backup", "--db", scratch.db.string(), "--to", to.string()}, &output), 1)
+    EXPECT_EQ(run_peridynd({"backup", "--db", scratch.db.string(), "--to", to.string()}, &output),
+              1)
         << "a backup never overwrites one";
     EXPECT_NE(output.find("not empty"), std::string::npos) << output;
 
@@ -405,7 +408,8 @@ struct SmallFileSystem {
         }
         const std::string options = "size=" + size;
         if (mount("tmpfs", dir.c_str(), "tmpfs", 0, options.c_str()) != 0) {
-            why_not = std::string("mount -t tmpfs -o ") + options + " failed: " + std::strerror(errno);
+            why_not =
+                std::string("mount -t tmpfs -o ") + options + " failed: " + std::strerror(errno);
             return;
         }
         mounted = true;
@@ -438,9 +442,9 @@ TEST(StorageFullDisk, TheRunningJobFailsSayingSoReadsGoOnSubmissionsWaitAndSpace
     if (!small.mounted) GTEST_SKIP() << small.why_not;
     const fs::path db = small.dir / "store.db";
     const std::string token = add_token(db, "alice");
-    ServerProcess server(db, {"--workers", "1", "--threads", "1", "--progress-interval", "0.05",
-                              "--checkpoint-interval", "0", "--min-free-mb", "1",
-                              "--disk-reserve-mb", "1"});
+    ServerProcess server(
+        db, {"--workers", "1", "--threads", "1", "--progress-interval", "0.05",
+             "--checkpoint-interval", "0", "--min-free-mb", "1", "--disk-reserve-mb", "1"});
     server.start();
     Client alice(server.port(), token);
 

@@ -39,9 +39,9 @@ struct ServerConfig {
     bool log_requests = false;
 
     // Storage (docs/store.md).
-    std::int64_t min_free_mb = 64;     // below this much free space new work is refused (507)
-    std::int64_t disk_reserve_mb = 16;  // set aside, released to record running jobs' ends
-    double retain_snapshots_days = -1;  // finished jobs older than this are pruned; < 0: never
+    std::int64_t min_free_mb = 64;       // below this much free space new work is refused (507)
+    std::int64_t disk_reserve_mb = 16;   // set aside, released to record running jobs' ends
+    double retain_snapshots_days = -1;   // finished jobs older than this are pruned; < 0: never
     double retention_interval_s = 3600;  // between retention passes
 
     std::string study_cases_dir;  // the reproduction's case files (<name>.json)

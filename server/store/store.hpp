@@ -41,8 +41,8 @@ struct UserListing {
 // counts are kept by triggers in the same transaction as each write
 // (migration 7), so reading them costs one row per job.
 struct StorageUsage {
-    std::int64_t case_document = 0, snapshots = 0, events = 0, curve = 0, checkpoints = 0,
-                 body = 0, folder = 0;
+    std::int64_t case_document = 0, snapshots = 0, events = 0, curve = 0, checkpoints = 0, body = 0,
+                 folder = 0;
     std::int64_t database() const {
         return case_document + snapshots + events + curve + checkpoints + body;
     }
@@ -55,7 +55,7 @@ struct UserUsage {
     std::int64_t user_id = 0;
     std::string name;
     std::int64_t jobs = 0;
-    StorageUsage usage;          // of their jobs
+    StorageUsage usage;           // of their jobs
     std::int64_t case_bytes = 0;  // their stored cases' documents
     std::optional<std::int64_t> quota_bytes;
     std::int64_t total() const { return usage.total() + case_bytes; }

@@ -4,6 +4,7 @@
 add_library(peridyn_study
   src/plan.cpp
   src/tables.cpp
+  src/columns.cpp
   src/report.cpp
   src/sweep.cpp
   src/results.cpp)

@@ -11,22 +11,10 @@
 #include "peridyn/case.hpp"
 #include "peridyn/crack_path.hpp"
 #include "peridyn/simulation.hpp"
+#include "study_values.hpp"
 
 namespace peridyn::study::detail {
 
-// The study's Table 1 (model.md).
-struct StudyRow {
-    int dy_mm;
-    double dx_stage1_mm, dx_at_max_mm, max_fx_N;
-};
-inline constexpr StudyRow kStudyTable1[] = {
-    {0, 0.00, 3.36, 827}, {1, 0.59, 3.44, 811}, {2, 1.43, 3.57, 754}, {3, 2.26, 4.36, 689}};
-
-// The study as written (its Fig. 4 and its stated discretization): the rate of
-// the loaded particles at step 500, 1.29e-6 m in 75 us = 17.2 mm/s, over the
-// stated 2 mm/min; and its time step.
-inline constexpr double kStudyRateScale = 516;
-inline constexpr double kStudyDt = 0.15e-6;
 // Where the mixed-mode sweep puts the left support, mm (the case's own is -15).
 inline constexpr double kSweepLeftSupportMm[] = {-45, -30, -15, -7.5, -3.75};
 // A crack's angle at the notch tip is fitted over its first six spacings above

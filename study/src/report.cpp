@@ -21,7 +21,8 @@ std::vector<Verdict> compute_verdicts(const std::vector<VariantView>& variants) 
                                                                         : std::nan("");
     };
     const std::vector<std::pair<std::string, Check>> checks = {
-        {"pre-bending lowers in-plane tearing strength, about 17% at Delta_y = 3 mm",
+        {"pre-bending lowers in-plane tearing strength, about " +
+             fixed(-kStudyPrebendChangePercent, 0) + "% at Delta_y = 3 mm",
          [](const VariantView& v) {
              Verdict::Cell r;
              if (v.max_fx.size() != 4) return r;
@@ -31,8 +32,9 @@ std::vector<Verdict> compute_verdicts(const std::vector<VariantView>& variants) 
              r.shown = "max F_x " + fixed(v.max_fx[0], 0) + " -> " + fixed(v.max_fx[3], 0) +
                        " N (" + fixed(drop, 1) + "%)";
              r.holds = falls;
-             if (falls && std::fabs(drop + 16.7) > 8)
-                 r.note = drop < -16.7 ? ", but the drop is larger" : ", but the drop is smaller";
+             if (falls && std::fabs(drop - kStudyPrebendChangePercent) > 8)
+                 r.note = drop < kStudyPrebendChangePercent ? ", but the drop is larger"
+                                                            : ", but the drop is smaller";
              return r;
          }},
         {"pre-bending raises the through-thickness tearing resistance (F_z at Delta_z = 20 mm)",
@@ -165,22 +167,24 @@ std::string likely_reasons(const Analysis& a) {
            << " mm of apex travel in the main run"
            << (dpeak < 3 ? ", below the pre-bend of Delta_y = 3 mm" : "") << "; max F_x changes by "
            << fixed(100 * (main.max_fx[3] - main.max_fx[0]) / main.max_fx[0], 1)
-           << "% from Delta_y = 0 to 3 mm (study -16.7%).\n";
+           << "% from Delta_y = 0 to 3 mm (study " << fixed(kStudyPrebendChangePercent, 1)
+           << "%).\n";
     }
     if (main.max_fx.size() == 4) {
         const double dx = v.contains("tear-x-dy0")
                               ? v["tear-x-dy0"]["delta_x_at_max_mm"].get<double>()
                               : std::nan("");
         md << "- **Rate.** The main runs reach max F_x at Delta_x = " << fixed(dx, 2)
-           << " mm (Delta_y = 0; study 3.36 mm) at rate scale "
-           << num(main.runs.front().c().solver.rate_scale, 4) << ".";
+           << " mm (Delta_y = 0; study " << fixed(kStudyTable1[0].dx_at_max_mm, 2)
+           << " mm) at rate scale " << num(main.runs.front().c().solver.rate_scale, 4) << ".";
         for (const auto& var : variants) {
             if (&var == &main || var.max_fx.size() != 4) continue;
             md << " The " << var.name << " variant (rate scale "
                << num(var.runs.front().c().solver.rate_scale, 4) << "): max F_x "
                << fixed(var.max_fx[0], 0) << " N at Delta_x = "
                << fixed(var.validation["tear-x-dy0"]["delta_x_at_max_mm"].get<double>(), 2)
-               << " mm (study 827 N at 3.36 mm).";
+               << " mm (study " << num(kStudyTable1[0].max_fx_N) << " N at "
+               << fixed(kStudyTable1[0].dx_at_max_mm, 2) << " mm).";
         }
         md << (a.rate_summary.empty() ? "" : " The loading-rate study above: " + a.rate_summary)
            << "\n";
@@ -302,10 +306,6 @@ std::string report(const Analysis& a, const RunInfo& info) {
               "chain of intact bonds "
               "(complete separation) or Delta_z = 120 mm, whichever comes first.\n\n"
            << "## Mode I and mixed mode\n\n"
-           << "| case | peak force (N) | apex displacement at peak (mm) | crack angle at notch tip "
-              "(deg from +y) | crack reaches y (mm) | max |x| of crack line (mm) | quasi-static peak "
-              "force (N) |\n"
-           << "|---|---|---|---|---|---|---|\n"
            << mainv.bending_md << "\n"
            << "LEFM estimate of the mode-I peak from the model's own G0: K_Ic = sqrt(E G0) = "
            << num(K_Ic, 4) << " Pa m^0.5, P = K_Ic 2 R t / (Y sqrt(pi a)) with Y = 6.1: **"
@@ -316,11 +316,6 @@ std::string report(const Analysis& a, const RunInfo& info) {
                << fixed(100 * (validation["mode1"]["peak_N"].get<double>() - P_lefm) / P_lefm, 1)
                << "%)";
     report << ".\n\n";
-    const std::string mixity_header =
-        "| case | apex displacement (mm) | opening (um) | sliding (um) | sliding / opening | MTS "
-        "kink angle "
-        "(deg) | crack angle in this run (deg) | bonds broken by then "
-        "|\n|---|---|---|---|---|---|---|---|\n";
     if (!mainv.mixity_md.empty())
         report << "Mode mixity at the notch tip, from the model itself: each bending case rerun to "
                   "40% of its peak's apex displacement, and the mean displacement jump across the "
@@ -330,7 +325,7 @@ std::string report(const Analysis& a, const RunInfo& info) {
                   "sliding / opening estimates K_II / K_I; the maximum tangential stress criterion "
                   "(Erdogan & Sih) "
                   "turns that into the kink angle LEFM expects.\n\n"
-               << mixity_header << mainv.mixity_md << "\n";
+               << mainv.mixity_md << "\n";
     report << "![bending](mode1-mixed.png)\n\n";
     if (!a.sweep_md.empty())
         report << "### Where the mixed-mode crack turns (support sweep)\n\n"
@@ -349,7 +344,7 @@ std::string report(const Analysis& a, const RunInfo& info) {
     if (mainv.max_fx.size() == 4)
         report << "Pre-bending to Delta_y = 3 mm changes max F_x by "
                << fixed(100 * (mainv.max_fx[3] - mainv.max_fx[0]) / mainv.max_fx[0], 1)
-               << "% (study: -16.7%).\n\n";
+               << "% (study: " << fixed(kStudyPrebendChangePercent, 1) << "%).\n\n";
     if (!o.rate_study.empty())
         report << "### Loading-rate study (labelled as such)\n\n"
                << "The same four in-plane tearing cases, every stage run at one rate scale for all "
@@ -466,13 +461,10 @@ std::string report(const Analysis& a, const RunInfo& info) {
         report << "\n(The separation rows give the run's end, 120 mm, where the supports never "
                   "separated; the tables "
                   "below say which.)\n\n"
-               << "### " << (vn == "lps" ? "lps" : "Literal") << " variant: mode I and mixed mode\n\n"
-               << "| case | peak force (N) | apex displacement at peak (mm) | crack angle at notch "
-                  "tip "
-                  "(deg from +y) | crack reaches y (mm) | max |x| of crack line (mm) "
-                  "| quasi-static peak force (N) |\n|---|---|---|---|---|---|---|\n"
+               << "### " << (vn == "lps" ? "lps" : "Literal")
+               << " variant: mode I and mixed mode\n\n"
                << var.bending_md << "\n";
-        if (!var.mixity_md.empty()) report << mixity_header << var.mixity_md << "\n";
+        if (!var.mixity_md.empty()) report << var.mixity_md << "\n";
         const std::string title = vn == "lps" ? "lps" : "Literal";
         report << "![bending, " << vn << "](mode1-mixed-" << vn << ".png)\n\n### " << title
                << " variant: in-plane tearing\n\n"

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "analysis.hpp"
+#include "columns.hpp"
 #include "format.hpp"
 #include "peridyn/pmb.hpp"
 
@@ -15,25 +16,6 @@ using namespace detail;
 
 namespace {
 
-std::vector<std::string> split(const std::string& header) {
-    std::vector<std::string> cells;
-    std::stringstream in(header);
-    for (std::string c; std::getline(in, c, ',');) cells.push_back(c);
-    return cells;
-}
-
-// A markdown row for a member that has not finished: its first cell, then "pending".
-std::string pending_row(const std::string& first, int columns) {
-    std::string row = "| " + first + " | pending |";
-    for (int k = 2; k < columns; ++k) row += "  |";
-    return row + "\n";
-}
-
-template <class... T>
-std::vector<std::string> cells(const T&... v) {
-    return {cell(v)...};
-}
-
 // The quasi-static reference run of a main run: whether the plan has one, and its
 // result once finished.
 struct QuasiStatic {
@@ -43,11 +25,6 @@ struct QuasiStatic {
 QuasiStatic quasi_static_of(const Analysis& a, const Run& r) {
     const std::string key = r.member->key + "/quasi-static";
     return {a.plan.find(key) != nullptr, a.result(key)};
-}
-// Its markdown cell: the value, "pending", or "-" (not run).
-std::string quasi_static_md(const QuasiStatic& q, double value, int decimals) {
-    if (q.result) return fixed(value, decimals);
-    return q.planned ? "pending" : "-";
 }
 
 Mixity mixity_of(const Analysis& a, const Member& parent) {
@@ -64,6 +41,16 @@ Mixity mixity_of(const Analysis& a, const Member& parent) {
     return mx;
 }
 
+TearZRun tear_z_run(const std::string& name, const Case& c, const MemberResult& r) {
+    return {name,
+            "layers",
+            tear_z_row(c, r.curve, r.summary),
+            r.summary.particles,
+            r.summary.bonds,
+            r.summary.steps,
+            r.wall_s};
+}
+
 // Bending, Table 1, through-thickness tearing of one variant.
 void analyse_variant(Analysis& a, VariantView& var) {
     json& validation = var.validation;
@@ -75,69 +62,61 @@ void analyse_variant(Analysis& a, VariantView& var) {
     const double R = any.geometry.radius, t = any.geometry.thickness;
     const double notch = any.geometry.notch_length;
 
-    std::ostringstream bending_md, mixity_md;
+    // The validation's name of each bending case.
+    auto bending_key = [](const std::string& name) {
+        return name == "scb-mode1" ? "mode1" : "mixed";
+    };
+    TableWriter bending(bending_table(), "bending" + var.suffix);
     for (const std::string name : {"scb-mode1", "scb-mixed"}) {
         const Run* r = var.find(name);
         if (!r) continue;
+        BendingRun row;
+        row.name = name;
         if (!r->result) {
-            bending_md << pending_row(name, 7);
+            bending.pending(row, r->member->key);
             continue;
         }
         const auto ob = observable_index(r->c(), "apex_Fy");
-        const Peak p = peak_of(r->result->curve, ob, -1);
-        const CrackPath& path = r->result->crack;
-        const std::string key = name == "scb-mode1" ? "mode1" : "mixed";
-        validation[key]["peak_N"] = std::fabs(p.force_N);
-        validation[key]["displacement_at_peak_mm"] = std::fabs(p.displacement_m) * 1e3;
-        validation[key]["crack_angle_deg"] = path.angle_at_start_deg;
-        validation[key]["crack_top_y_mm"] = path.top_y_m * 1e3;
-        validation[key]["crack_length_mm"] = crack_length(r->c(), path) * 1e3;
-        validation[key]["crack_fit_length_mm"] = crack_fit_length(r->c()) * 1e3;
-        validation[key]["crack_max_abs_x_mm"] = path.max_abs_x_m * 1e3;
-        json pts = json::array();
-        for (const auto& q : path.points) pts.push_back({q.x_m * 1e3, q.y_m * 1e3});
-        validation[key]["crack_path_mm"] = pts;
+        row.peak = peak_of(r->result->curve, ob, -1);
+        row.crack = r->result->crack;
+        row.crack_length_m = crack_length(r->c(), row.crack);
+        row.crack_fit_length_m = crack_fit_length(r->c());
         const QuasiStatic qs = quasi_static_of(a, *r);
-        double qs_peak = 0;
+        row.quasi_static_planned = qs.planned;
         if (qs.result) {
-            const Peak q = peak_of(qs.result->curve, ob, -1);
-            qs_peak = std::fabs(q.force_N);
-            validation[key]["quasi_static_peak_N"] = qs_peak;
-            validation[key]["quasi_static_displacement_at_peak_mm"] = std::fabs(q.displacement_m) * 1e3;
-            validation[key]["quasi_static_wall_s"] = qs.result->wall_s;
+            row.quasi_static = peak_of(qs.result->curve, ob, -1);
+            row.quasi_static_wall_s = qs.result->wall_s;
         }
+        bending.add(row);
+        json& v = validation[bending_key(name)];
+        bending.validate(row, v);
+        json pts = json::array();
+        for (const auto& q : row.crack.points) pts.push_back({q.x_m * 1e3, q.y_m * 1e3});
+        v["crack_path_mm"] = pts;
         std::ostringstream cp;
         cp << "x_mm,y_mm,particles\n";
-        for (const auto& q : path.points)
+        for (const auto& q : row.crack.points)
             cp << q.x_m * 1e3 << ',' << q.y_m * 1e3 << ',' << q.particles << '\n';
         a.files.push_back({Plan::curves_dir(var.name) + "/" + name + "-crack-path.csv", cp.str()});
-        bending_md << "| " << name << " | " << fixed(std::fabs(p.force_N), 0) << " | "
-                   << fixed(std::fabs(p.displacement_m) * 1e3, 3) << " | "
-                   << fixed(path.angle_at_start_deg, 1) << " | " << fixed(path.top_y_m * 1e3, 1)
-                   << " | " << fixed(path.max_abs_x_m * 1e3, 1) << " | "
-                   << quasi_static_md(qs, qs_peak, 0) << " |\n";
     }
+    var.bending_md = bending.markdown();
+    TableWriter mixity(mixity_table(), "mixity" + var.suffix);
     for (const std::string name : {"scb-mode1", "scb-mixed"}) {
         const Run* r = var.find(name);
         if (!r || !a.plan.find(r->member->key + "/mixity")) continue;
-        const Mixity mx = mixity_of(a, *r->member);
-        if (!mx.measured) {
-            mixity_md << pending_row(name, 8);
+        MixityRun row;
+        row.name = name;
+        row.mixity = mixity_of(a, *r->member);
+        if (!row.mixity.measured) {
+            mixity.pending(row, r->member->key + "/mixity");
             continue;
         }
-        var.mixity[name] = mx;
-        const std::string key = name == "scb-mode1" ? "mode1" : "mixed";
-        validation[key]["notch_sliding_over_opening"] = mx.m.ratio();
-        validation[key]["mts_kink_angle_deg"] = mx.kink_deg;
-        validation[key]["mixity_broken_bonds"] = mx.broken;
-        mixity_md << "| " << name << " | " << fixed(mx.apex_mm, 3) << " | "
-                  << num(mx.m.opening_m * 1e6, 3) << " | " << num(mx.m.sliding_m * 1e6, 3) << " | "
-                  << fixed(mx.m.ratio(), 2) << " | " << fixed(mx.kink_deg, 1) << " | "
-                  << fixed(validation[key]["crack_angle_deg"].get<double>(), 1) << " | "
-                  << mx.broken << " |\n";
+        var.mixity[name] = row.mixity;
+        row.crack_angle_deg = r->result->crack.angle_at_start_deg;
+        mixity.add(row);
+        mixity.validate(row, validation[bending_key(name)]);
     }
-    var.bending_md = bending_md.str();
-    var.mixity_md = mixity_md.str();
+    if (mixity.rows() > 0) var.mixity_md = mixity.markdown();
     // LEFM: K_Ic = Y P sqrt(pi a) / (2 R t), K_Ic = sqrt(E G0), Y = 6.1 for a/R = 0.5, S/R = 0.75.
     const double Y = 6.1;
     const double K_Ic = std::sqrt(E * G0);
@@ -148,110 +127,53 @@ void analyse_variant(Analysis& a, VariantView& var) {
                            {"horizon_m", delta},     {"spacing_m", h}};
 
     // Table 1: in-plane tearing.
-    Table t1;
-    t1.name = "table1" + var.suffix;
-    t1.columns = split(
-        "delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_stage1_mm,"
-        "study_delta_x_at_max_mm,study_max_fx_N,rel_diff,qs_delta_x_at_max_mm,qs_max_fx_N,"
-        "qs_rel_diff");
-    std::ostringstream t1md;
-    t1md << "| Delta_y (mm) | Delta_x stage 1 (mm) | study | total Delta_x at max F_x (mm) | study "
-            "| max F_x (N) | study | rel. diff | quasi-static max F_x (N) |\n"
-         << "|---|---|---|---|---|---|---|---|---|\n";
-    for (const auto& row : kStudyTable1) {
-        const Run* r = var.find("tear-x-dy" + std::to_string(row.dy_mm));
+    TableWriter t1(table1(), "table1" + var.suffix);
+    for (const auto& study_row : kStudyTable1) {
+        const std::string name = "tear-x-dy" + std::to_string(study_row.dy_mm);
+        const Run* r = var.find(name);
         if (!r) continue;
+        TearXRun row;
+        row.study = study_row;
         if (!r->result) {
-            t1.pending.push_back(r->member->key);
-            t1md << pending_row(std::to_string(row.dy_mm), 9);
+            t1.pending(row, r->member->key);
             continue;
         }
-        const TearXRow tx = tear_x_row(r->c(), r->result->curve);
-        const double dx1 = tx.dx_stage1_m;
-        const Peak& p = tx.peak;
-        const double rel = (std::fabs(p.force_N) - row.max_fx_N) / row.max_fx_N;
-        var.max_fx.push_back(std::fabs(p.force_N));
-        validation["tear-x-dy" + std::to_string(row.dy_mm)] = {
-            {"max_fx_N", std::fabs(p.force_N)},
-            {"delta_x_at_max_mm", p.displacement_m * 1e3},
-            {"delta_x_stage1_mm", dx1 * 1e3}};
-        t1.rows.push_back(cells(row.dy_mm, dx1 * 1e3, p.displacement_m * 1e3, std::fabs(p.force_N),
-                                row.dx_stage1_mm, row.dx_at_max_mm, row.max_fx_N, rel));
-        // The quasi-static reference (empty cells without one); qs_rel_diff is the
-        // rate-scaled run against it.
+        row.x = tear_x_row(r->c(), r->result->curve);
         const QuasiStatic qs = quasi_static_of(a, *r);
-        double qs_fx = 0;
-        if (qs.result) {
-            const TearXRow q = tear_x_row(r->c(), qs.result->curve);
-            qs_fx = std::fabs(q.peak.force_N);
-            validation["tear-x-dy" + std::to_string(row.dy_mm)]["quasi_static_max_fx_N"] = qs_fx;
-            for (const double v : {q.peak.displacement_m * 1e3, qs_fx, (std::fabs(p.force_N) - qs_fx) / qs_fx})
-                t1.rows.back().push_back(cell(v));
-        } else {
-            t1.rows.back().insert(t1.rows.back().end(), 3, "");
-        }
-        t1md << "| " << row.dy_mm << " | " << fixed(dx1 * 1e3, 2) << " | "
-             << fixed(row.dx_stage1_mm, 2) << " | " << fixed(p.displacement_m * 1e3, 2) << " | "
-             << fixed(row.dx_at_max_mm, 2) << " | " << fixed(std::fabs(p.force_N), 0) << " | "
-             << row.max_fx_N << " | " << fixed(100 * rel, 1) << "% | " << quasi_static_md(qs, qs_fx, 0)
-             << " |\n";
+        row.quasi_static_planned = qs.planned;
+        if (qs.result) row.quasi_static = tear_x_row(r->c(), qs.result->curve);
+        var.max_fx.push_back(std::fabs(row.x.peak.force_N));
+        t1.add(row);
+        t1.validate(row, validation[name]);
     }
-    var.t1md = t1md.str();
-    t1.markdown = var.t1md;
-    a.tables.push_back(std::move(t1));
+    var.t1md = t1.markdown();
+    a.tables.push_back(t1.table(var.t1md));
 
     // Through-thickness tearing.
-    Table tz;
-    tz.name = "tear-z" + var.suffix;
-    tz.columns = split(
-        "delta_y_mm,confined,max_fz_N,delta_z_at_max_mm,fz_at_20mm_N,no_crack_until_dz_mm,"
-        "separation_dz_mm,separated");
-    std::ostringstream tzmd;
-    tzmd << "| case | Delta_y (mm) | confined | max F_z (N) | Delta_z at max (mm) | F_z at Delta_z "
-            "= 20 mm (N) | no crack until Delta_z (mm) | complete separation at Delta_z (mm) |\n"
-         << "|---|---|---|---|---|---|---|---|\n";
+    TableWriter tz(tear_z_table(), "tear-z" + var.suffix);
     for (const std::string& name : kTearZCases) {
         const Run* r = var.find(name);
         if (!r) continue;
         if (!r->result) {
-            tz.pending.push_back(r->member->key);
-            tzmd << pending_row(name, 8);
+            TearZRun row;
+            row.case_name = name;
+            tz.pending(row, r->member->key);
             continue;
         }
-        const bool confined = name == "tear-z-confined";
-        const int dy = confined ? 0 : name.back() - '0';
-        const TearZRow zr = tear_z_row(r->c(), r->result->curve, r->result->summary);
-        var.tear_z[name] = zr;
-        const Peak& p = zr.peak;
-        tz.rows.push_back(cells(dy, confined ? 1 : 0, std::fabs(p.force_N),
-                                std::fabs(p.displacement_m) * 1e3, zr.fz_at_20mm_N,
-                                zr.no_crack_until_m * 1e3, zr.separation_m * 1e3,
-                                zr.separated ? 1 : 0));
-        tzmd << "| " << name << " | " << dy << " | " << (confined ? "yes" : "no") << " | "
-             << fixed(std::fabs(p.force_N), 0) << " | "
-             << fixed(std::fabs(p.displacement_m) * 1e3, 2) << " | " << fixed(zr.fz_at_20mm_N, 1)
-             << " | " << fixed(zr.no_crack_until_m * 1e3, 2) << " | "
-             << (zr.separated ? fixed(zr.separation_m * 1e3, 2)
-                              : "none by " + fixed(zr.separation_m * 1e3, 0) + " (the run's end)")
-             << " |\n";
-        validation[name] = {{"max_fz_N", std::fabs(p.force_N)},
-                            {"delta_z_at_max_mm", std::fabs(p.displacement_m) * 1e3},
-                            {"fz_at_20mm_N", std::isfinite(zr.fz_at_20mm_N) ? json(zr.fz_at_20mm_N)
-                                                                            : json(nullptr)},
-                            {"no_crack_until_dz_mm", zr.no_crack_until_m * 1e3},
-                            {"separation_dz_mm", zr.separation_m * 1e3},
-                            {"separated", zr.separated}};
+        const TearZRun row = tear_z_run(name, r->c(), *r->result);
+        var.tear_z[name] = row.z;
+        tz.add(row);
+        tz.validate(row, validation[name]);
     }
+    std::string tzmd = tz.markdown();
     for (const auto& [name, zr] : var.tear_z)
         if (!zr.separated)
-            tzmd << "\n- " << name
-                 << ": the supports are still joined by intact bonds at Delta_z = "
-                 << fixed(zr.separation_m * 1e3, 0)
-                 << " mm, where the run stops; the table gives that end.";
-    tzmd << "\n";
-    var.tzmd = tzmd.str();
-    tz.markdown = var.tzmd;
-    a.tables.push_back(std::move(tz));
+            tzmd += "\n- " + name +
+                    ": the supports are still joined by intact bonds at Delta_z = " +
+                    fixed(zr.separation_m * 1e3, 0) +
+                    " mm, where the run stops; the table gives that end.";
+    var.tzmd = tzmd + "\n";
+    a.tables.push_back(tz.table(var.tzmd));
 
     // The literal variant's time step: the largest difference of the apex force at
     // the same displacement between the study's dt and the stable step, over the
@@ -289,21 +211,13 @@ void analyse_variant(Analysis& a, VariantView& var) {
 // toward the verdict only where the crack runs at least the length the angle is
 // fitted over; a shorter path's slope is a few particles, not a direction.
 void mixed_sweep(Analysis& a) {
-    std::ostringstream md;
-    md << "| variant | left support x (mm) | peak (N) | sliding / opening | MTS kink angle "
-          "(deg) | crack angle "
-          "(deg from +y) | crack reaches y (mm) |\n|---|---|---|---|---|---|---|\n";
     struct SweepVerdict {
         double largest = 0;  // largest |crack angle| over the positions whose crack runs
         std::vector<std::string> counted, shorter;  // positions; shorter: with how far they run
         double fit_m = 0;
     };
     std::vector<std::pair<std::string, SweepVerdict>> verdicts;
-    Table table;
-    table.name = "mixed-sweep";
-    table.columns = split(
-        "variant,left_support_x_mm,peak_N,sliding_over_opening,mts_kink_angle_deg,"
-        "crack_angle_deg,crack_length_mm,crack_fit_length_mm");
+    TableWriter table(mixed_sweep_table(), "mixed-sweep");
     for (auto& var : a.variants) {
         const Run* base = var.find("scb-mixed");
         if (!base) continue;
@@ -315,40 +229,36 @@ void mixed_sweep(Analysis& a) {
             const Member* m = a.plan.find(key);
             const MemberResult* r = a.result(key);
             if (!m) continue;
+            SweepRun row;
+            row.variant = var.name;
+            row.left_support_x_mm = x;
             if (!r) {
-                table.pending.push_back(key);
-                md << "| " << var.name << " | " << num(x, 3) << " | pending |  |  |  |  |\n";
+                table.pending(row, key);
                 continue;
             }
             const Mixity mx = mixity_of(a, *m);
-            const Peak p = peak_of(r->curve, observable_index(*m->loaded, "apex_Fy"), -1);
-            const CrackPath& path = r->crack;
-            const double length = crack_length(*m->loaded, path),
-                         fit = crack_fit_length(*m->loaded);
-            const double ratio = mx.measured ? mx.m.ratio() : std::nan(""),
-                         kink = mx.measured ? mx.kink_deg : std::nan("");
-            const bool runs = length >= fit;
-            v.fit_m = fit;
-            if (runs) {
-                v.largest = std::max(v.largest, std::fabs(path.angle_at_start_deg));
+            row.peak_N =
+                std::fabs(peak_of(r->curve, observable_index(*m->loaded, "apex_Fy"), -1).force_N);
+            row.sliding_over_opening = mx.measured ? mx.m.ratio() : std::nan("");
+            row.mts_kink_angle_deg = mx.measured ? mx.kink_deg : std::nan("");
+            row.crack = r->crack;
+            row.crack_length_m = crack_length(*m->loaded, row.crack);
+            row.crack_fit_length_m = crack_fit_length(*m->loaded);
+            v.fit_m = row.crack_fit_length_m;
+            if (row.runs()) {
+                v.largest = std::max(v.largest, std::fabs(row.crack.angle_at_start_deg));
                 v.counted.push_back(num(x, 3));
             } else {
-                v.shorter.push_back(path.points.empty() ? num(x, 3) + " mm (no crack path)"
-                                                        : num(x, 3) + " mm (the crack runs " +
-                                                              fixed(length * 1e3, 1) + " mm)");
+                v.shorter.push_back(row.crack.points.empty()
+                                        ? num(x, 3) + " mm (no crack path)"
+                                        : num(x, 3) + " mm (the crack runs " +
+                                              fixed(row.crack_length_m * 1e3, 1) + " mm)");
             }
-            table.rows.push_back(cells(var.name, x, std::fabs(p.force_N), ratio, kink,
-                                       path.angle_at_start_deg, length * 1e3, fit * 1e3));
-            md << "| " << var.name << " | " << num(x, 3) << " | " << fixed(std::fabs(p.force_N), 0)
-               << " | " << fixed(ratio, 2) << " | " << fixed(kink, 1) << " | "
-               << (path.points.empty() ? std::string("no path")
-                                       : fixed(path.angle_at_start_deg, 1) +
-                                             (runs ? "" : " (path shorter than the fit)"))
-               << " | "
-               << (path.points.empty() ? std::string("no path") : fixed(path.top_y_m * 1e3, 1))
-               << " |\n";
+            table.add(row);
         }
     }
+    std::ostringstream md;
+    md << table.markdown();
     if (verdicts.empty()) return;
     md << "\n";
     auto list = [](const std::vector<std::string>& xs) {
@@ -371,13 +281,11 @@ void mixed_sweep(Analysis& a) {
                << " degrees: "
                << (v.largest >= 10 ? "the crack turns by 10 degrees or more at some position."
                                    : "no support position turns the crack by 10 degrees or more.");
-        if (!v.shorter.empty())
-            md << " Shorter paths, not counted: " << list(v.shorter) << ".";
+        if (!v.shorter.empty()) md << " Shorter paths, not counted: " << list(v.shorter) << ".";
         md << "\n";
     }
     a.sweep_md = md.str();
-    table.markdown = a.sweep_md;
-    a.tables.push_back(std::move(table));
+    a.tables.push_back(table.table(a.sweep_md));
 }
 
 // Loading-rate study: the main in-plane tearing cases, every stage at one rate scale.
@@ -385,72 +293,59 @@ void rate_study(Analysis& a) {
     const auto& o = a.plan.options;
     if (o.rate_study.empty()) return;
     const VariantView& mainv = a.variants.front();
-    Table table;
-    table.name = "rate-study";
-    table.columns = split(
-        "rate_scale,delta_y_mm,delta_x_stage1_mm,delta_x_at_max_mm,max_fx_N,study_delta_x_at_max_"
-        "mm,study_max_fx_N,rel_diff,fx_first_point_N,steps,wall_s");
-    std::ostringstream md;
-    md << "| rate scale | tearing rate (mm/min) | Delta_y (mm) | Delta_x stage 1 (mm) | "
-          "study | Delta_x at max F_x (mm) "
-          "| study | max F_x (N) | study | rel. diff | F_x at the tearing stage's first "
-          "point (N) "
-          "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+    TableWriter table(rate_study_table(), "rate-study");
     std::map<double, std::vector<double>> fx_at, dx_at;  // per scale, per Delta_y
     std::vector<double> scales{mainv.runs.front().c().solver.rate_scale};
     scales.insert(scales.end(), o.rate_study.begin(), o.rate_study.end());
     for (std::size_t si = 0; si < scales.size(); ++si) {
         const double scale = scales[si];
-        for (const auto& row : kStudyTable1) {
-            const Run* base = mainv.find("tear-x-dy" + std::to_string(row.dy_mm));
+        for (const auto& study_row : kStudyTable1) {
+            const Run* base = mainv.find("tear-x-dy" + std::to_string(study_row.dy_mm));
             if (!base) continue;
             // The main run, or this scale's run of it.
             const std::string key =
                 si == 0 ? base->member->key : base->member->key + "/rate=" + num(scale, 10);
             const Member* m = a.plan.find(key);
             const MemberResult* r = a.result(key);
+            TearXRun row;
+            row.study = study_row;
+            row.rate_scale = scale;
+            row.main_runs = si == 0;
             if (!r) {
-                table.pending.push_back(key);
-                md << pending_row(num(scale, 3) + (si == 0 ? " (main runs)" : ""), 11);
+                table.pending(row, key);
                 continue;
             }
-            const TearXRow tx = tear_x_row(*m->loaded, r->curve);
-            const double fx = std::fabs(tx.peak.force_N);
-            const double rel = (fx - row.max_fx_N) / row.max_fx_N;
-            fx_at[scale].push_back(fx);
-            dx_at[scale].push_back(tx.peak.displacement_m * 1e3);
-            table.rows.push_back(cells(
-                scale, row.dy_mm, tx.dx_stage1_m * 1e3, tx.peak.displacement_m * 1e3, fx,
-                row.dx_at_max_mm, row.max_fx_N, rel, tx.fx_first_N, r->summary.steps, r->wall_s));
-            md << "| " << num(scale, 3) << (si == 0 ? " (main runs)" : "") << " | "
-               << num(20 * scale, 3) << " | " << row.dy_mm << " | "
-               << fixed(tx.dx_stage1_m * 1e3, 2) << " | " << fixed(row.dx_stage1_mm, 2) << " | "
-               << fixed(tx.peak.displacement_m * 1e3, 2) << " | " << fixed(row.dx_at_max_mm, 2)
-               << " | " << fixed(fx, 0) << " | " << row.max_fx_N << " | " << fixed(100 * rel, 1)
-               << "% | " << fixed(tx.fx_first_N, 0) << " |\n";
+            row.x = tear_x_row(*m->loaded, r->curve);
+            row.steps = r->summary.steps;
+            row.wall_s = r->wall_s;
+            fx_at[scale].push_back(std::fabs(row.x.peak.force_N));
+            dx_at[scale].push_back(row.x.peak.displacement_m * 1e3);
+            table.add(row);
         }
     }
-    md << "\nThe last column is F_x at the tearing stage's first curve point, one curve "
+    std::ostringstream md;
+    md << table.markdown()
+       << "\nThe last column is F_x at the tearing stage's first curve point, one curve "
           "interval after "
           "the supports start to move: mostly the body's inertial reaction to the drive's "
           "sudden velocity. "
           "Where it is a large part of max F_x, the peak is not a quasi-static strength.\n\n";
+    const StudyRow& flat = kStudyTable1[0];
     std::ostringstream rs;
     for (const double scale : scales) {
         const auto& f = fx_at[scale];
         const auto& x = dx_at[scale];
         if (f.size() != 4) continue;
         md << "- rate scale " << num(scale, 3) << ": max F_x " << fixed(f[0], 0)
-           << " N at Delta_y = 0 (study 827), "
-           << "Delta_x at max " << fixed(x[0], 2)
-           << " mm (study 3.36); pre-bending to 3 mm changes max F_x by "
-           << fixed(100 * (f[3] - f[0]) / f[0], 1) << "% (study -16.7%).\n";
+           << " N at Delta_y = 0 (study " << num(flat.max_fx_N) << "), "
+           << "Delta_x at max " << fixed(x[0], 2) << " mm (study " << fixed(flat.dx_at_max_mm, 2)
+           << "); pre-bending to 3 mm changes max F_x by " << fixed(100 * (f[3] - f[0]) / f[0], 1)
+           << "% (study " << fixed(kStudyPrebendChangePercent, 1) << "%).\n";
         rs << "rate scale " << num(scale, 3) << ", Delta_x at max " << fixed(x[0], 2) << " mm; ";
     }
     a.rate_summary = rs.str();
     a.rate_md = md.str();
-    table.markdown = a.rate_md;
-    a.tables.push_back(std::move(table));
+    a.tables.push_back(table.table(a.rate_md));
 }
 
 // Thickness study: the through-thickness tearing cases again with a true 3D
@@ -458,52 +353,32 @@ void rate_study(Analysis& a) {
 void thickness_study(Analysis& a) {
     if (!a.plan.options.thickness_study) return;
     const VariantView& mainv = a.variants.front();
-    Table table;
-    table.name = "thickness-study";
-    table.columns = split(
-        "thickness,delta_y_mm,confined,max_fz_N,delta_z_at_max_mm,fz_at_20mm_N,no_crack_until_dz_"
-        "mm,separation_dz_mm,separated,particles,bonds,steps,wall_s");
-    std::ostringstream md;
-    md << "| thickness | case | particles | max F_z (N) | Delta_z at max (mm) | F_z at "
-          "Delta_z = 20 mm (N) "
-          "| no crack until Delta_z (mm) | complete separation at Delta_z (mm) "
-          "|\n|---|---|---|---|---|---|---|---|\n";
+    TableWriter table(thickness_study_table(), "thickness-study");
     const std::vector<std::string>& zn = kTearZCases;
     std::map<std::string, std::map<std::string, TearZRow>> rows;  // thickness -> case -> row
     for (const std::string thickness : {"layers", "lattice"}) {
-        for (std::size_t k = 0; k < zn.size(); ++k) {
-            const Run* base = mainv.find(zn[k]);
+        for (const std::string& name : zn) {
+            const Run* base = mainv.find(name);
             if (!base) continue;
             const std::string key =
                 thickness == "lattice" ? base->member->key + "/lattice" : base->member->key;
             const Member* m = a.plan.find(key);
             const MemberResult* r = a.result(key);
-            const std::string first =
-                thickness + (thickness == "layers" ? " (main runs)" : "") + " | " + zn[k];
             if (!r) {
-                table.pending.push_back(key);
-                md << pending_row(first, 8);
+                TearZRun row;
+                row.case_name = name;
+                row.thickness = thickness;
+                table.pending(row, key);
                 continue;
             }
-            const TearZRow zr = tear_z_row(*m->loaded, r->curve, r->summary);
-            rows[thickness][zn[k]] = zr;
-            const bool confined = zn[k] == "tear-z-confined";
-            table.rows.push_back(cells(thickness, confined ? 0 : zn[k].back() - '0',
-                                       confined ? 1 : 0, std::fabs(zr.peak.force_N),
-                                       std::fabs(zr.peak.displacement_m) * 1e3, zr.fz_at_20mm_N,
-                                       zr.no_crack_until_m * 1e3, zr.separation_m * 1e3,
-                                       zr.separated ? 1 : 0, r->summary.particles, r->summary.bonds,
-                                       r->summary.steps, r->wall_s));
-            md << "| " << first << " | " << r->summary.particles << " | "
-               << fixed(std::fabs(zr.peak.force_N), 0) << " | "
-               << fixed(std::fabs(zr.peak.displacement_m) * 1e3, 2) << " | "
-               << fixed(zr.fz_at_20mm_N, 1) << " | " << fixed(zr.no_crack_until_m * 1e3, 2) << " | "
-               << (zr.separated ? fixed(zr.separation_m * 1e3, 2)
-                                : "none by " + fixed(zr.separation_m * 1e3, 0))
-               << " |\n";
+            TearZRun row = tear_z_run(name, *m->loaded, *r);
+            row.thickness = thickness;
+            rows[thickness][name] = row.z;
+            table.add(row);
         }
     }
-    md << "\n";
+    std::ostringstream md;
+    md << table.markdown() << "\n";
     std::ostringstream ts;
     for (const auto& [thickness, by_case] : rows) {
         if (by_case.count("tear-z-dy0"))
@@ -523,8 +398,7 @@ void thickness_study(Analysis& a) {
     }
     a.thickness_summary = ts.str();
     a.thickness_md = md.str();
-    table.markdown = a.thickness_md;
-    a.tables.push_back(std::move(table));
+    a.tables.push_back(table.table(a.thickness_md));
 }
 
 }  // namespace

@@ -5,6 +5,7 @@ add_library(peridyn_study
   src/plan.cpp
   src/tables.cpp
   src/columns.cpp
+  src/plots.cpp
   src/report.cpp
   src/sweep.cpp
   src/results.cpp)

@@ -326,21 +326,22 @@ std::string report(const Analysis& a, const RunInfo& info) {
                   "(Erdogan & Sih) "
                   "turns that into the kink angle LEFM expects.\n\n"
                << mainv.mixity_md << "\n";
-    report << "![bending](mode1-mixed.png)\n\n";
+    report << "![bending](" << info.figures << "mode1-mixed.png)\n\n";
     if (!a.sweep_md.empty())
         report << "### Where the mixed-mode crack turns (support sweep)\n\n"
                << "scb-mixed with its left support at x = -45, -30, -15, -7.5 and -3.75 mm, "
                   "nothing else changed, "
                   "for each variant; mixity measured as above at 40% of each run's peak. Figures: "
                   "`mixed-sweep.csv`.\n\n"
-               << a.sweep_md << "\n![mixed sweep](mixed-sweep.png)\n\n";
-    report << "## In-plane tearing (Table 1)\n\n" << mainv.t1md
+               << a.sweep_md << "\n![mixed sweep](" << info.figures << "mixed-sweep.png)\n\n";
+    report << "## In-plane tearing (Table 1)\n\n"
+           << mainv.t1md
            << "\nQuasi-static columns (here and in the bending table): the same case with the "
               "implicit solver (Newton on each load increment's static equilibrium, increments of "
               "s0 h / 2, bonds broken only at equilibrium), free of the rate scaling of the main "
               "runs; '-' where it was not run (reproduce --quasi-static runs it for the bending "
               "cases).\n"
-           << "\n![tear-x](tear-x.png)\n\n";
+           << "\n![tear-x](" << info.figures << "tear-x.png)\n\n";
     if (mainv.max_fx.size() == 4)
         report << "Pre-bending to Delta_y = 3 mm changes max F_x by "
                << fixed(100 * (mainv.max_fx[3] - mainv.max_fx[0]) / mainv.max_fx[0], 1)
@@ -355,7 +356,7 @@ std::string report(const Analysis& a, const RunInfo& info) {
                   "study's. Curves: `curves/tear-x-dyN-rateS.csv`; figures: `rate-study.csv`.\n\n"
                << a.rate_md << "\n";
     report << "## Through-thickness tearing\n\n"
-           << mainv.tzmd << "\n![tear-z](tear-z.png)\n\n"
+           << mainv.tzmd << "\n![tear-z](" << info.figures << "tear-z.png)\n\n"
            << "Zones from the damage history: no crack until the first bond broken in the tearing "
               "stage; crack "
               "propagation until no chain of intact bonds joins the two supports (checked every 10 "
@@ -466,11 +467,13 @@ std::string report(const Analysis& a, const RunInfo& info) {
                << var.bending_md << "\n";
         if (!var.mixity_md.empty()) report << var.mixity_md << "\n";
         const std::string title = vn == "lps" ? "lps" : "Literal";
-        report << "![bending, " << vn << "](mode1-mixed-" << vn << ".png)\n\n### " << title
-               << " variant: in-plane tearing\n\n"
-               << var.t1md << "\n![tear-x, " << vn << "](tear-x-" << vn << ".png)\n\n"
+        report << "![bending, " << vn << "](" << info.figures << "mode1-mixed-" << vn
+               << ".png)\n\n### " << title << " variant: in-plane tearing\n\n"
+               << var.t1md << "\n![tear-x, " << vn << "](" << info.figures << "tear-x-" << vn
+               << ".png)\n\n"
                << "### " << title << " variant: through-thickness tearing\n\n"
-               << var.tzmd << "\n![tear-z, " << vn << "](tear-z-" << vn << ".png)\n\n";
+               << var.tzmd << "\n![tear-z, " << vn << "](" << info.figures << "tear-z-" << vn
+               << ".png)\n\n";
     }
     report << comparison_with_study(a) << likely_reasons(a)
            << "## Run log\n\n| variant | case | steps | wall (s) | broken bonds "

@@ -96,6 +96,11 @@ TEST(StudyFigures, ACallerWithoutFilesGetsTheSameScriptFromTheAnalysis) {
     EXPECT_NE(script.find("'curves/scb-mode1.csv'"), std::string::npos) << script;
     EXPECT_EQ(script.find("tear-x"), std::string::npos) << "no finished in-plane tearing run";
     EXPECT_EQ(script.find(".xyd"), std::string::npos) << "no damage map was written";
+    // The report links the figures beside it, or in the folder its reader serves them from.
+    EXPECT_NE(report(*a, {}).find("](mode1-mixed.png)"), std::string::npos);
+    RunInfo served;
+    served.figures = "figures/";
+    EXPECT_NE(report(*a, served).find("](figures/mode1-mixed.png)"), std::string::npos);
     if (std::system("command -v gnuplot >/dev/null 2>&1") == 0) {
         EXPECT_TRUE(f.drawn) << f.problem;
         std::ifstream png(dir / "mode1-mixed.png", std::ios::binary);

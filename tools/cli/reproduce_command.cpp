@@ -54,7 +54,11 @@ int reproduce_command(const ReproduceOptions& o) {
     }
     const double total_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count();
-    std::ofstream(out / "report.md") << study::report(*analysis, {total_s, runs_s, o.jobs});
+    study::RunInfo info;
+    info.total_s = total_s;
+    info.runs_s = runs_s;
+    info.jobs = o.jobs;
+    std::ofstream(out / "report.md") << study::report(*analysis, info);
     std::fprintf(stderr, "wrote %s (total %.0f s)\n", (out / "report.md").c_str(), total_s);
     return ok;
 }

@@ -216,6 +216,9 @@ struct RunInfo {
     double total_s = 0;  // everything, plots included
     double runs_s = 0;   // the runs
     int jobs = 1;        // runs side by side
+    // Where the report's figures (plots.hpp) are, relative to it: "" beside it, as
+    // `peridyn reproduce` writes them, or a folder ending in '/'.
+    std::string figures;
 };
 std::string report(const Analysis& a, const RunInfo& info);
 

@@ -518,6 +518,19 @@ paths:
           content:
             text/markdown: {schema: {type: string}}
         "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/figures/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+      - {name: name, in: path, required: true, schema: {type: string}, description: "A figure the report links: `mode1-mixed.png`, `tear-x.png`, `tear-z.png`, `mixed-sweep.png`, `tear-x-literal.png`, ... (reproduce)."}
+    get:
+      summary: One of the report's figures, drawn by gnuplot from the members finished so far, as `peridyn reproduce` draws it.
+      responses:
+        "200":
+          description: The figure.
+          content:
+            image/png: {schema: {type: string, format: binary}}
+        "404": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
   /api/v1/studies/{id}/events:
     parameters:
       - {$ref: "#/components/parameters/id"}

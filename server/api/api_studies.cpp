@@ -1,6 +1,14 @@
 #include "api/api_studies.hpp"
 
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <mutex>
+
 #include "api/api_common.hpp"
+#include "peridyn/study/plots.hpp"
 #include "server.hpp"
 
 namespace peridyn::server {
@@ -14,6 +22,28 @@ StudyRecord existing_study(Store& store, const RequestContext& ctx) {
     auto study = store.get_study(id);
     if (!study) throw ProblemError{http::status::not_found, "no study " + std::to_string(id)};
     return *study;
+}
+
+// The study's figures as `peridyn reproduce` draws them (the same library call), in
+// <db dir>/studies/<id>/figures/ beside the job folders, each image by its full path;
+// drawn again only when more members have finished (a finished result does not change).
+study::Figures draw_figures(const ServerConfig& config, std::int64_t study_id,
+                            const study::Analysis& analysis) {
+    static std::mutex mutex;
+    static std::map<std::int64_t, std::pair<std::size_t, study::Figures>> drawn;  // by study
+    std::lock_guard lock(mutex);
+    const std::size_t finished = study::results(analysis).size();
+    if (const auto it = drawn.find(study_id); it != drawn.end() && it->second.first == finished)
+        return it->second.second;
+    const std::filesystem::path db(config.db_path);
+    const auto dir = (db.has_parent_path() ? db.parent_path() : std::filesystem::path(".")) /
+                     "studies" / std::to_string(study_id) / "figures";
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+    auto figures = study::write_figures(analysis, dir, study::FigureInputs::write);
+    for (auto& image : figures.images) image = (dir / image).string();
+    drawn[study_id] = {finished, figures};
+    return figures;
 }
 
 }  // namespace
@@ -126,9 +156,40 @@ void register_studies_routes(Server& server) {
                    for (const auto& [key, r] : study::results(*analysis)) info.runs_s += r.wall_s;
                    info.total_s = info.runs_s;
                    info.jobs = server.config().workers;
+                   info.figures = "figures/";
                    return text_response(http::status::ok, study::report(*analysis, info),
                                         "text/markdown; charset=utf-8");
                });
+
+    router.add(
+        http::verb::get, "/api/v1/studies/{id}/figures/{name}", Access::user,
+        [&](RequestContext& ctx) -> Reply {
+            auto study = existing_study(store, ctx);
+            const std::string& name = ctx.params.at("name");
+            const auto figures = draw_figures(server.config(), study.id, *studies.analysis(study));
+            const auto is_named = [&](const std::string& path) {
+                return std::filesystem::path(path).filename() == name;
+            };
+            const auto image = std::find_if(figures.images.begin(), figures.images.end(), is_named);
+            if (image == figures.images.end()) {
+                std::string names;
+                for (const auto& path : figures.images)
+                    names += (names.empty() ? "" : ", ") +
+                             std::filesystem::path(path).filename().string();
+                throw ProblemError{http::status::not_found,
+                                   "study " + std::to_string(study.id) + " has no figure " + name +
+                                       (names.empty() ? " yet" : "; it has " + names)};
+            }
+            if (!figures.drawn)
+                throw ProblemError{
+                    http::status::service_unavailable,
+                    "this server cannot draw the study's figures: " + figures.problem};
+            std::ifstream in(*image, std::ios::binary);
+            std::string png((std::istreambuf_iterator<char>(in)), {});
+            if (!in.good() && !in.eof())
+                throw ProblemError{http::status::internal_server_error, "cannot read " + *image};
+            return text_response(http::status::ok, std::move(png), "image/png");
+        });
 
     router.add(http::verb::get, "/api/v1/studies/{id}/events", Access::user_or_query_token,
                [&](RequestContext& ctx) -> Reply {

@@ -1,12 +1,20 @@
 // Studies against a real peridynd: a sweep of the smoke case followed over SSE
 // to its end, its table compared byte for byte with the study library's table
 // from local runs of the same members; refused sweeps queue nothing; cancel;
-// a reproduce study whose mixity member is queued once its parent is done;
+// a reproduce study whose mixity member is queued once its parent is done, and the
+// report's figures drawn as `peridyn reproduce` draws them;
 // kill -9 mid-study and the study finishes after the restart.
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <set>
 
 #include "live_server.hpp"
+#include "peridyn/study/plots.hpp"
 #include "peridyn/study/study.hpp"
 
 using namespace peridyn::test;
@@ -266,6 +274,27 @@ TEST_F(Studies, AReproduceStudyQueuesTheMixityRunOnceItsBendingRunIsDone) {
                         std::string::npos &&
                     v["variants"][0]["shown"].is_string();
     EXPECT_TRUE(straight) << verdicts.dump();
+
+    // The report's figures, drawn by the same library call as `peridyn reproduce` draws them.
+    EXPECT_NE(report.body.find("](figures/mode1-mixed.png)"), std::string::npos) << report.body;
+    auto unknown = alice().get(study_path(id) + "/figures/tear-z.png");
+    EXPECT_EQ(unknown.status, 404);
+    EXPECT_NE(unknown.body.find("mode1-mixed.png"), std::string::npos) << unknown.body;
+    auto figure = alice().get(study_path(id) + "/figures/mode1-mixed.png");
+    if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
+        EXPECT_EQ(figure.status, 503) << figure.body;
+        return;
+    }
+    ASSERT_EQ(figure.status, 200) << figure.body;
+    EXPECT_EQ(figure.header("content-type"), "image/png");
+    const auto dir = std::filesystem::temp_directory_path() /
+                     ("peridyn-local-figures-" + std::to_string(::getpid()));
+    const auto drawn =
+        peridyn::study::write_figures(*local, dir, peridyn::study::FigureInputs::write);
+    ASSERT_TRUE(drawn.drawn) << drawn.problem;
+    std::ifstream png(dir / "mode1-mixed.png", std::ios::binary);
+    EXPECT_EQ(figure.body, std::string(std::istreambuf_iterator<char>(png), {}));
+    std::filesystem::remove_all(dir);
 }
 
 TEST(StudyRestart, AStudyKilledMidwayFinishesAfterTheRestart) {

@@ -123,6 +123,10 @@ void HttpSession::respond(const Request& request, Reply&& reply, const std::stri
         services_.metrics.observe_request(
             std::string(request.method_string()), route, 200,
             std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+        // A stream is a request like any other in the log, its ticket redacted like a token.
+        if (services_.limits.log_requests)
+            std::cerr << request.method_string() << " " << loggable_target(request.target())
+                      << " 200\n";
         std::make_shared<SseStream>(std::move(stream_), services_, *stream)->start();
         return;
     }

@@ -21,7 +21,7 @@ flags=(-std=c++20 -O1 -g -fno-omit-frame-pointer -fopenmp
        -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
        -I"$root/core/include" -I"$root/core/src" -I"$root/server"
        -DBOOST_BEAST_USE_STD_STRING_VIEW)
-core_sources=(case_loader json_schema geometry body bond_family force/pmb_force force/lps_force
+core_sources=(case_loader json_schema geometry body bond_family force/force_model force/pmb_force force/lps_force
               force/surface_correction)
 
 # Objects, compiled once per source change: core/src/[FOLDER/]NAME.cpp or server/FOLDER/NAME.cpp.

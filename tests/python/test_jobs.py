@@ -15,9 +15,18 @@ from conftest import RUN_TIMEOUT_S, coarse_smoke, endless_case, smoke_case
 from peridyn_client import Client, ProblemError, WaitTimeout, cases
 
 
-def test_me_names_the_token_owner(lab, alice):
-    assert alice.me() == {"name": "alice", "admin": False}
-    assert lab.client("root").me() == {"name": "root", "admin": True}
+def test_me_names_the_token_owner_and_their_storage(lab, alice):
+    me = alice.me()
+    assert (me["name"], me["admin"]) == ("alice", False)
+    assert me["storage"]["name"] == "alice"
+    storage = me["storage"]
+    kinds = ("case", "snapshots", "events", "curve", "checkpoints", "body")
+    assert storage["bytes"]["database"] == sum(storage["bytes"][k] for k in kinds)
+    assert storage["total_bytes"] == (storage["bytes"]["database"] + storage["bytes"]["folder"]
+                                      + storage["case_bytes"])
+    assert (storage["quota_bytes"], storage["over_quota"]) == (None, False)
+    root = lab.client("root").me()
+    assert (root["name"], root["admin"]) == ("root", True)
 
 
 def test_token_from_the_environment(lab, monkeypatch):

@@ -100,7 +100,8 @@ class Client:
         return self._get("/api/v1/health")
 
     def me(self) -> Dict[str, Any]:
-        """Who the token belongs to: ``{"name": ..., "admin": ...}``."""
+        """Who the token belongs to and what they store: ``{"name", "admin", "storage"}``
+        (``storage``: bytes by kind, ``total_bytes``, ``quota_bytes``, ``over_quota``)."""
         return self._get("/api/v1/me")
 
     # --- jobs --------------------------------------------------------------------------------

@@ -114,12 +114,15 @@ done
 base="http://127.0.0.1:$port"
 auth="Authorization: Bearer $token"
 
-# The service tests' long block pull, made long enough to outlast the run.
+# The service tests' long block pull, made long enough to outlast any run by construction
+# (10^9 steps: hours at 10^5 steps/s; a fixed count in minutes ended mid-sweep on a quiet box).
+# The jobs are stopped with the server at the end.
 python3 - "$root/tests/server/data/long.json" >"$work/job.json" <<'EOF'
 import json, sys
 case = json.load(open(sys.argv[1]))
 case["name"] = "load"
-case["stages"][0]["end"]["steps"] = 5_000_000  # minutes on one thread
+case["stages"][0]["end"]["steps"] = 1_000_000_000
+case["stages"][0]["max_steps"] = 1_000_000_000
 case["outputs"]["curve_every"] = 500
 print(json.dumps({"case": case}))
 EOF

@@ -117,27 +117,27 @@ void HttpSession::on_body(beast::error_code ec, std::size_t) {
     });
 }
 
+// Every answered request, an event stream's included, is counted and (with --log-requests)
+// logged once, its target with tokens and tickets redacted.
+void HttpSession::account(const Request& request, const std::string& route, unsigned status,
+                          std::chrono::steady_clock::time_point started) {
+    services_.metrics.observe_request(
+        std::string(request.method_string()), route, status,
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+    if (services_.limits.log_requests)
+        std::cerr << request.method_string() << " " << loggable_target(request.target()) << " "
+                  << status << "\n";
+}
+
 void HttpSession::respond(const Request& request, Reply&& reply, const std::string& route,
                           std::chrono::steady_clock::time_point started) {
     if (auto* stream = std::get_if<EventStreamRequest>(&reply)) {
-        services_.metrics.observe_request(
-            std::string(request.method_string()), route, 200,
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
-        // A stream is a request like any other in the log, its ticket redacted like a token.
-        if (services_.limits.log_requests)
-            std::cerr << request.method_string() << " " << loggable_target(request.target())
-                      << " 200\n";
+        account(request, route, 200, started);
         std::make_shared<SseStream>(std::move(stream_), services_, *stream)->start();
         return;
     }
     auto& response = std::get<Response>(reply);
-    services_.metrics.observe_request(
-        std::string(request.method_string()), route, response.result_int(),
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
-    if (services_.limits.log_requests) {
-        std::cerr << request.method_string() << " " << loggable_target(request.target()) << " " << response.result_int()
-                  << "\n";
-    }
+    account(request, route, response.result_int(), started);
     response.version(request.version());
     bool close = !request.keep_alive() || services_.shutting_down;
     if (request.method() == http::verb::head) {

@@ -34,6 +34,8 @@ private:
     void on_body(boost::beast::error_code ec, std::size_t bytes);
     void respond(const Request& request, Reply&& reply, const std::string& route,
                  std::chrono::steady_clock::time_point started);
+    void account(const Request& request, const std::string& route, unsigned status,
+                 std::chrono::steady_clock::time_point started);
     void answer_read_error(boost::beast::error_code ec);
     void send(Response&& response, bool close);
     void on_write(bool close, boost::beast::error_code ec, std::size_t bytes);
